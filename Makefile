@@ -1,0 +1,48 @@
+# arreg — two commands on a fresh machine:  make demo  |  make test
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: install demo test bench lock egl clean help
+
+help:
+	@echo "make demo         run the main job on the simulated lab"
+	@echo "make test         run the whole test suite"
+	@echo "make install      create .venv and install the pinned dependencies"
+	@echo "make bench        run benchmarks/ and print ratios"
+
+$(STAMP): requirements.lock pyproject.toml
+	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info[:2] == (3, 11) else "arreg needs Python 3.11, found " + sys.version.split()[0])'
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet -r requirements.lock
+	$(BIN)/pip install --quiet --no-deps --no-build-isolation -e .
+	@touch $@
+
+install: $(STAMP) egl
+
+# Offscreen rendering needs Mesa's EGL. Install it when we can (root), else say what to run.
+egl:
+	@if ! ldconfig -p | grep -q 'libEGL.so.1' || ! ls /usr/lib/*/dri/swrast_dri.so >/dev/null 2>&1; then \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    echo "installing Mesa EGL (libegl1 libgl1-mesa-dri)"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libegl1 libgl1-mesa-dri >/dev/null; \
+	  else \
+	    echo "Mesa EGL is missing: run  sudo apt-get install -y libegl1 libgl1-mesa-dri" >&2; exit 1; \
+	  fi; \
+	fi
+
+demo: install
+	$(BIN)/arreg demo
+
+test: install
+	$(BIN)/python -m pytest
+
+bench: install
+	$(BIN)/python -m benchmarks.run
+
+lock:
+	$(BIN)/pip freeze --all --exclude-editable | grep -v '^pip==' | sed '1i # Exact versions CI tested (pip freeze of .venv). Regenerate with: make lock' > requirements.lock
+
+clean:
+	rm -rf $(VENV) .pytest_cache

@@ -1,0 +1,1 @@
+"""The arreg command line, pipeline, rendering, recordings and reports."""

@@ -1,0 +1,1 @@
+"""Pure algorithms, no devices: pose math, averaging, correction models, loop solvers, metrics."""

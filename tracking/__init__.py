@@ -1,0 +1,1 @@
+"""Devices and sensing: Flock of Birds protocol, Faro arm, simulated lab, camera and landmarks."""
