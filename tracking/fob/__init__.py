@@ -1,0 +1,1 @@
+"""Ascension Flock of Birds: record codec, stream parser, commands, pyserial driver, emulator."""
