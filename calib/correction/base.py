@@ -1,0 +1,146 @@
+"""The correction interface every method implements, and the method registry.
+
+A model maps a *measured* receiver2transmitter pose to a corrected one. Methods differ
+only in how they represent the correction as a function of the measured position:
+``correction_at(position_m) -> (delta_m, error_wxyz)``, where the corrected position is
+``measured + delta`` (transmitter frame) and the corrected rotation applies
+``error_wxyz`` on the side given by the model's error frame
+(:mod:`calib.correction.error_frame`).
+
+Adding a method: write a module in this package with a subclass that sets ``method``,
+implements ``fit``, ``correction_at``, ``inside``, ``to_arrays``/``from_arrays``, and is
+decorated with :func:`register`. :func:`build_model`, the file format and the CLI find it.
+"""
+from __future__ import annotations
+
+import importlib
+import pkgutil
+from dataclasses import dataclass
+
+import numpy as np
+
+from calib.correction.error_frame import apply_orientation_error, check_error_frame, orientation_error
+from calib.samples import (MAX_NOISE_ORI, MAX_NOISE_POS_M, TRUTH_MAX_NOISE_ORI, TRUTH_MAX_NOISE_POS_M,
+                           SampleSet)
+
+DEFAULT_ERROR_FRAME = "world"  # measured on held-out data; see README of the lut command / report
+
+_REGISTRY: dict[str, type["CorrectionModel"]] = {}
+
+
+@dataclass
+class TrainingData:
+    """Quiet samples turned into corrections, all (S, ...) arrays in the transmitter frame."""
+
+    measured_position_m: np.ndarray  # (S, 3)
+    measured_quat_wxyz: np.ndarray  # (S, 4)
+    position_delta_m: np.ndarray  # (S, 3) true - measured
+    error_quat_wxyz: np.ndarray  # (S, 4) w >= 0, see error_frame
+    error_frame: str
+
+    @classmethod
+    def from_samples(cls, samples: SampleSet, error_frame: str) -> "TrainingData":
+        return cls(samples.tracker_position_m, samples.tracker_quat_wxyz,
+                   samples.truth_position_m - samples.tracker_position_m,
+                   orientation_error(samples.tracker_quat_wxyz, samples.truth_quat_wxyz, error_frame),
+                   error_frame)
+
+
+class CorrectionModel:
+    """Measured -> corrected receiver2transmitter poses; one subclass per method."""
+
+    method: str = ""
+
+    def __init__(self, metadata: dict):
+        self.metadata = metadata
+        self.error_frame = check_error_frame(metadata.get("error_frame", DEFAULT_ERROR_FRAME))
+
+    # --- what a method implements ---------------------------------------------------------
+    @classmethod
+    def fit(cls, data: TrainingData, metadata: dict, **params) -> "CorrectionModel":
+        raise NotImplementedError
+
+    def correction_at(self, position_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Position deltas (N, 3) m and error quaternions (N, 4) at measured positions (N, 3)."""
+        raise NotImplementedError
+
+    def inside(self, position_m: np.ndarray) -> np.ndarray:
+        """(N,) bool: the measured positions lie within the calibrated data."""
+        raise NotImplementedError
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        raise NotImplementedError
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray], metadata: dict) -> "CorrectionModel":
+        """Rebuild from :meth:`to_arrays`; raise ValueError naming what is inconsistent."""
+        raise NotImplementedError
+
+    # --- shared ---------------------------------------------------------------------------
+    def correct(self, position_m: np.ndarray, quat_wxyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Corrected positions (N, 3) m and quaternions (N, 4) from measured ones."""
+        p = np.asarray(position_m, dtype=float).reshape(-1, 3)
+        q = np.asarray(quat_wxyz, dtype=float).reshape(-1, 4)
+        if len(p) != len(q):
+            raise ValueError(f"{len(p)} positions but {len(q)} quaternions")
+        delta, err = self.correction_at(p)
+        return p + delta, apply_orientation_error(q, err, self.error_frame)
+
+    def correct_one(self, position_m, quat_wxyz) -> tuple[np.ndarray, np.ndarray]:
+        """One reading: position (3,), quaternion (4,) -> corrected (3,), (4,)."""
+        p, q = self.correct(np.asarray(position_m, float)[None], np.asarray(quat_wxyz, float)[None])
+        return p[0], q[0]
+
+
+def register(cls: type[CorrectionModel]) -> type[CorrectionModel]:
+    """Class decorator: make a method available to build_model, load_model and the CLI."""
+    if not cls.method:
+        raise ValueError(f"{cls.__name__} has no method name")
+    _REGISTRY[cls.method] = cls
+    return cls
+
+
+def _discover() -> None:
+    import calib.correction as package
+    for info in pkgutil.iter_modules(package.__path__):
+        importlib.import_module(f"calib.correction.{info.name}")
+
+
+def method_names() -> list[str]:
+    """Every registered method name, sorted."""
+    _discover()
+    return sorted(_REGISTRY)
+
+
+def method_class(name: str) -> type[CorrectionModel]:
+    names = method_names()
+    if name not in _REGISTRY:
+        raise ValueError(f"unknown correction method {name!r} (known: {', '.join(names)})")
+    return _REGISTRY[name]
+
+
+def build_model(method: str, samples: SampleSet, *, error_frame: str = DEFAULT_ERROR_FRAME,
+                max_noise_pos: float = MAX_NOISE_POS_M, max_noise_ori: float = MAX_NOISE_ORI,
+                truth_max_noise_pos: float = TRUTH_MAX_NOISE_POS_M,
+                truth_max_noise_ori: float = TRUTH_MAX_NOISE_ORI,
+                provenance: dict | None = None, **params) -> CorrectionModel:
+    """Reject noisy samples with the paper's §3.2 cut-offs, then fit ``method``.
+
+    ``params`` go to the method (e.g. ``resolution``, ``sigma`` for ``lut``);
+    ``provenance`` (input file hash, receiver serial, lab, seed) is stored in the metadata.
+    """
+    cls = method_class(method)
+    check_error_frame(error_frame)
+    quiet = samples.quiet_mask(max_noise_pos, max_noise_ori, truth_max_noise_pos, truth_max_noise_ori)
+    if quiet.sum() == 0:
+        raise ValueError(f"no sample passes the noise cut-offs ({len(samples)} samples, all rejected)")
+    data = TrainingData.from_samples(samples.subset(quiet), error_frame)
+    metadata = {
+        "method": method, "error_frame": error_frame,
+        "noise_cutoffs": {"max_noise_pos": max_noise_pos, "max_noise_ori": max_noise_ori,
+                          "truth_max_noise_pos": truth_max_noise_pos, "truth_max_noise_ori": truth_max_noise_ori},
+        "samples_total": int(len(samples)), "samples_used": int(quiet.sum()),
+        "samples_rejected": int(len(samples) - quiet.sum()),
+        **(provenance or {}),
+    }
+    return cls.fit(data, metadata, **params)

@@ -1,0 +1,37 @@
+"""Where a model's samples came from: the input file's hash and its ``key: value`` comments."""
+from __future__ import annotations
+
+import hashlib
+import os
+
+from calib.readings_csv import Readings
+
+# Comment keys copied into a model's metadata (the simulator writes at least these).
+PROVENANCE_KEYS = ("lab", "seed", "receiver_serial", "transmitter", "session")
+
+
+def comment_fields(comments: list[str]) -> dict[str, str]:
+    """``key: value`` comment lines as a dict (first occurrence wins)."""
+    out: dict[str, str] = {}
+    for line in comments:
+        key, sep, value = line.partition(":")
+        if sep and key.strip() and key.strip() not in out:
+            out[key.strip()] = value.strip()
+    return out
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def provenance_of(path: str | os.PathLike, readings: Readings) -> dict:
+    """Metadata for a model built from the interchange CSV at ``path``."""
+    fields = comment_fields(readings.comments)
+    out = {"input_file": os.path.basename(os.fspath(path)), "input_sha256": file_sha256(path)}
+    out.update({k: fields[k] for k in PROVENANCE_KEYS if k in fields})
+    out.setdefault("receiver_serial", "unknown")
+    return out
