@@ -1,0 +1,1 @@
+"""Sample collection: the crash-safe SQLite journal, the collection loop, and export."""
