@@ -1,0 +1,1 @@
+"""Offscreen rendering (moderngl on EGL): the simulated lab's video, and AR overlays."""

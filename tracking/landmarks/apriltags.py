@@ -1,0 +1,77 @@
+"""AprilTag (tag36h11) detection with pyapriltags, corners in OpenCV's pixel convention.
+
+Why pyapriltags: on rendered 640x480 frames with blur and noise its corners are the most
+accurate of the bindings measured here (RMS 0.017 px after the shift below, vs 0.064 px
+pupil_apriltags and 0.22 px cv2.aruco; ``/work/shared/vision-and-rendering-notes.md``),
+at ~6 ms a frame; our own figure is printed by ``tests/tracking/landmarks``.
+
+Conventions fixed here, once:
+
+* the AprilTag C library puts pixel centres at +0.5 (AprilRobotics/apriltag#121);
+  OpenCV at integers, so 0.5 px is subtracted from every corner and centre;
+* corners are returned TL, TR, BR, BL of the tag as printed (tag frame ``(-L/2, L/2)``,
+  ``(L/2, L/2)``, ``(L/2, -L/2)``, ``(-L/2, -L/2)``), the order ``SOLVEPNP_IPPE_SQUARE``
+  wants and :mod:`tracking.landmarks.layout` lists; pyapriltags' own order is
+  BL, BR, TR, TL, so we reverse it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import pyapriltags
+
+# pyapriltags index of our TL, TR, BR, BL
+_TO_TL_TR_BR_BL = [3, 2, 1, 0]
+APRILTAG_PIXEL_OFFSET = 0.5
+
+
+@dataclass(frozen=True)
+class TagDetection:
+    """One detected tag.
+
+    Attributes
+    ----------
+    tag_id : tag36h11 id.
+    corners_px : shape (4, 2), TL, TR, BR, BL, OpenCV pixels.
+    centre_px : shape (2,), OpenCV pixels.
+    decision_margin : detector's confidence (higher is better).
+    hamming : corrected bit errors.
+    """
+
+    tag_id: int
+    corners_px: np.ndarray
+    centre_px: np.ndarray
+    decision_margin: float
+    hamming: int
+
+
+class TagDetector:
+    """A reusable pyapriltags detector (building one costs more than a detection).
+
+    Parameters
+    ----------
+    decimate : quad_decimate; 2 halves the search image, corners are still refined at full size.
+    threads : detector threads.
+    max_hamming : reject detections with more corrected bit errors than this.
+    min_margin : reject detections with a smaller decision margin.
+    """
+
+    def __init__(self, family: str = "tag36h11", decimate: float = 2.0, threads: int = 2,
+                 max_hamming: int = 1, min_margin: float = 20.0, sharpening: float = 0.25):
+        self._detector = pyapriltags.Detector(families=family, nthreads=threads, quad_decimate=decimate,
+                                              refine_edges=1, decode_sharpening=sharpening)
+        self.max_hamming, self.min_margin = max_hamming, min_margin
+
+    def detect(self, image: np.ndarray) -> list[TagDetection]:
+        """Tags in a uint8 gray (H, W) or RGB (H, W, 3) image, sorted by id."""
+        gray = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)
+        out = []
+        for d in self._detector.detect(np.ascontiguousarray(gray, dtype=np.uint8)):
+            if d.hamming > self.max_hamming or d.decision_margin < self.min_margin:
+                continue
+            corners = np.asarray(d.corners, float)[_TO_TL_TR_BR_BL] - APRILTAG_PIXEL_OFFSET
+            out.append(TagDetection(int(d.tag_id), corners, np.asarray(d.center, float) - APRILTAG_PIXEL_OFFSET,
+                                    float(d.decision_margin), int(d.hamming)))
+        return sorted(out, key=lambda t: t.tag_id)
