@@ -1,0 +1,353 @@
+"""A Flock of Birds as a state machine over bytes and a device clock.
+
+The emulator is passive and clock-driven so the same object serves a pseudo-terminal
+(wall clock) and the in-process transport (a simulated clock):
+
+* :meth:`FobEmulator.receive` takes host bytes at time ``t``; commands may be split
+  across writes or packed several per write;
+* :meth:`FobEmulator.output_until` returns the bytes the device has sent by time ``t``
+  (stream records are scheduled on the absolute measurement grid ``k / rate``, so a
+  late caller gets every record, never a gap);
+* :meth:`FobEmulator.next_output_time` says when more output will appear.
+
+Behaviour follows the fact sheet: unknown commands and parameters set error code 6 and
+are skipped; a flock measures only after AUTO-CONFIG; RS232 TO FBB prefixes route one
+command to one bird; group mode makes POINT/STREAM on the master return one record per
+running bird, each followed by its address byte. The hemisphere resolves the dipole's
+sign ambiguity (a receiver on the wrong side is reported mirrored through the
+transmitter). ANGLE ALIGN, REFERENCE FRAME, OFFSET, BORESIGHT, METAL and SYNC are
+accepted and stored but do not change the output.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+from tracking.fob import commands as cmd
+from tracking.fob import examine as ex
+from tracking.fob.faults import Faults
+from tracking.fob.records import Layout, encode_pose, encode_record
+from tracking.fob.scaling import POSITION_FULL_SCALE_IN
+from tracking.fob.sources import PoseSource
+from tracking.fob.units import EmulatorConfig, Unit
+
+HEMISPHERE_AXIS = {"forward": (0, 1), "aft": (0, -1), "right": (1, 1), "left": (1, -1),
+                   "lower": (2, 1), "upper": (2, -1)}  # (axis, sign), Z down
+
+
+class FobEmulator:
+    """Device state machine. Times are device seconds (any monotonic origin)."""
+
+    def __init__(self, source: PoseSource, config: EmulatorConfig = EmulatorConfig(),
+                 faults: Faults | None = None):
+        self.source = source
+        self.config = config
+        self.faults = faults or Faults()
+        self.power_on(0.0)
+
+    # --- state -------------------------------------------------------------------------
+
+    def power_on(self, t_s: float) -> None:
+        """Power-up (or RTS reset): POINT mode, POSITION/ANGLES, group off, unconfigured flock."""
+        self.units = self.config.build_units()
+        self.master = min(self.units)
+        self.configured = set(self.units) if self.config.is_standalone else set()
+        self.asleep = False
+        self.group = False
+        self.report_every = 1
+        self.rate_count = ex.count_for_rate(self.source.measurement_rate_hz, self.config.crystal_mhz)
+        self.error_code = 0
+        self.xoff = False
+        self.streaming: int | None = None  # target address while streaming
+        self._tick = 0  # index of the next measurement on the grid k / rate
+        self._pending = bytearray()
+        self._target: int | None = None
+        self._out: deque[tuple[float, bytes]] = deque()
+        self._line_free_s = t_s
+        self._transmitter = (self.master, 0)
+
+    @property
+    def measurement_rate_hz(self) -> float:
+        return ex.measurement_rate_hz(self.rate_count, self.config.crystal_mhz)
+
+    def _running(self, address: int) -> bool:
+        return address in self.configured and not self.asleep
+
+    def _sensors(self) -> list[int]:
+        return [a for a in sorted(self.units) if self.units[a].has_sensor and self._running(a)]
+
+    def set_error(self, code: int) -> None:
+        self.error_code = code
+
+    # --- host -> device ----------------------------------------------------------------
+
+    def receive(self, data: bytes, t_s: float) -> None:
+        """Host bytes arriving at ``t_s``; complete commands are executed at once."""
+        self.advance(t_s)
+        self._pending += data
+        while self._pending and self._step(t_s):
+            pass
+
+    def _step(self, t_s: float) -> bool:
+        """Execute one command (or prefix) from the pending bytes; False if incomplete."""
+        p = self._pending
+        b = p[0]
+        mode = self.config.addressing
+        if b == cmd.SUPER_EXPANDED_PREFIX and mode == "super-expanded":
+            if len(p) < 2:
+                return False
+            self._target = p[1]
+            del p[:2]
+            return True
+        if 0xF1 <= b <= 0xFE or (0xE0 <= b <= 0xEE and mode != "normal"):
+            self._target = b - 0xF0 if b >= 0xF0 else b - 0xE0 + 16
+            del p[:1]
+            return True
+        c = cmd.COMMANDS.get(b)
+        if c is None:
+            return self._skip(1)
+        n = c.n_data
+        if n < 0:  # CHANGE VALUE: length from the parameter
+            if len(p) < 2:
+                return False
+            param = ex.PARAMETERS.get(p[1])
+            if param is None or param.change_len is None:
+                return self._skip(2)
+            n = 1 + param.change_len
+        if len(p) < 1 + n:
+            return False
+        data = bytes(p[1:1 + n])
+        del p[:1 + n]
+        target, self._target = self._target, None
+        self._execute(c.name, b, data, target, t_s)
+        return True
+
+    def _skip(self, n: int) -> bool:
+        self.error_code = 6  # Invalid RS232 Command
+        self._target = None
+        del self._pending[:n]
+        return True
+
+    def _unit(self, target: int | None) -> Unit | None:
+        address = self.master if target is None else target
+        unit = self.units.get(address)
+        if unit is None or (target is not None and address not in self.configured):
+            self.error_code = 13  # No FBB Command Response
+            return None
+        return unit
+
+    def _execute(self, name: str, byte: int, data: bytes, target: int | None, t_s: float) -> None:
+        unit = self._unit(target)
+        if unit is None:
+            return
+        if name == "POINT":
+            self.streaming = None
+            self._send(self._records(target, self._measurement_time(t_s)), t_s)
+        elif name == "STREAM":
+            self.streaming = unit.address
+            self._tick = max(self._tick, math.floor(t_s * self.measurement_rate_hz) + 1)
+        elif name == "STREAM STOP":
+            self.streaming = None
+        elif byte in cmd.FORMAT_OF_COMMAND:
+            self.streaming = None
+            unit.format = cmd.FORMAT_OF_COMMAND[byte]
+        elif name in ("RUN", "SLEEP"):
+            if unit.address != self.master:
+                self.error_code = 7  # Not an FBB Master
+            else:
+                self.asleep = name == "SLEEP"
+                self.streaming = None if self.asleep else self.streaming
+        elif name == "EXAMINE VALUE":
+            reply = self._examine(unit, data[0])
+            if reply is not None:
+                self._send(reply, t_s)
+        elif name == "CHANGE VALUE":
+            self._change(unit, data[0], data[1:])
+        elif name == "HEMISPHERE":
+            if data in cmd.HEMISPHERE_OF_CODE:
+                unit.hemisphere = data
+            else:
+                self.error_code = 6
+        elif byte in cmd.REPORT_RATE_OF_COMMAND:
+            self.report_every = cmd.REPORT_RATE_OF_COMMAND[byte]
+        elif name == "FBB RESET":
+            for u in self.units.values():
+                if u.address != self.master:
+                    u.reset_settings()
+        elif name == "NEXT TRANSMITTER":
+            address, xmtr = data[0] >> 4, data[0] & 0x0F
+            u = self.units.get(address)
+            if u is None or not u.transmitter or xmtr != 0:
+                self.error_code = 29  # Transmitter Not Accessible
+            else:
+                self._transmitter = (address, xmtr)
+        elif name == "BUTTON MODE":
+            unit.button_mode = data[0] & 1
+        elif name in ("BUTTON READ", "METAL ERROR"):
+            self._send(b"\x00", t_s)
+        elif name == "XOFF":
+            self.xoff = True
+        elif name == "XON":
+            self.xoff = False
+        else:  # alignment, reference frame, offset, boresight, metal, sync: stored only
+            unit.stored[name] = data
+
+    # --- EXAMINE / CHANGE ------------------------------------------------------------------
+
+    def _examine(self, unit: Unit, number: int) -> bytes | None:
+        if number not in ex.PARAMETERS:
+            self.error_code = 6
+            return None
+        master = unit.address == self.master
+        if number == 0:
+            return ex.BirdStatus(master, unit.address in self.configured, self.error_code != 0,
+                                 self._running(unit.address), self.asleep, unit.format,
+                                 self.streaming == unit.address).to_reply()
+        if number == 1:
+            return bytes(self.config.revision)
+        if number == 2:
+            return ex.to_reply_word(self.config.crystal_mhz)
+        if number == 3:
+            return ex.to_reply_word(0 if self.config.ert else unit.position_scaling)  # ERT: answers 36 in
+        if number == 6:
+            return ex.to_reply_word(self.rate_count)
+        if number == 7:
+            return ex.to_reply_word(int(round(self.measurement_rate_hz * 256)))
+        if number == 10:
+            code, self.error_code = self.error_code, 0
+            return bytes([code])
+        if number == 15:
+            return unit.model_id.ljust(10).encode("ascii")
+        if number == 16:
+            return bytes([self.error_code, 0])
+        if number == 19:
+            return bytes([cmd.ADDRESSING_MODES[self.config.addressing]])
+        if number == 21:
+            return bytes([unit.address])
+        if number == 22:
+            return unit.hemisphere
+        if number == 29:
+            return bytes([self.report_every])
+        if number == 35:
+            return bytes([int(self.group)])
+        if number == 36:
+            return self._flock_status()
+        # 50: configuration mode, then bit masks of configured devices and dependents
+        mask = sum(1 << a for a in self.configured)
+        return bytes([0]) + ex.to_reply_word(mask) + ex.to_reply_word(0)
+
+    def _flock_status(self) -> bytes:
+        out = bytearray(ex.FLOCK_STATUS_LEN[self.config.addressing])
+        for a, u in self.units.items():
+            if a == 0:
+                continue
+            s = ex.UnitStatus(a, True, self._running(a), u.has_sensor, u.ert, int(u.transmitter))
+            out[a - 1] = s.to_byte()
+        return bytes(out)
+
+    def _change(self, unit: Unit, number: int, data: bytes) -> None:
+        if number == 3:
+            if not self.config.ert:  # an ERT system ignores position scaling
+                unit.position_scaling = ex.word(data) & 1
+        elif number == 6:
+            count = ex.word(data)
+            if not 20 <= ex.measurement_rate_hz(max(count, 1), self.config.crystal_mhz) <= 144:
+                self.error_code = 6
+            else:
+                self.rate_count = count
+        elif number == 7:
+            rate = ex.word(data) / 256.0
+            if not 20 <= rate <= 144:
+                self.error_code = 6
+            else:
+                self.rate_count = ex.count_for_rate(rate, self.config.crystal_mhz)
+        elif number == 22:
+            self._execute("HEMISPHERE", 0x4C, data, unit.address or None, 0.0)
+        elif number == 29:
+            self.report_every = max(1, data[0])
+        elif number == 35:
+            self.group = bool(data[0])
+        elif number == 50:
+            self._auto_config(data[0])
+
+    def _auto_config(self, n_units: int) -> None:
+        addresses = sorted(a for a in self.units if a)
+        if self.config.is_standalone or n_units < 1 or n_units > len(addresses):
+            self.error_code = 13 if n_units > len(addresses) else 6
+            return
+        self.configured = set(addresses[:n_units])
+        self.asleep = False
+
+    # --- device -> host ----------------------------------------------------------------
+
+    def _measurement_time(self, t_s: float) -> float:
+        return math.floor(t_s * self.measurement_rate_hz) / self.measurement_rate_hz
+
+    def _full_scale_in(self, unit: Unit) -> float:
+        if self.config.ert:
+            return POSITION_FULL_SCALE_IN["ert"]
+        return POSITION_FULL_SCALE_IN["scaling1" if unit.position_scaling else "standard"]
+
+    def _records(self, target: int | None, t_meas: float) -> bytes:
+        """POINT/STREAM output for a command addressed to ``target`` (None: the master)."""
+        address = self.master if target is None else target
+        group = self.group and address == self.master
+        birds = self._sensors() if group else [address]
+        if not birds or not all(self.units[b].has_sensor and self._running(b) for b in birds):
+            self.error_code = 9 if not self.configured else 6
+            return b""
+        poses = self.source.poses_at(t_meas, birds)
+        out = bytearray()
+        for b, (p, q) in zip(birds, poses):
+            u = self.units[b]
+            axis, sign = HEMISPHERE_AXIS[cmd.HEMISPHERE_OF_CODE[u.hemisphere]]
+            p = -np.asarray(p) if sign * p[axis] < 0 else p
+            layout = Layout(u.format, group=group, button=bool(u.button_mode))
+            out += encode_record(encode_pose(p, q, u.format, self._full_scale_in(u)), layout, address=b, button=0)
+        return bytes(out)
+
+    def _send(self, data: bytes, t_s: float) -> None:
+        if not data or self.xoff:
+            return
+        data, t_ready = self.faults.apply(data, t_s)
+        if not data:
+            return
+        start = max(t_ready, self._line_free_s)
+        end = start + (len(data) * 10.0 / self.config.baud if self.config.baud else 0.0)
+        self._line_free_s = end
+        self._out.append((end, data))
+
+    def advance(self, t_s: float) -> None:
+        """Run the device up to ``t_s``: raise scheduled errors, emit due stream records."""
+        for code in self.faults.due_errors(t_s):
+            self.error_code = code
+        rate = self.measurement_rate_hz
+        while self.streaming is not None and self._tick / rate <= t_s:
+            t_k = self._tick / rate
+            if self._tick % self.report_every == 0:
+                self._send(self._records(self.streaming if self.streaming != self.master else None, t_k), t_k)
+            self._tick += 1
+            if self.streaming is not None and not self._running_any():
+                self.streaming = None
+
+    def _running_any(self) -> bool:
+        return bool(self._sensors())
+
+    def next_output_time(self) -> float | None:
+        """Earliest device time at which more output may appear (None: none scheduled)."""
+        times = []
+        if self._out:
+            times.append(self._out[0][0])
+        if self.streaming is not None:
+            times.append(self._tick / self.measurement_rate_hz)
+        return min(times) if times else None
+
+    def output_until(self, t_s: float) -> bytes:
+        """All bytes the device has finished sending by ``t_s``."""
+        self.advance(t_s)
+        out = bytearray()
+        while self._out and self._out[0][0] <= t_s:
+            out += self._out.popleft()[1]
+        return bytes(out)

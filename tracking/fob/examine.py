@@ -1,0 +1,141 @@
+"""EXAMINE / CHANGE VALUE parameters and decoding of their replies.
+
+Replies are plain bytes, words low byte first, with no phasing bit. (The fact sheet says
+bit 7 is clear in replies, but the status word's master bit 15 and the flock-status
+``accessible`` bit 7 are set in real replies, as VRPN's check of ``0x80 | 0x40`` shows:
+replies are read by length, never through the record parser.)
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from tracking.fob.records import Format
+
+
+@dataclass(frozen=True)
+class Parameter:
+    number: int
+    name: str
+    examine_len: int  # reply bytes (flock status: normal addressing; see reply_length)
+    change_len: int | None  # data bytes after the parameter number; None: read-only
+
+
+PARAMETERS = {p.number: p for p in (
+    Parameter(0, "bird status", 2, None),
+    Parameter(1, "software revision", 2, None),
+    Parameter(2, "crystal speed", 2, None),
+    Parameter(3, "position scaling", 2, 2),
+    Parameter(6, "measurement rate count", 2, 2),
+    Parameter(7, "measurement rate", 2, 2),
+    Parameter(10, "error code", 1, None),
+    Parameter(15, "model id", 10, None),
+    Parameter(16, "expanded error code", 2, None),
+    Parameter(19, "FBB addressing mode", 1, None),
+    Parameter(21, "FBB address", 1, None),
+    Parameter(22, "hemisphere", 2, 2),
+    Parameter(29, "report rate", 1, 1),
+    Parameter(35, "group mode", 1, 1),
+    Parameter(36, "flock system status", 14, None),
+    Parameter(50, "FBB auto-configuration", 5, 1),
+)}
+FLOCK_STATUS_LEN = {"normal": 14, "expanded": 30, "super-expanded": 126}
+
+#: Error codes (EXAMINE 10), the manual's texts (p. 131 ff.).
+ERROR_TEXT = {
+    0: "No Errors", 1: "System RAM Failure", 2: "Non-Volatile Storage Write Failure",
+    3: "PCB Configuration Data Corrupt", 4: "Bird Transmitter Calibration Data Corrupt or Not Connected",
+    5: "Bird Receiver Calibration Data Corrupt or Not Connected", 6: "Invalid RS232 Command",
+    7: "Not an FBB Master", 8: "No Birds Accessible in Device List", 9: "Bird is Not Initialized",
+    10: "FBB Serial Port Receive Error - Intra Bird Bus", 11: "RS232 Serial Port Receive Error",
+    12: "FBB Serial Port Receive Error - FBB Host Bus", 13: "No FBB Command Response",
+    14: "Invalid FBB Host Command", 15: "FBB Run Time Error", 16: "Invalid CPU Speed",
+    17: "No FBB Data", 18: "Illegal Baud Rate", 19: "Slave Acknowledge Error",
+    20: "Intel 80186 CPU Error (unused interrupt)", 21: "Intel 80186 CPU Error (divide by zero)",
+    22: "Intel 80186 CPU Error (single step)", 23: "Intel 80186 CPU Error (non-maskable interrupt)",
+    24: "Intel 80186 CPU Error (breakpoint)", 25: "Intel 80186 CPU Error (overflow)",
+    26: "Intel 80186 CPU Error (bounds)", 27: "Intel 80186 CPU Error (invalid opcode)",
+    28: "CRT Synchronization Error", 29: "Transmitter Not Accessible",
+    30: "Extended Range Transmitter Not Attached", 31: "CPU Time Overflow",
+    32: "Receiver Saturated", 33: "Slave Configuration Error", 34: "Watch Dog Error",
+    35: "Over Temperature",
+}
+
+
+def error_text(code: int) -> str:
+    return ERROR_TEXT.get(code, f"unknown error code {code}")
+
+
+def word(reply: bytes) -> int:
+    """Unsigned 16-bit word of a 2-byte reply, low byte first."""
+    return reply[0] | (reply[1] << 8)
+
+
+def to_reply_word(value: int) -> bytes:
+    return bytes([value & 0xFF, (value >> 8) & 0xFF])
+
+
+@dataclass(frozen=True)
+class BirdStatus:
+    """EXAMINE 0, the bird-status word."""
+
+    master: bool
+    initialised: bool
+    error: bool
+    running: bool
+    sleeping: bool
+    format: Format | None
+    streaming: bool
+
+    @classmethod
+    def from_reply(cls, reply: bytes) -> "BirdStatus":
+        w = word(reply)
+        code = (w >> 1) & 0xF
+        return cls(bool(w & 0x8000), bool(w & 0x4000), bool(w & 0x2000), bool(w & 0x1000),
+                   bool(w & 0x20), Format(code) if code in Format._value2member_map_ else None, bool(w & 1))
+
+    def to_reply(self) -> bytes:
+        w = (self.master << 15) | (self.initialised << 14) | (self.error << 13) | (self.running << 12)
+        w |= (self.sleeping << 5) | ((int(self.format or 0) & 0xF) << 1) | int(self.streaming)
+        return to_reply_word(w)
+
+
+@dataclass(frozen=True)
+class UnitStatus:
+    """One byte of EXAMINE 36 (flock system status)."""
+
+    address: int
+    accessible: bool
+    running: bool
+    has_sensor: bool
+    ert: bool
+    transmitters: int  # bit mask of transmitters present
+
+    @classmethod
+    def from_byte(cls, address: int, b: int) -> "UnitStatus":
+        return cls(address, bool(b & 0x80), bool(b & 0x40), bool(b & 0x20), bool(b & 0x10), b & 0x0F)
+
+    def to_byte(self) -> int:
+        return (self.accessible << 7) | (self.running << 6) | (self.has_sensor << 5) | (self.ert << 4) | self.transmitters
+
+
+def decode_flock_status(reply: bytes) -> list[UnitStatus]:
+    """Units at addresses 1..len(reply)."""
+    return [UnitStatus.from_byte(i + 1, b) for i, b in enumerate(reply)]
+
+
+def decode_revision(reply: bytes) -> str:
+    return f"{reply[0]}.{reply[1]:02d}"
+
+
+def decode_model_id(reply: bytes) -> str:
+    return reply.decode("ascii", errors="replace").strip(" \x00")
+
+
+def measurement_rate_hz(count: int, crystal_mhz: float) -> float:
+    """The manual's formula: 1000 / (4 * count * (8 / MHz) / 1000 + 0.3)."""
+    return 1000.0 / (4.0 * count * (8.0 / crystal_mhz) / 1000.0 + 0.3)
+
+
+def count_for_rate(rate_hz: float, crystal_mhz: float) -> int:
+    """Inverse of :func:`measurement_rate_hz` rounded to a whole count."""
+    return int(round((1000.0 / rate_hz - 0.3) / 4.0 * 1000.0 * crystal_mhz / 8.0))

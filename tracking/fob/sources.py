@@ -1,0 +1,99 @@
+"""Where the emulator's poses come from: what each bird REPORTS at time t.
+
+:class:`PoseSource` is the protocol: ``poses_at(t_s, birds)`` returns, per bird, the
+reported ``receiver2transmitter`` pose (metres, scalar-first), already distorted by the
+simulated lab but not quantised (the codec quantises). Two sources:
+
+* :class:`TrajectorySource`: the receivers follow a :class:`Trajectory` of TRUE poses
+  (bird ``k`` is offset by :data:`BIRD_SPACING_M` along +Y from the first) and every
+  measurement goes through the lab;
+* :class:`PushedPoseSource`: the collection tool (the simulated Faro arm) pushes the
+  current true pose of each bird; every measurement of it goes through the lab, so
+  repeated POINTs give fresh noise.
+
+A lab is anything with ``measure(true_pos (N,3), true_quat (N,4), rng, quantize=False)
+-> (pos, quat)`` and ``measurement_rate_hz``: ``tracking.sim.lab.Lab`` or
+:class:`IdealLab` (no distortion, no noise) when a perfect tracker is wanted.
+"""
+from __future__ import annotations
+
+from typing import Protocol, Sequence
+
+import numpy as np
+
+from calib import rotations as rot
+from tracking.fob.trajectory import Trajectory
+
+BIRD_SPACING_M = 0.1
+
+
+class PoseSource(Protocol):
+    measurement_rate_hz: float
+
+    def poses_at(self, t_s: float, birds: Sequence[int]) -> list[tuple[np.ndarray, np.ndarray]]:
+        ...
+
+
+class IdealLab:
+    """A lab without distortion or noise: reports the true pose."""
+
+    def __init__(self, measurement_rate_hz: float = 103.3):
+        self.measurement_rate_hz = measurement_rate_hz
+
+    def measure(self, true_pos, true_quat, rng=None, quantize=False):
+        return np.array(true_pos, dtype=float), rot.canonical(np.array(true_quat, dtype=float))
+
+
+def load_lab(name_or_path: str):
+    """``"ideal"`` gives :class:`IdealLab`; anything else is a lab TOML for ``tracking.sim``."""
+    if name_or_path == "ideal":
+        return IdealLab()
+    from tracking.resources import lab_path
+    from tracking.sim.lab import Lab  # the simulated lab (tracking/sim), loaded only when asked for
+
+    return Lab.from_toml(lab_path(name_or_path))
+
+
+class _LabSource:
+    def __init__(self, lab, rng: np.random.Generator):
+        self.lab = lab
+        self.rng = rng
+        self.measurement_rate_hz = float(lab.measurement_rate_hz)
+
+    def _measure(self, pos: np.ndarray, quat: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        p, q = self.lab.measure(np.atleast_2d(pos), np.atleast_2d(quat), self.rng, quantize=False)
+        return list(zip(np.asarray(p, float).reshape(-1, 3), np.asarray(q, float).reshape(-1, 4)))
+
+
+class TrajectorySource(_LabSource):
+    """Receivers following ``trajectory`` (bird index k offset k * 0.1 m along +Y)."""
+
+    def __init__(self, trajectory: Trajectory, lab, rng: np.random.Generator):
+        super().__init__(lab, rng)
+        self.trajectory = trajectory
+
+    def true_poses_at(self, t_s: float, birds: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+        p, q = self.trajectory.at(t_s)
+        offsets = np.arange(len(birds))[:, None] * np.array([0.0, BIRD_SPACING_M, 0.0])
+        return p + offsets, np.repeat(q[None], len(birds), axis=0)
+
+    def poses_at(self, t_s, birds):
+        return self._measure(*self.true_poses_at(t_s, birds))
+
+
+class PushedPoseSource(_LabSource):
+    """The true pose of each bird is whatever was last pushed (default: 0.5 m below)."""
+
+    DEFAULT = (np.array([0.0, 0.0, 0.5]), rot.IDENTITY_WXYZ)
+
+    def __init__(self, lab, rng: np.random.Generator):
+        super().__init__(lab, rng)
+        self._true: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+    def push(self, bird: int, position_m, quat_wxyz) -> None:
+        """Set the TRUE receiver2transmitter pose of ``bird`` (its FBB address)."""
+        self._true[bird] = (np.asarray(position_m, float).reshape(3), rot.normalize(np.asarray(quat_wxyz, float).reshape(4)))
+
+    def poses_at(self, t_s, birds):
+        true = [self._true.get(b, self.DEFAULT) for b in birds]
+        return self._measure(np.array([p for p, _ in true]), np.array([q for _, q in true]))

@@ -1,0 +1,104 @@
+"""True receiver trajectories for the emulator: a default head motion and a CSV format.
+
+Trajectory CSV (UTF-8, ``#`` comment lines, header required)::
+
+    t,x,y,z,qw,qx,qy,qz
+    0.0,0.40,0.00,0.50,1,0,0,0
+
+``t`` seconds (strictly increasing), ``x y z`` metres in the transmitter frame (X
+forward, Y right, Z down, so "below the transmitter" is +Z), ``q`` the unit
+receiver2transmitter quaternion. Poses between rows are interpolated (linear / slerp);
+the trajectory repeats with period ``t[-1] - t[0]``.
+"""
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from calib import rotations as rot
+from calib.errors import InputError
+
+HEADER = ("t", "x", "y", "z", "qw", "qx", "qy", "qz")
+NAMES = ("head", "still")
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Samples t (N,), position_m (N, 3), quat_wxyz (N, 4) of the TRUE receiver pose."""
+
+    t_s: np.ndarray
+    position_m: np.ndarray
+    quat_wxyz: np.ndarray
+
+    def at(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Pose (position (3,), quaternion (4,)) at ``t_s``, wrapping around the period."""
+        t = self.t_s
+        if len(t) == 1:
+            return self.position_m[0].copy(), self.quat_wxyz[0].copy()
+        tt = t[0] + (t_s - t[0]) % (t[-1] - t[0])
+        i = int(np.clip(np.searchsorted(t, tt, side="right") - 1, 0, len(t) - 2))
+        f = (tt - t[i]) / (t[i + 1] - t[i])
+        p = (1 - f) * self.position_m[i] + f * self.position_m[i + 1]
+        return p, rot.quat_slerp(self.quat_wxyz[i], self.quat_wxyz[i + 1], f)
+
+
+def head_motion(duration_s: float = 20.0, rate_hz: float = 200.0) -> Trajectory:
+    """A smooth, periodic seated-user head motion 0.5 m below and 0.4 m ahead of the
+    transmitter: ±10 cm sway, ±5 cm bob, ±30° yaw, ±15° pitch, ±5° roll."""
+    t = np.arange(0.0, duration_s + 0.5 / rate_hz, 1.0 / rate_hz)
+    w = 2 * np.pi / duration_s
+    pos = np.stack([0.4 + 0.05 * np.sin(2 * w * t), 0.10 * np.sin(w * t),
+                    0.5 + 0.05 * np.sin(3 * w * t + 0.3)], axis=-1)
+    q = rot.quat_from_euler_zyx(np.radians(30) * np.sin(w * t), np.radians(15) * np.sin(2 * w * t + 1.0),
+                                np.radians(5) * np.sin(3 * w * t))
+    return Trajectory(t, pos, rot.canonical(q))
+
+
+def still() -> Trajectory:
+    return Trajectory(np.array([0.0]), np.array([[0.4, 0.0, 0.5]]), rot.IDENTITY_WXYZ[None].copy())
+
+
+def load_trajectory(name_or_path: str) -> Trajectory:
+    """A named trajectory (``head``, ``still``) or a trajectory CSV."""
+    if name_or_path == "head":
+        return head_motion()
+    if name_or_path == "still":
+        return still()
+    return read_trajectory(name_or_path)
+
+
+def read_trajectory(path: str | Path) -> Trajectory:
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(path, None, f"cannot read trajectory ({exc.__class__.__name__}: {exc})") from None
+    lines = [(i, line) for i, line in enumerate(text.splitlines(), 1) if line.strip() and not line.startswith("#")]
+    if not lines:
+        raise InputError(path, None, "empty trajectory file")
+    header = [h.strip() for h in next(csv.reader([lines[0][1]]))]
+    if tuple(header) != HEADER:
+        raise InputError(path, f"line {lines[0][0]}", f"header must be {','.join(HEADER)}, got {','.join(header)}")
+    rows = []
+    for lineno, line in lines[1:]:
+        fields = line.split(",")
+        if len(fields) != len(HEADER):
+            raise InputError(path, f"line {lineno}", f"expected {len(HEADER)} fields, got {len(fields)}")
+        try:
+            values = [float(f) for f in fields]
+        except ValueError:
+            raise InputError(path, f"line {lineno}", "non-numeric field") from None
+        if not np.all(np.isfinite(values)):
+            raise InputError(path, f"line {lineno}", "NaN or inf")
+        if abs(np.linalg.norm(values[4:]) - 1.0) > 1e-3:
+            raise InputError(path, f"line {lineno}", "quaternion is not unit length")
+        if rows and values[0] <= rows[-1][0]:
+            raise InputError(path, f"line {lineno}", "time must increase strictly")
+        rows.append(values)
+    if not rows:
+        raise InputError(path, None, "no trajectory rows")
+    a = np.array(rows)
+    return Trajectory(a[:, 0], a[:, 1:4], rot.normalize(a[:, 4:]))
