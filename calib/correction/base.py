@@ -100,10 +100,24 @@ def register(cls: type[CorrectionModel]) -> type[CorrectionModel]:
     return cls
 
 
+_BROKEN: dict[str, str] = {}
+
+
 def _discover() -> None:
+    """Import every module of the package so their methods register.
+
+    A module that fails to import is remembered (and named when its method is asked
+    for) instead of taking every other method down with it.
+    """
     import calib.correction as package
     for info in pkgutil.iter_modules(package.__path__):
-        importlib.import_module(f"calib.correction.{info.name}")
+        name = f"calib.correction.{info.name}"
+        if name in _BROKEN:
+            continue
+        try:
+            importlib.import_module(name)
+        except ImportError as exc:
+            _BROKEN[name] = f"{type(exc).__name__}: {exc}"
 
 
 def method_names() -> list[str]:
@@ -115,7 +129,8 @@ def method_names() -> list[str]:
 def method_class(name: str) -> type[CorrectionModel]:
     names = method_names()
     if name not in _REGISTRY:
-        raise ValueError(f"unknown correction method {name!r} (known: {', '.join(names)})")
+        broken = "".join(f"; {m} failed to import ({why})" for m, why in _BROKEN.items())
+        raise ValueError(f"unknown correction method {name!r} (known: {', '.join(names)}){broken}")
     return _REGISTRY[name]
 
 

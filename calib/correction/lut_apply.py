@@ -25,8 +25,10 @@ from calib import rotations as rot
 from calib.averaging import project_to_rotation
 
 CORNER_MODES = ("slerp", "svd", "gaussian")
-CHUNK = 1 << 15
+CHUNK = 1 << 14
 _TINY = 1e-30  # keeps sin(t·θ)/sin(θ) finite (= t) when two corners are equal
+_SERIES_MAX_RAD = 0.25
+_SERIES_MAX_U = 1.0 - math.cos(_SERIES_MAX_RAD)
 
 
 class CellTable:
@@ -54,6 +56,13 @@ class CellTable:
         self._offsets_list = self.offsets.tolist()
         self._origin = self.origin_m.tolist()
         self._inv = 1.0 / self.resolution_m
+        self._hi = np.array(self.shape, dtype=float) - 1.0
+        self._hi_cell = np.array(self.shape, dtype=np.intp) - 2
+        # Each grid point's row holds the 8 corners of the cell it is the (0,0,0) corner of,
+        # so a batch lookup is one contiguous gather (rows past the last cell are unused).
+        n_pts = len(self.values)
+        idx = np.minimum(np.arange(n_pts)[:, None] + self.offsets, n_pts - 1)
+        self.packed = np.ascontiguousarray(self.values[idx].reshape(n_pts, 56).T)  # (56, n_pts)
 
     # --- locating -------------------------------------------------------------------------
     def locate(self, position_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -87,13 +96,20 @@ class CellTable:
         return out[:, :3], out[:, 3:]
 
     def _slerp_chunk(self, p: np.ndarray) -> np.ndarray:
-        base, t = self.locate(p)
-        c = [self.values[base + off].T for off in self._offsets_list]  # 8 × (7, n)
-        tx, ty, tz = t[:, 0], t[:, 1], t[:, 2]
-        # x: pairs (0,bx=1 offset 4), y: (0, 2), z: (0, 1) in corner order bx*4+by*2+bz
-        cx = [_blend(c[k], c[k + 4], tx) for k in (0, 1, 2, 3)]
-        cy = [_blend(cx[k], cx[k + 2], ty) for k in (0, 1)]
-        return _blend(cy[0], cy[1], tz).T
+        f = p - self.origin_m
+        f *= self._inv
+        np.clip(f, 0.0, self._hi, out=f)
+        i = f.astype(np.intp)  # f >= 0, so truncation is floor
+        np.minimum(i, self._hi_cell, out=i)
+        f -= i
+        base = i[:, 0] * self.strides[0] + i[:, 1] * self.strides[1] + i[:, 2]
+        c = self.packed.take(base, axis=1)  # (56, n): corner k in rows 7k..7k+6
+        t = np.ascontiguousarray(f.T)
+        k = [c[7 * j:7 * j + 7] for j in range(8)]
+        # corner order bx*4 + by*2 + bz: x pairs (k, k+4), then y (k, k+2), then z (0, 1)
+        cx = [_blend(k[j], k[j + 4], t[0]) for j in (0, 1, 2, 3)]
+        cy = [_blend(cx[j], cx[j + 2], t[1]) for j in (0, 1)]
+        return _blend(cy[0], cy[1], t[2]).T
 
     def _averaged_chunk(self, p: np.ndarray, mode: str, sigma_m: float) -> np.ndarray:
         vals, t = self.corners(p)
@@ -127,18 +143,40 @@ class CellTable:
         return _blend_one(cy[0], cy[1], tz)
 
 
+def _sinc_poly(x2: np.ndarray) -> np.ndarray:
+    """sin(x)/x from x² by its Taylor series (error < 1e-12 for |x| <= _SERIES_MAX_RAD)."""
+    return 1.0 + x2 * (-1.0 / 6.0 + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 / 362880.0)))
+
+
 def _blend(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Lerp rows 0-2 (positions) and slerp rows 3-6 (quaternions) of (7, n) arrays."""
+    """Lerp rows 0-2 (positions) and slerp rows 3-6 (quaternions) of (7, n) arrays.
+
+    Slerp weights are ``sin((1-t)θ)/sin θ`` and ``sin(tθ)/sin θ``. Neighbouring table
+    entries differ by well under a degree, where numpy's arccos/sin dominate the cost, so
+    θ² comes from the series of acos(1-u)² and the weights from the sinc series; both are
+    exact to ~1e-12 for θ <= 0.25 rad. Wider pairs are recomputed with the trig formula.
+    """
     out = np.empty_like(a)
-    out[:3] = a[:3] + t * (b[:3] - a[:3])
+    np.subtract(b[:3], a[:3], out=out[:3])
+    out[:3] *= t
+    out[:3] += a[:3]
     qa, qb = a[3:], b[3:]
-    d = qa[0] * qb[0] + qa[1] * qb[1] + qa[2] * qb[2] + qa[3] * qb[3]
+    d = np.einsum("ij,ij->j", qa, qb)
     sign = np.copysign(1.0, d)  # shorter arc
-    theta = np.arccos(np.minimum(np.abs(d), 1.0)) + _TINY
-    inv = 1.0 / np.sin(theta)
-    w0 = np.sin((1.0 - t) * theta) * inv
-    w1 = np.sin(t * theta) * inv * sign
-    out[3:] = w0 * qa + w1 * qb
+    u = 1.0 - np.abs(d)
+    theta2 = u * (2.0 + u * (1.0 / 3.0 + u * (8.0 / 45.0 + u * (4.0 / 35.0))))
+    s = 1.0 - t
+    inv_den = 1.0 / _sinc_poly(theta2)
+    w0 = s * _sinc_poly(s * s * theta2) * inv_den
+    w1 = t * _sinc_poly(t * t * theta2) * inv_den * sign
+    wide = u > _SERIES_MAX_U
+    if wide.any():
+        theta = np.arccos(np.minimum(np.abs(d[wide]), 1.0))
+        inv = 1.0 / np.sin(theta)
+        w0[wide] = np.sin(s[wide] * theta) * inv
+        w1[wide] = np.sin(t[wide] * theta) * inv * sign[wide]
+    np.multiply(qa, w0, out=out[3:])
+    out[3:] += qb * w1
     return out
 
 
