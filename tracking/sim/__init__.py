@@ -1,0 +1,13 @@
+"""The simulated lab: a physics model of the paper's room standing in for the hardware.
+
+A chain of small models, one per file, composed by :class:`tracking.sim.lab.Lab`:
+
+* ``dipole``     — field of point magnetic dipoles (the transmitter and every distorter);
+* ``distorters`` — the metal floor (image dipole), conduit (induced line), CRTs (induced spheres);
+* ``receiver``   — the receiver's imperfect coils and its noise;
+* ``solver``     — the device's ideal-dipole pose solver (closed form + Gauss-Newton);
+* ``faro``       — the simulated Faro arm (truth tracker) and the lab's transformation loop;
+* ``operator``   — a human collecting samples with the arm;
+* ``survey``     — error statistics of a lab against the paper's numbers;
+* ``config``     — TOML loading and validation.
+"""
