@@ -1,0 +1,157 @@
+"""``arreg fob info|stream|record``: talk to a Flock of Birds (or its emulator).
+
+``--port`` takes a device path (``/dev/ttyUSB0``), a pty symlink made by
+``arreg emulate fob``, a pyserial URL (``rfc2217://host:port``) or ``sim://LAB?birds=N&ert=1``
+for the in-process emulator (see :mod:`tracking.fob.transport`; ``--birds``/``--ert``
+default to the URL's values there).
+"""
+from __future__ import annotations
+
+import json
+import signal
+import sys
+
+from calib.atomic_write import atomic_write
+from tracking.fob.driver import FobConfig, FobDriver, FobError
+from tracking.fob.log import LogWriter
+from tracking.fob.records import Format
+from tracking.fob.transport import sim_url_options
+
+from app.progress import progress
+
+
+def _port_options(p) -> None:
+    p.add_argument("--port", required=True, help="serial device, pty link, pyserial URL or sim://LAB?birds=N&ert=1")
+    p.add_argument("--birds", type=int, default=None, help="number of sensors (default 1, or the sim:// URL's)")
+    p.add_argument("--ert", action="store_true", default=None, help="Extended Range Transmitter behind an ERC at address 1")
+    p.add_argument("--baud", type=int, default=115200, help="baud rate (default 115200)")
+    p.add_argument("--hemisphere", default="lower", help="forward|aft|upper|lower|left|right (default lower)")
+    p.add_argument("--quaternion", choices=("conjugate", "as-is"), default="conjugate",
+                   help="read the device quaternion conjugated (default; gives receiver2transmitter) or as-is (VRPN)")
+    p.add_argument("--no-rts", action="store_true", help="skip the RTS reset pulse")
+    p.add_argument("--autoconfig-wait", type=float, default=None,
+                   help="seconds to wait after AUTO-CONFIG (default 10 for hardware; 0.1 suits the emulator)")
+
+
+def _driver(args) -> FobDriver:
+    sim = args.port.startswith("sim://")
+    defaults = sim_url_options(args.port) if sim else {"birds": 1, "ert": False}
+    birds = args.birds if args.birds is not None else defaults["birds"]
+    ert = args.ert if args.ert is not None else defaults["ert"]
+    waits = {}
+    if args.autoconfig_wait is not None:
+        waits["autoconfig_wait_after_s"] = args.autoconfig_wait
+    try:
+        config = FobConfig(birds=birds, ert=ert, baud=args.baud, hemisphere=args.hemisphere,
+                           quaternion=args.quaternion, rts_reset=not args.no_rts,
+                           format=Format.POSITION_QUATERNION, **waits)
+    except ValueError as exc:
+        from calib.errors import InputError
+
+        raise InputError(None, "options", str(exc)) from None
+    driver = FobDriver(args.port, config)
+    try:
+        driver.initialize()
+    except BaseException:
+        driver.close()
+        raise
+    return driver
+
+
+def _sigterm_as_interrupt() -> None:
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+    signal.signal(signal.SIGTERM, handler)
+
+
+def _fail(exc: FobError) -> int:
+    print(f"arreg: error: {exc}", file=sys.stderr)
+    return 1
+
+
+def info(args) -> int:
+    try:
+        with _driver(args) as fob:
+            result = fob.info()
+    except FobError as exc:
+        return _fail(exc)
+    if args.json:
+        print(json.dumps(result.as_dict()))
+        return 0
+    for u in result.units:
+        s = u["status"]
+        print(f"address {u['address']:>2}  {u['model_id']:<8} rev {u['revision']}  crystal {u['crystal_mhz']} MHz  "
+              f"{u['measurement_rate_hz']:.1f} Hz  {'master ' if s['master'] else ''}"
+              f"{'running' if s['running'] else 'stopped'}  format {s['format']}  error {u['error_code']} ({u['error']})")
+    for f in result.flock:
+        print(f"flock unit {f.address:>2}: accessible={f.accessible} running={f.running} sensor={f.has_sensor} "
+              f"ert={f.ert} transmitters={f.transmitters:#x}")
+    return 0
+
+
+def stream(args) -> int:
+    _sigterm_as_interrupt()
+    try:
+        with _driver(args) as fob:
+            for r in fob.readings(args.count):
+                if args.json:
+                    print(json.dumps({"t": round(r.t_host_s, 6), "bird": r.bird,
+                                      "position_m": [round(float(v), 6) for v in r.position_m],
+                                      "quaternion_wxyz": [round(float(v), 7) for v in r.quat_wxyz]}), flush=True)
+                else:
+                    p, q = r.position_m, r.quat_wxyz
+                    print(f"{r.t_host_s:12.4f}  bird {r.bird:>2}  pos [{p[0]:+.4f} {p[1]:+.4f} {p[2]:+.4f}] m  "
+                          f"q [{q[0]:+.4f} {q[1]:+.4f} {q[2]:+.4f} {q[3]:+.4f}]", flush=True)
+    except FobError as exc:
+        return _fail(exc)
+    except KeyboardInterrupt:
+        pass
+    return 0
+
+
+def record(args) -> int:
+    _sigterm_as_interrupt()
+    try:
+        with _driver(args) as fob, atomic_write(args.output, "w", encoding="utf-8") as handle:
+            writer = LogWriter(handle, {"port": args.port, "quaternion": args.quaternion,
+                                        "birds": ",".join(map(str, fob.config.addresses))})
+            with progress(disable=args.count is None) as bar:
+                task = bar.add_task("record", total=args.count, status="")
+                try:
+                    for r in fob.readings(args.count):
+                        writer.write([r])
+                        bar.advance(task)
+                except KeyboardInterrupt:
+                    pass  # a normal end of recording: keep what was read
+            summary = {"output": str(args.output), "rows": writer.rows, "reinitialisations": fob.reinitialisations,
+                       "resyncs": fob.parser.resyncs}
+    except FobError as exc:
+        return _fail(exc)
+    print(json.dumps(summary) if args.json else f"wrote {summary['rows']} readings to {args.output} "
+          f"({summary['resyncs']} resyncs, {summary['reinitialisations']} re-initialisations)")
+    return 0
+
+
+def register(subparsers) -> None:
+    fob = subparsers.add_parser("fob", help="talk to a Flock of Birds: info, stream, record",
+                                description="Read an Ascension Flock of Birds (or its emulator) over RS-232.")
+    sub = fob.add_subparsers(dest="fob_command", metavar="ACTION", required=True)
+    p = sub.add_parser("info", help="model id, firmware, status, flock configuration",
+                       description="Initialise the flock and print what EXAMINE reports for every unit.")
+    _port_options(p)
+    p.add_argument("--json", action="store_true", help="machine-readable JSON on stdout")
+    p.set_defaults(func=info)
+    p = sub.add_parser("stream", help="print readings", description="Stream receiver2transmitter readings "
+                       "(metres, quaternion w,x,y,z); --json prints one JSON object per line.")
+    _port_options(p)
+    p.add_argument("--count", type=int, default=None, help="stop after K readings (default: until Ctrl-C)")
+    p.add_argument("--json", action="store_true", help='JSON lines {"t", "bird", "position_m", "quaternion_wxyz"}')
+    p.set_defaults(func=stream)
+    p = sub.add_parser("record", help="write a timestamped tracker log",
+                       description="Stream into a tracker log (tracking/fob/log.py documents the format); "
+                                   "written atomically when recording ends (--count, Ctrl-C or SIGTERM).")
+    _port_options(p)
+    p.add_argument("-o", "--output", required=True, help="log file to write")
+    p.add_argument("--count", type=int, default=None, help="stop after K readings (default: until Ctrl-C)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=record)
