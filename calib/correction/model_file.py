@@ -51,6 +51,8 @@ def _read_archive(path: str | os.PathLike) -> tuple[dict, dict[str, np.ndarray]]
         raw = open(path, "rb").read()
     except OSError as exc:
         raise InputError(path, None, f"cannot open: {exc.strerror}") from None
+    if not raw.startswith(b"PK"):
+        raise InputError(path, "byte 0", "not a correction model file (not an .npz archive)")
     try:
         with np.load(io.BytesIO(raw), allow_pickle=False) as npz:
             arrays = {k: npz[k] for k in npz.files}
