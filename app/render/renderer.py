@@ -93,6 +93,7 @@ class Renderer:
 
     def _draw(self, scene: Scene, world2cam: np.ndarray) -> None:
         view_proj = self.projection @ world2cam
+        previous = self.ctx.fbo
         self._msaa.use()
         self._msaa.clear(*scene.background_rgba, depth=1.0)
         self.ctx.enable(moderngl.DEPTH_TEST | moderngl.BLEND)
@@ -116,6 +117,8 @@ class Renderer:
                 vao.release(), vbo.release()
             self.ctx.polygon_offset = (0.0, 0.0)
         self.ctx.copy_framebuffer(self._resolved, self._msaa)
+        # Leave the caller's binding in place: a released framebuffer left bound breaks the next one.
+        (previous or self.ctx.screen or self.ctx.detect_framebuffer(0)).use()
 
     def render_rgba(self, scene: Scene, world2cam: ArrayLike) -> np.ndarray:
         """RGBA uint8 (height, width, 4) of ``scene`` seen by a camera at ``world2cam`` (4, 4).

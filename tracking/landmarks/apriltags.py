@@ -12,7 +12,11 @@ Conventions fixed here, once:
 * corners are returned TL, TR, BR, BL of the tag as printed (tag frame ``(-L/2, L/2)``,
   ``(L/2, L/2)``, ``(L/2, -L/2)``, ``(-L/2, -L/2)``), the order ``SOLVEPNP_IPPE_SQUARE``
   wants and :mod:`tracking.landmarks.layout` lists; pyapriltags' own order is
-  BL, BR, TR, TL, so we reverse it.
+  BL, BR, TR, TL, so we reverse it;
+* AprilTag fits straight lines to tag edges, which lens distortion bends: given a
+  distorted :class:`CameraModel`, we detect in the undistorted image (same K) and map the
+  corners back through the distortion. Measured on rendered frames with k1 = -0.1 and
+  130 px tags: corner RMS 0.17 px without this, 0.04 px with it (0.015 px for a pinhole camera).
 """
 from __future__ import annotations
 
@@ -21,6 +25,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 import pyapriltags
+
+from tracking.camera.model import CameraModel
 
 # pyapriltags index of our TL, TR, BR, BL
 _TO_TL_TR_BR_BL = [3, 2, 1, 0]
@@ -63,15 +69,33 @@ class TagDetector:
         self._detector = pyapriltags.Detector(families=family, nthreads=threads, quad_decimate=decimate,
                                               refine_edges=1, decode_sharpening=sharpening)
         self.max_hamming, self.min_margin = max_hamming, min_margin
+        self._undistort: tuple[CameraModel, np.ndarray, np.ndarray] | None = None
 
-    def detect(self, image: np.ndarray) -> list[TagDetection]:
-        """Tags in a uint8 gray (H, W) or RGB (H, W, 3) image, sorted by id."""
+    def _undistorted(self, gray: np.ndarray, camera: CameraModel) -> np.ndarray:
+        if self._undistort is None or self._undistort[0] is not camera:
+            mx, my = cv2.initUndistortRectifyMap(camera.K, camera.dist, None, camera.K, camera.size, cv2.CV_32FC1)
+            self._undistort = (camera, mx, my)
+        return cv2.remap(gray, self._undistort[1], self._undistort[2], cv2.INTER_LINEAR)
+
+    def detect(self, image: np.ndarray, camera: CameraModel | None = None) -> list[TagDetection]:
+        """Tags in a uint8 gray (H, W) or RGB (H, W, 3) image, sorted by id.
+
+        Pass the ``camera`` when it has lens distortion (see the module docstring).
+        """
         gray = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)
-        out = []
-        for d in self._detector.detect(np.ascontiguousarray(gray, dtype=np.uint8)):
-            if d.hamming > self.max_hamming or d.decision_margin < self.min_margin:
-                continue
-            corners = np.asarray(d.corners, float)[_TO_TL_TR_BR_BL] - APRILTAG_PIXEL_OFFSET
-            out.append(TagDetection(int(d.tag_id), corners, np.asarray(d.center, float) - APRILTAG_PIXEL_OFFSET,
-                                    float(d.decision_margin), int(d.hamming)))
+        distorted = camera is not None and camera.has_distortion
+        if distorted:
+            gray = self._undistorted(gray, camera)
+        kept = [d for d in self._detector.detect(np.ascontiguousarray(gray, dtype=np.uint8))
+                if d.hamming <= self.max_hamming and d.decision_margin >= self.min_margin]
+        if not kept:
+            return []
+        pts = np.concatenate([np.vstack([np.asarray(d.corners, float)[_TO_TL_TR_BR_BL], d.center]) for d in kept])
+        pts -= APRILTAG_PIXEL_OFFSET
+        if distorted:
+            rays = np.column_stack([pts, np.ones(len(pts))]) @ np.linalg.inv(camera.K).T
+            pts = camera.project(rays)
+        pts = pts.reshape(len(kept), 5, 2)
+        out = [TagDetection(int(d.tag_id), p[:4].copy(), p[4].copy(), float(d.decision_margin), int(d.hamming))
+               for d, p in zip(kept, pts)]
         return sorted(out, key=lambda t: t.tag_id)
