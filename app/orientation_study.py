@@ -1,0 +1,195 @@
+"""How tracker error depends on orientation, measured with the simulated lab (paper §4.7, issue 7).
+
+Three experiments, all on :class:`tracking.sim.lab.Lab` physics:
+
+* :func:`fixed_position_study` — the paper's §4.7 experiment (one position, many
+  orientations) at several positions across the volume, for orientation *and* position
+  error, and how much of what a position-only (3D) correction must leave is explained by a
+  model of orientation at that position;
+* :func:`compare_methods` — every correction method trained on one set and scored on an
+  independent one (the issue's targets);
+* :func:`budget_curve` — error after correction against the number of collection samples.
+
+Samples are *still* samples (11 FOB and 3 arm readings at one true pose, each with the
+lab's own noise, measured through the simulator's FOB and arm models): orientation
+dependence, not operator motion, is what is studied here.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from calib import rotations as rot
+from calib.correction import build_model
+from calib.correction.evaluate import evaluate
+from calib.orientation_features import orientation_design
+from calib.samples import SampleSet, summarize_samples
+from tracking.sim.operator import Session, human_orientations, session_readings
+
+PAPER_SAMPLES = 12801  # the paper's table (§4.1)
+PAPER_6D_FACTOR = 26  # §4.7: samples every 45° at each point multiply the budget by 26
+
+
+def measure_samples(lab, position_m: np.ndarray, quat_wxyz: np.ndarray, seed: int) -> SampleSet:
+    """Still samples at true receiver2transmitter poses (S, 3), (S, 4): FOB + arm readings, averaged."""
+    cfg = lab.config["operator"]
+    n_t, n_u = cfg["tracker_readings"], cfg["truth_readings"]
+    s = len(position_m)
+    rng = np.random.default_rng(seed)
+    session = Session(
+        seed, np.arange(s), np.zeros(s, bool),
+        np.broadcast_to(np.arange(n_t) / lab.measurement_rate_hz, (s, n_t)),
+        np.repeat(position_m[:, None], n_t, axis=1), np.repeat(quat_wxyz[:, None], n_t, axis=1),
+        np.broadcast_to(np.arange(n_u) / lab.faro.reading_rate_hz, (s, n_u)),
+        np.repeat(position_m[:, None], n_u, axis=1), np.repeat(quat_wxyz[:, None], n_u, axis=1),
+        rng.standard_normal((s, n_t, 3, 3)), rng.standard_normal((s, n_u, 6)))
+    return summarize_samples(session_readings(lab, session))
+
+
+def random_samples(lab, n: int, seed: int) -> SampleSet:
+    """``n`` still samples uniform in the lab's ``[volume]`` box, held as the lab's operator holds
+    the receiver (azimuth uniform, elevation and roll normal)."""
+    rng = np.random.default_rng([seed, 0])
+    lo, hi = (np.asarray(lab.config["volume"][k], float) for k in ("min_m", "max_m"))
+    position = lo + rng.random((n, 3)) * (hi - lo)
+    quat = human_orientations(rng.random((n, 3)), lab.config["operator"])
+    return measure_samples(lab, position, quat, seed)
+
+
+# --- §4.7 at several positions --------------------------------------------------------------
+
+def study_positions(lab, per_axis: int = 2) -> np.ndarray:
+    """(per_axis³ + 1, 3) positions: the ``[volume]`` box's centre and a grid at its quartiles."""
+    lo, hi = (np.asarray(lab.config["volume"][k], float) for k in ("min_m", "max_m"))
+    fractions = np.linspace(0.25, 0.75, per_axis) if per_axis > 1 else np.array([0.5])
+    grid = np.stack(np.meshgrid(*[lo[d] + fractions * (hi[d] - lo[d]) for d in range(3)], indexing="ij"), -1)
+    return np.concatenate([((lo + hi) / 2)[None], grid.reshape(-1, 3)])
+
+
+def orientation_grid(az_step_deg: float = 20.0, el_step_deg: float = 20.0, el_max_deg: float = 60.0,
+                     rolls_deg=(-40.0, 0.0, 40.0)) -> np.ndarray:
+    """(K, 3) azimuth, elevation, roll in degrees: the §4.7 sweep, extended to roll."""
+    az = np.arange(-180.0, 180.0, az_step_deg)
+    el = np.arange(-el_max_deg, el_max_deg + 1e-9, el_step_deg)
+    return np.stack(np.meshgrid(az, el, np.asarray(rolls_deg, float), indexing="ij"), -1).reshape(-1, 3)
+
+
+def _signed_errors(s: SampleSet) -> np.ndarray:
+    """(S, 6): position error (mm) and world-frame rotation-vector error (deg), true − measured."""
+    err_q = rot.quat_multiply(s.truth_quat_wxyz, rot.quat_conjugate(s.tracker_quat_wxyz))
+    return np.concatenate([1e3 * (s.truth_position_m - s.tracker_position_m),
+                           np.degrees(rot.rotvec_from_quat(err_q))], axis=1)
+
+
+def explained_fraction(design: np.ndarray, y: np.ndarray, rng: np.random.Generator, ridge: float = 1e-3,
+                       folds: int = 2) -> tuple[float, float]:
+    """Cross-validated fraction of the variance of ``y`` (K, C) about its mean explained by a
+    ridge model linear in ``design`` (K, F), and the RMS (of the vector norm) left unexplained.
+
+    The mean is what a position-only correction removes at a fixed position; held-out folds keep
+    reading noise from counting as explained.
+    """
+    fold = rng.permutation(len(y)) % folds
+    pred = np.empty_like(y)
+    for f in range(folds):
+        tr, te = fold != f, fold == f
+        a = design[tr]
+        coef = np.linalg.solve(a.T @ a + ridge * np.eye(a.shape[1]), a.T @ y[tr])
+        pred[te] = design[te] @ coef
+    total = ((y - y.mean(axis=0)) ** 2).sum()
+    left = ((y - pred) ** 2).sum()
+    return float(1.0 - left / total) if total > 0 else float("nan"), float(np.sqrt(left / len(y)))
+
+
+@dataclass
+class PositionStudy:
+    """One §4.7 sweep: K orientations at one true position (transmitter frame)."""
+
+    position_m: np.ndarray  # (3,)
+    angles_deg: np.ndarray  # (K, 3) true azimuth, elevation, roll
+    position_error_mm: np.ndarray  # (K,)
+    orientation_error_deg: np.ndarray  # (K,)
+    stats: dict
+
+
+def fixed_position_study(lab, positions_m: np.ndarray, angles_deg: np.ndarray, seed: int = 0) -> list[PositionStudy]:
+    """The §4.7 experiment at each of ``positions_m`` (P, 3) over orientations ``angles_deg`` (K, 3)."""
+    a = np.radians(angles_deg)
+    quat = rot.quat_from_euler_zyx(a[:, 0], a[:, 1], a[:, 2])
+    out = []
+    for i, p in enumerate(np.asarray(positions_m, float)):
+        s = measure_samples(lab, np.tile(p, (len(quat), 1)), quat, seed=seed * 1000 + i)
+        y = _signed_errors(s)
+        x = orientation_design(s.tracker_quat_wxyz)
+        rng = np.random.default_rng([seed, i])
+        pos_r2, pos_left = explained_fraction(x, y[:, :3], rng)
+        ori_r2, ori_left = explained_fraction(x, y[:, 3:], rng)
+        pos_err, ori_err = np.linalg.norm(y[:, :3], axis=1), np.linalg.norm(y[:, 3:], axis=1)
+        rms = lambda v: float(np.sqrt((np.linalg.norm(v - v.mean(axis=0), axis=1) ** 2).mean()))  # noqa: E731
+        stats = {
+            "position_m": p.tolist(), "range_m": float(np.linalg.norm(p)), "orientations": int(len(quat)),
+            "position_error_mm": {"mean": float(pos_err.mean()), "min": float(pos_err.min()),
+                                  "max": float(pos_err.max())},
+            "orientation_error_deg": {"mean": float(ori_err.mean()), "min": float(ori_err.min()),
+                                      "max": float(ori_err.max())},
+            # what the best position-only correction at this point leaves (RMS about the mean) ...
+            "position_left_by_3d_mm": rms(y[:, :3]), "orientation_left_by_3d_deg": rms(y[:, 3:]),
+            # ... how much of it a model of orientation explains, and what is left after that
+            "position_explained_by_orientation": pos_r2, "orientation_explained_by_orientation": ori_r2,
+            "position_left_by_orientation_model_mm": pos_left, "orientation_left_by_orientation_model_deg": ori_left,
+        }
+        out.append(PositionStudy(p, np.asarray(angles_deg, float), pos_err, ori_err, stats))
+    return out
+
+
+# --- methods and budgets --------------------------------------------------------------------
+
+def score(model, test: SampleSet) -> dict:
+    """The evaluation of ``model`` on ``test`` (inside the model), flattened to the numbers compared."""
+    r = evaluate(model, test)
+    return {"method": model.method, "evaluated": r["evaluated"],
+            "position_mm": r["position_mm"]["after"]["mean"], "orientation_deg": r["orientation_deg"]["after"]["mean"],
+            "position_before_mm": r["position_mm"]["before"]["mean"],
+            "orientation_before_deg": r["orientation_deg"]["before"]["mean"],
+            "worse_position": r["worse"]["position"], "worse_orientation": r["worse"]["orientation"]}
+
+
+def compare_methods(train: SampleSet, test: SampleSet, methods: list[str], provenance: dict | None = None,
+                    reference: str = "lut") -> list[dict]:
+    """Build every method on ``train``; score on the ``test`` samples inside the ``reference`` model
+    (one common test set), with ratios against the reference and against no correction."""
+    models = {m: build_model(m, train, provenance=provenance) for m in dict.fromkeys([reference, *methods])}
+    common = test.subset(models[reference].inside(test.tracker_position_m))
+    rows = [score(models[m], common) for m in models]
+    ref = rows[0]
+    for r in rows:
+        r["position_vs_reference"] = r["position_mm"] / ref["position_mm"]
+        r["orientation_vs_reference"] = r["orientation_deg"] / ref["orientation_deg"]
+        r["orientation_vs_uncorrected"] = r["orientation_deg"] / r["orientation_before_deg"]
+        r["position_vs_uncorrected"] = r["position_mm"] / r["position_before_mm"]
+    return rows
+
+
+def budget_curve(train: SampleSet, test: SampleSet, budgets: list[int], methods: list[str],
+                 on_step=None) -> list[dict]:
+    """For each budget N, every method built on the first N samples of ``train`` (as if collection
+    stopped there), scored on the ``test`` samples inside the largest budget's 3D table."""
+    if max(budgets) > len(train):
+        raise ValueError(f"largest budget {max(budgets)} exceeds the {len(train)} training samples")
+    biggest = build_model("lut", train.subset(np.arange(max(budgets))))
+    common = test.subset(biggest.inside(test.tracker_position_m))
+    rows = []
+    for n in sorted(budgets):
+        part = train.subset(np.arange(n))
+        for m in methods:
+            rows.append({"samples": int(n), **score(build_model(m, part), common)})
+            if on_step is not None:
+                on_step()
+    return rows
+
+
+def samples_to_match(rows: list[dict], method: str, target_deg: float) -> int | None:
+    """Smallest budget at which ``method``'s orientation error is ≤ ``target_deg`` (None: never)."""
+    ok = [r["samples"] for r in rows if r["method"] == method and r["orientation_deg"] <= target_deg]
+    return min(ok) if ok else None
