@@ -222,7 +222,7 @@ class Journal:
             rows += [r.tracker, r.truth]
         values = np.concatenate(rows) if rows else np.zeros((0, 8))
         meta = self.meta()
-        comments = [f"exported from arreg journal {self.path.name}: {len(records)} samples"
+        comments = [f"exported from an arreg collection journal: {len(records)} samples"
                     + (" (kept only)" if kept_only else ""),
                     f"session: {json.dumps({k: meta[k] for k in ('lab', 'seed', 'port') if k in meta})}"]
         return Readings(np.asarray(ids, dtype=np.int64), np.asarray(sources, dtype="<U7"),

@@ -1,0 +1,109 @@
+"""The collection loop: per sample, N FOB readings and M truth readings, committed at once.
+
+Sample ``k`` is: the operator puts the receiver there (:meth:`prepare`, a no-op for a real
+person), ``n_tracker`` POINTs through the FOB driver, ``n_truth`` truth readings closed into
+the transmitter frame, the paper's noise metrics (§3.2), then one journal transaction.
+Nothing about sample ``k`` depends on the samples before it, so a resumed session ends
+with the same journal as an uninterrupted one.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable, Iterable, Protocol
+
+import numpy as np
+
+from calib.metrics import orientation_noise, position_noise_m
+from calib.samples import MAX_NOISE_ORI, MAX_NOISE_POS_M, TRUTH_MAX_NOISE_ORI, TRUTH_MAX_NOISE_POS_M
+from app.collection.journal import Journal, SampleRecord
+from tracking.truth import TruthTracker
+
+
+class Operator(Protocol):
+    def prepare(self, k: int) -> bool:
+        """Bring the receiver to sample ``k``; False when it cannot be placed (the sample is skipped)."""
+        ...
+
+
+@dataclass(frozen=True)
+class CutOffs:
+    """Noise cut-offs deciding kept/rejected (the paper's §3.2 defaults)."""
+
+    max_noise_pos_m: float = MAX_NOISE_POS_M
+    max_noise_ori: float = MAX_NOISE_ORI
+    truth_max_noise_pos_m: float = TRUTH_MAX_NOISE_POS_M
+    truth_max_noise_ori: float = TRUTH_MAX_NOISE_ORI
+
+    def keep(self, noise: tuple[float, float, float, float]) -> bool:
+        limits = (self.max_noise_pos_m, self.max_noise_ori, self.truth_max_noise_pos_m, self.truth_max_noise_ori)
+        return all(v <= lim for v, lim in zip(noise, limits))
+
+
+@dataclass
+class Progress:
+    """Running counts for the progress display."""
+
+    kept: int = 0
+    rejected: int = 0
+    started_s: float = 0.0
+    done_this_run: int = 0
+    skipped: int = 0
+    last: SampleRecord | None = None
+
+    def rate(self) -> float:
+        elapsed = time.monotonic() - self.started_s
+        return self.done_this_run / elapsed if elapsed > 0 else 0.0
+
+    def status(self) -> str:
+        text = f"kept {self.kept} rejected {self.rejected} · {self.rate():.1f}/s"
+        if self.skipped:
+            text += f" · {self.skipped} unplaceable"
+        if self.last is not None:
+            text += f" · last noise {1000 * self.last.noise[0]:.1f} mm / {self.last.noise[1]:.3f}"
+        return text
+
+
+def take_sample(k: int, fob, truth: TruthTracker, n_tracker: int, n_truth: int, cutoffs: CutOffs) -> SampleRecord:
+    """Read one sample (no journal involved): tracker rows, closed truth rows, raw truth rows."""
+    tracker = []
+    for _ in range(n_tracker):
+        r = fob.point()[0]
+        tracker.append([r.t_host_s, *r.position_m, *r.quat_wxyz])
+    tracker = np.asarray(tracker, dtype=float)
+    raw = truth.read(n_truth)
+    pos, quat = truth.aux.receiver2transmitter_pq(raw.position_m, raw.quat_wxyz)
+    closed = np.column_stack([raw.t_host_s, pos, quat])
+    raw_rows = np.column_stack([raw.t_host_s, raw.position_m, raw.quat_wxyz])
+    noise = (float(position_noise_m(tracker[:, 1:4])), float(orientation_noise(tracker[:, 4:8])),
+             float(position_noise_m(closed[:, 1:4])), float(orientation_noise(closed[:, 4:8])))
+    return SampleRecord(k, tracker, closed, raw_rows, cutoffs.keep(noise), noise)
+
+
+def collect(journal: Journal, fob, truth: TruthTracker, samples: Iterable[int], n_tracker: int, n_truth: int,
+            operator: Operator | None = None, cutoffs: CutOffs = CutOffs(),
+            on_sample: Callable[[Progress], None] | None = None) -> Progress:
+    """Take and commit each sample in ``samples``; returns the final counts.
+
+    Each sample is one journal transaction: a crash loses at most the sample in progress.
+    """
+    kept, rejected = journal.counts()
+    state = Progress(kept, rejected, time.monotonic())
+    for k in samples:
+        if operator is not None and not operator.prepare(k):
+            state.skipped += 1
+            continue
+        record = take_sample(k, fob, truth, n_tracker, n_truth, cutoffs)
+        journal.add_sample(record)
+        state.kept += record.kept
+        state.rejected += not record.kept
+        state.done_this_run += 1
+        state.last = record
+        if on_sample is not None:
+            on_sample(state)
+    return state
+
+
+def remaining(journal: Journal, total: int) -> list[int]:
+    """Sample indices in ``0..total-1`` not yet committed, ascending."""
+    return sorted(set(range(total)) - set(journal.committed().tolist()))

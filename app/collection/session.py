@@ -1,0 +1,103 @@
+"""Opening a collection session: the FOB port, the truth tracker, the operator, the journal meta.
+
+``--port sim://[LAB]`` is the in-process emulator driven by the simulated operator (the
+readings still travel as protocol bytes through :class:`tracking.fob.driver.FobDriver`);
+any other port is a real device (or a pty emulator) read by the driver, with the truth
+replayed from a log since no real arm driver exists yet.
+"""
+from __future__ import annotations
+
+import hashlib
+import platform
+from dataclasses import asdict, dataclass
+from urllib.parse import urlparse
+
+import numpy as np
+
+from calib.auxiliary import AuxiliaryTransforms
+from calib.errors import InputError
+from calib.readings_csv import read_readings
+from app.collection.collector import CutOffs
+from app.collection.sim_operator import QueuedPoseSource, SimOperator
+from tracking.fob.driver import FobConfig, FobDriver
+from tracking.fob.emulator import FobEmulator
+from tracking.fob.transport import InProcessSerial
+from tracking.fob.units import EmulatorConfig
+from tracking.resources import lab_path
+from tracking.truth import ReplayTruth, SimFaroTruth
+
+
+@dataclass
+class Session:
+    fob: FobDriver
+    truth: object
+    operator: object | None
+    meta: dict
+
+    def close(self) -> None:
+        self.fob.close()
+
+
+def sim_lab_name(port: str, lab: str | None) -> str:
+    """The lab of a ``sim://`` port: the URL's (``sim://unc-lab``) or ``--lab``; they must agree."""
+    parsed = urlparse(port)
+    if parsed.query:
+        raise InputError(port, None, "collection drives the in-process emulator itself: "
+                                     "give the lab only, sim://LAB (no ?options)")
+    url_lab = (parsed.netloc + parsed.path) or None
+    if url_lab and lab and url_lab != lab:
+        raise InputError(port, None, f"port's lab {url_lab!r} differs from --lab {lab!r}")
+    name = url_lab or lab
+    if not name:
+        raise InputError(port, None, "no lab: pass --lab NAME or --port sim://NAME")
+    return name
+
+
+def _lab_meta(name: str) -> dict:
+    path = lab_path(name)
+    try:
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError as exc:
+        raise InputError(path, None, f"cannot read lab: {exc.strerror}") from None
+    return {"lab": name, "lab_path": str(path), "lab_sha256": digest}
+
+
+def open_session(port: str, lab: str | None, seed: int, n_tracker: int, n_truth: int, total: int,
+                 cutoffs: CutOffs, aux: AuxiliaryTransforms | None = None, truth_replay: str | None = None,
+                 ert: bool = True) -> Session:
+    """Open the devices for a session and describe it for the journal."""
+    from tracking.sim.lab import Lab  # only when simulating
+
+    meta: dict = {"port": port, "seed": int(seed), "samples": int(total), "tracker_readings": int(n_tracker),
+                  "truth_readings": int(n_truth), "cutoffs": asdict(cutoffs),
+                  "software": {"python": platform.python_version(), "numpy": np.__version__}}
+    if port.startswith("sim://"):
+        name = sim_lab_name(port, lab)
+        meta.update(_lab_meta(name))
+        lab_model = Lab.from_toml(lab_path(name))
+        source = QueuedPoseSource(lab_model.measurement_rate_hz)
+        # The simulated labs model the paper's Extended Range Transmitter (144-inch scale).
+        serial_port = InProcessSerial(FobEmulator(source, EmulatorConfig(ert=True)), timeout=1.0, port=port)
+        fob = FobDriver(serial_port, FobConfig(ert=True))
+        truth = SimFaroTruth(lab_model.faro, aux, clock=serial_port.monotonic)
+        operator = SimOperator(lab_model, seed, n_tracker, n_truth, source, truth, total)
+    else:
+        if truth_replay is None:
+            raise InputError(port, None, "a real FOB port needs a truth tracker: pass --truth-replay LOG.csv "
+                                         "(no real arm driver yet)")
+        if lab:
+            meta.update(_lab_meta(lab))
+        log = read_readings(truth_replay).of_source("truth")
+        truth = ReplayTruth(log.position_m, log.quat_wxyz, aux=aux, name=str(truth_replay))
+        fob = FobDriver(port, FobConfig(ert=ert))
+        operator = None
+    try:
+        fob.initialize()
+        meta["fob"] = {"config": {k: (v.name if hasattr(v, "name") else v) for k, v in asdict(fob.config).items()},
+                       "info": fob.info().as_dict()}
+    except Exception:
+        fob.close()
+        raise
+    meta["truth"] = truth.describe()
+    meta["calibrations"] = {"auxiliary_transforms": meta["truth"].get("aux"), "correction": None}
+    return Session(fob, truth, operator, meta)

@@ -1,0 +1,119 @@
+"""``arreg collect``: crash-safe sample collection into an SQLite journal; ``arreg collect export``."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from calib.errors import InputError
+from calib.importers.auxiliary_json import load_auxiliary
+from app.collection.collector import CutOffs, collect, remaining
+from app.collection.export import export_journal
+from app.collection.journal import Journal
+from app.progress import progress
+
+# Options a resumed session must keep (the journal's values are used when they are omitted).
+SESSION_KEYS = ("lab", "port", "seed", "tracker_readings", "truth_readings")
+DEFAULTS = {"port": "sim://", "seed": 0, "tracker_readings": 11, "truth_readings": 3}
+
+
+def _settings(args, stored: dict | None) -> dict:
+    given = {k: getattr(args, k) for k in SESSION_KEYS if getattr(args, k) is not None}
+    if stored is None:
+        return {**DEFAULTS, **given}
+    for k, v in given.items():
+        if k in stored and stored[k] != v:
+            raise InputError(args.journal, f"meta {k}", f"--resume with {k}={v!r} but the session has {stored[k]!r}")
+    return {**DEFAULTS, **{k: stored[k] for k in SESSION_KEYS if k in stored}, **given}
+
+
+def run_collect(args) -> int:
+    if args.journal is None:
+        raise InputError(None, "--journal", "required: the SQLite file the samples are committed to")
+    stored = None
+    if args.resume:
+        with Journal.open(args.journal, writable=False) as j:
+            stored = j.meta()
+    s = _settings(args, stored)
+    total = args.samples if args.samples is not None else (stored or {}).get("samples")
+    if total is None or total < 1:
+        raise InputError(None, "--samples", "required: how many samples the session takes (>= 1)")
+    aux = load_auxiliary(args.aux) if args.aux else None
+    # Check the journal can take the whole session before touching any device.
+    journal = Journal.open(args.journal, planned_samples=total) if args.resume else None
+    from app.collection.session import open_session  # devices (and the simulated lab) load only here
+
+    try:
+        session = open_session(s["port"], s.get("lab"), s["seed"], s["tracker_readings"], s["truth_readings"],
+                               total, CutOffs(), aux, args.truth_replay)
+    except BaseException:
+        if journal is not None:
+            journal.close()
+        raise
+    try:
+        if journal is None:
+            journal = Journal.create(args.journal, session.meta, planned_samples=total)
+        else:
+            journal.set_meta("samples", total)
+            journal.set_meta("resumed", (stored or {}).get("resumed", 0) + 1)
+        todo = remaining(journal, total)
+        with progress(disable=args.no_progress) as bar:
+            task = bar.add_task("collect", total=total, completed=total - len(todo), status="")
+            state = collect(journal, session.fob, session.truth, todo, s["tracker_readings"], s["truth_readings"],
+                            session.operator, on_sample=lambda st: bar.update(task, advance=1, status=st.status()))
+        committed = len(journal.committed())
+        kept, rejected = journal.counts()
+    finally:
+        session.close()
+        journal.close()
+    summary = {"journal": str(args.journal), "samples_planned": total, "committed": committed, "kept": kept,
+               "rejected": rejected, "taken_this_run": state.done_this_run, "unplaceable": state.skipped,
+               "rate_samples_per_s": round(state.rate(), 2), "seed": s["seed"], "lab": s.get("lab") or s["port"]}
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(f"{committed} of {total} samples committed to {args.journal} "
+              f"({kept} kept, {rejected} rejected by the noise cut-offs; {state.done_this_run} this run at "
+              f"{summary['rate_samples_per_s']:.1f}/s" + (f"; {state.skipped} unplaceable" if state.skipped else "")
+              + ")", file=sys.stderr if args.json else sys.stdout)
+    return 0
+
+
+def run_export(args) -> int:
+    n = export_journal(args.journal_file, args.output, kept_only=args.kept_only)
+    if args.json:
+        print(json.dumps({"journal": args.journal_file, "output": args.output, "samples": n}))
+    else:
+        print(f"wrote {n} samples to {args.output}")
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "collect", help="collect paired FOB/truth samples into a crash-safe journal",
+        description="Per sample, take N FOB readings and M truth readings and commit them to an SQLite (WAL) "
+                    "journal at once: killing the process loses at most the sample in progress, --resume "
+                    "continues the same session (sample k depends only on the seed and k). "
+                    "`arreg collect export JOURNAL -o FILE.csv` writes the interchange CSV.")
+    p.add_argument("--lab", help="simulated lab name or TOML (e.g. unc-lab)")
+    p.add_argument("--port", help="sim://[LAB] for the in-process emulator (default), or a serial port")
+    p.add_argument("--samples", type=int, help="samples in the session")
+    p.add_argument("--tracker-readings", dest="tracker_readings", type=int, help="FOB readings per sample (11)")
+    p.add_argument("--truth-readings", dest="truth_readings", type=int, help="truth readings per sample (3)")
+    p.add_argument("--journal", help="SQLite journal file")
+    p.add_argument("--resume", action="store_true", help="continue the session in --journal")
+    p.add_argument("--seed", type=int, help="session seed (0)")
+    p.add_argument("--aux", help="auxiliary transforms JSON (arreg loop calibrate -o); default: the simulator's truth")
+    p.add_argument("--truth-replay", dest="truth_replay", help="interchange CSV whose truth rows replay a truth tracker")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
+    p.add_argument("--no-progress", dest="no_progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run_collect)
+    sub = p.add_subparsers(dest="collect_action", metavar="export")
+    e = sub.add_parser("export", help="write a journal's samples as an interchange CSV",
+                       description="Write every committed sample (truth in the transmitter frame) to an interchange "
+                                   "CSV, atomically.")
+    e.add_argument("journal_file", metavar="JOURNAL")
+    e.add_argument("-o", "--output", required=True, help="output CSV")
+    e.add_argument("--kept-only", dest="kept_only", action="store_true", help="only samples within the noise cut-offs")
+    e.add_argument("--json", action="store_true", help="print the result as JSON")
+    e.set_defaults(func=run_export)
