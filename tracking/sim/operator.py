@@ -56,13 +56,29 @@ def human_orientations(uniforms: np.ndarray, cfg: dict) -> np.ndarray:
     return rot.quat_from_euler_zyx(az, el, ro)
 
 
-def _reachable(lab, position: np.ndarray, quat: np.ndarray, cfg: dict) -> np.ndarray:
-    """Which candidate receiver poses the operator can take: in range, in the hemisphere, arm can reach."""
-    r = np.linalg.norm(position, axis=-1)
-    tip, _ = lab.faro.receiver2transmitter_to_tip2base(position.reshape(-1, 3), quat.reshape(-1, 4))
-    reach = np.linalg.norm(tip, axis=-1).reshape(r.shape)
-    return ((r >= cfg["min_range_m"]) & (r <= cfg["max_range_m"]) & (position[..., 2] > 0.05)
-            & (reach <= lab.faro.reach_m) & (reach >= lab.faro.min_reach_m))
+def _candidates(lab, u: np.ndarray, cfg: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Candidate receiver poses from uniforms (..., 6) and which of them the operator can take.
+
+    The orientation is drawn as a person holds the rod, the Faro tip uniformly in the arm's
+    reach shell around its base; the receiver sits on the rod. A candidate is kept if it is
+    within the operator's range from the ERT and clearly below it.
+    """
+    q = human_orientations(u[..., 3:], cfg)
+    faro = lab.faro
+    r0, r1 = faro.min_reach_m, faro.reach_m
+    reach = (r0 ** 3 + u[..., 0] * (r1 ** 3 - r0 ** 3)) ** (1.0 / 3.0)
+    z = 2.0 * u[..., 1] - 1.0
+    phi = 2.0 * np.pi * u[..., 2]
+    s = np.sqrt(1.0 - z * z)
+    tip = reach[..., None] * np.stack([s * np.cos(phi), s * np.sin(phi), z], axis=-1)
+    # receiver2transmitter = base2transmitter . tip2base . receiver2tip, with the tip's rotation
+    # fixed by the receiver's: R_tip2base = R_base2transmitter^T R_r2t R_receiver2tip^T
+    q_t2b = rot.quat_multiply(rot.quat_conjugate(faro.base2transmitter.quat_wxyz),
+                              rot.quat_multiply(q, rot.quat_conjugate(faro.receiver2tip.quat_wxyz)))
+    p = faro.base2transmitter.apply(tip + rot.rotate(q_t2b, faro.receiver2tip.position_m))
+    r = np.linalg.norm(p, axis=-1)
+    ok = (r >= cfg["min_range_m"]) & (r <= cfg["max_range_m"]) & (p[..., 2] > 0.2 * r)
+    return p, q, ok
 
 
 def _sample_uniforms(seed: int, ids: np.ndarray, n_tracker: int, n_truth: int):
@@ -85,13 +101,7 @@ def generate_session(lab, n_samples: int, seed: int, first_sample: int = 0) -> S
     n_t, n_u = cfg["tracker_readings"], cfg["truth_readings"]
     u, z_tracker, z_truth = _sample_uniforms(seed, ids, n_t, n_u)
     s = len(ids)
-    # Candidate positions uniform in the cube around the range sphere, orientations as held.
-    rmax = cfg["max_range_m"]
-    cand = u[:, :_CANDIDATES * 6].reshape(s, _CANDIDATES, 6)
-    cand_p = (2.0 * cand[..., :3] - 1.0) * rmax
-    cand_p[..., 2] = cand[..., 2] * rmax  # lower half only
-    cand_q = human_orientations(cand[..., 3:], cfg)
-    ok = _reachable(lab, cand_p, cand_q, cfg)
+    cand_p, cand_q, ok = _candidates(lab, u[:, :_CANDIDATES * 6].reshape(s, _CANDIDATES, 6), cfg)
     if not np.all(ok.any(axis=1)):
         raise ValueError("operator range and arm reach do not overlap: no reachable sample poses")
     first = np.argmax(ok, axis=1)

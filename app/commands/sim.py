@@ -1,0 +1,112 @@
+"""``arreg sim survey`` and ``arreg sim collect``: the simulated lab's errors and a collection session."""
+from __future__ import annotations
+
+import json
+import sys
+from importlib import metadata
+
+import numpy as np
+
+from calib.readings_csv import write_readings
+from calib.samples import summarize_samples
+from tracking.resources import lab_path
+from tracking.sim.lab import Lab
+from tracking.sim.operator import collect_readings
+from tracking.sim.survey import run_survey
+from app.progress import progress
+
+
+def _version() -> str:
+    try:
+        return metadata.version("arreg")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def _print_survey(r: dict) -> None:
+    o, p = r["ours"], r["paper"]
+    print(f"lab {r['lab']}  receiver {r['receiver_serial']}  region {r['region']}  {o['n']} poses  seed {r['seed']}")
+    print(f"{'':22s}{'simulated':>12s}  {p['label']}")
+    for key, label in (("mean_position_mm", "mean position (mm)"), ("max_position_mm", "max position (mm)"),
+                       ("mean_orientation_deg", "mean orientation (deg)"), ("max_orientation_deg", "max orientation (deg)")):
+        print(f"{label:22s}{o[key]:12.1f}  {p[key]:.1f}")
+    print("\nby distance from the transmitter (single readings; noise = 11-reading bounding-box diagonal, still receiver)")
+    print(f"{'range m':>9s} {'pos mm':>7s} {'max':>6s} {'ori deg':>7s} {'max':>5s} {'noise mm':>8s} {'p90':>5s} "
+          f"{'ori noise':>9s} {'>cutoff':>7s}")
+    for b in r["by_distance"]:
+        lo, hi = b["range_m"]
+        print(f"{lo:4.1f}-{hi:3.1f} {b['mean_position_mm']:7.1f} {b['max_position_mm']:6.1f} {b['mean_orientation_deg']:7.2f} "
+              f"{b['max_orientation_deg']:5.1f} {b['median_noise_position_mm']:8.2f} {b['p90_noise_position_mm']:5.1f} "
+              f"{b['median_noise_orientation']:9.4f} {100 * b['over_cutoff_fraction']:6.1f}%")
+    s = r["orientation_sweep"]
+    print(f"\norientation error (deg) at fixed position {s['position_m']} m, roll 0, noise-free "
+          f"(spread {s['range_deg']:.2f} deg):")
+    print("elev\\azim " + "".join(f"{a:7.0f}" for a in s["azimuths_deg"]))
+    for el, row in zip(s["elevations_deg"], s["error_deg"]):
+        print(f"{el:9.0f} " + "".join(f"{v:7.2f}" for v in row))
+
+
+def sim_survey(args) -> int:
+    lab = Lab.from_toml(lab_path(args.lab))
+    result = run_survey(lab, args.poses, args.seed)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        _print_survey(result)
+    return 0
+
+
+def sim_collect(args) -> int:
+    path = lab_path(args.lab)
+    lab = Lab.from_toml(path)
+    with progress(disable=args.quiet) as bar:
+        task = bar.add_task("collect", total=args.samples, status="")
+        readings = collect_readings(lab, args.samples, args.seed, args.first_sample,
+                                    on_chunk=lambda n: bar.update(task, advance=n))
+    samples = summarize_samples(readings)
+    kept = int(samples.quiet_mask().sum())
+    comments = [f"arreg sim collect, arreg {_version()}", f"lab {lab.name} ({path})", f"seed {args.seed}",
+                f"receiver_serial {lab.receiver_serial}", f"samples {args.first_sample}..{args.first_sample + args.samples - 1}",
+                "x,y,z metres in the transmitter frame; q receiver2transmitter (w,x,y,z); truth = Faro arm through the loop"]
+    write_readings(args.output, readings, comments)
+    summary = {"output": str(args.output), "lab": lab.name, "receiver_serial": lab.receiver_serial, "seed": args.seed,
+               "samples": args.samples, "rows": len(readings), "quiet_samples": kept,
+               "rejected_samples": args.samples - kept}
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"wrote {len(readings)} rows ({args.samples} samples) to {args.output}; "
+              f"{args.samples - kept} samples fail the paper's noise cut-offs (paper: 1787 of 12801)", file=sys.stderr)
+    return 0
+
+
+def _positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise ValueError(text)
+    return value
+
+
+def register(subparsers) -> None:
+    sim = subparsers.add_parser("sim", help="the simulated lab: survey its errors, collect sample sessions",
+                                description="The physics-based simulated lab that stands in for the FOB, Faro arm and room.")
+    sub = sim.add_subparsers(dest="sim_command", metavar="SUBCOMMAND", required=True)
+    survey = sub.add_parser("survey", help="print the lab's tracker errors beside the paper's",
+                            description="Errors of the simulated FOB at random poses in the lab's survey region, by "
+                                        "distance, its noise metrics, and orientation error over azimuth x elevation.")
+    survey.add_argument("--lab", default="unc-lab", help="lab TOML path or name under assets/labs (default unc-lab)")
+    survey.add_argument("--poses", type=_positive, default=720, help="random poses (default 720, the paper's test set size)")
+    survey.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    survey.add_argument("--json", action="store_true", help="print the results as JSON on stdout")
+    survey.set_defaults(func=sim_survey)
+    collect = sub.add_parser("collect", help="simulate a collection session into an interchange CSV",
+                             description="A person collecting samples with the Faro arm in the simulated lab: 11 FOB "
+                                         "and 3 Faro readings per sample, written as the interchange CSV.")
+    collect.add_argument("--lab", default="unc-lab", help="lab TOML path or name (default unc-lab)")
+    collect.add_argument("--samples", type=_positive, required=True, help="number of samples")
+    collect.add_argument("--seed", type=int, default=0, help="session seed; sample k depends only on (seed, k)")
+    collect.add_argument("--first-sample", type=int, default=0, help="id of the first sample (to extend a session)")
+    collect.add_argument("-o", "--output", required=True, help="interchange CSV to write")
+    collect.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+    collect.add_argument("--quiet", action="store_true", help="no progress bar")
+    collect.set_defaults(func=sim_collect)
