@@ -82,10 +82,10 @@ class StreamParser:
         # a complete record (or the gap after a complete record up to the next start).
         ends = np.where(complete, starts + n_rec, starts)
         gaps = np.append(starts[0], np.append(starts[1:], starts[-1] if tail_open else n) - ends)
-        if tail_open:
-            gaps[-1] = 0
-        bad_runs = int(np.count_nonzero(gaps > 0))
-        self.resyncs += bad_runs
+        # gap j+1 continues gap j when start j was not a record: one resync per run
+        lost = gaps > 0
+        continues = np.append(False, lost[:-1] & ~complete)
+        self.resyncs += int(np.count_nonzero(lost & ~continues))
         self.discarded_bytes += int(gaps.sum())
         keep_from = int(starts[-1]) if tail_open else n
         del self._buf[:keep_from]

@@ -1,0 +1,33 @@
+import numpy as np
+import pytest
+
+from tracking.fob.driver import FobConfig
+from tracking.fob.emulator import FobEmulator
+from tracking.fob.sources import IdealLab, PushedPoseSource, TrajectorySource
+from tracking.fob.trajectory import head_motion
+from tracking.fob.transport import InProcessSerial
+from tracking.fob.units import EmulatorConfig
+
+#: Short waits: the emulator configures instantly (the in-process clock skips them anyway).
+FAST = dict(rts_pulse_s=0.01, reset_wait_s=0.01, autoconfig_wait_before_s=0.01, autoconfig_wait_after_s=0.05)
+
+
+def fast_config(**kw) -> FobConfig:
+    return FobConfig(**{**FAST, **kw})
+
+
+def pushed_port(birds=1, ert=False, **emu_kw):
+    """In-process port to an ideal-lab emulator whose true poses the test pushes."""
+    source = PushedPoseSource(IdealLab(), np.random.default_rng(0))
+    emu = FobEmulator(source, EmulatorConfig(birds=birds, ert=ert, **emu_kw))
+    return InProcessSerial(emu, timeout=0.1)
+
+
+def head_emulator(birds=1, ert=False, faults=None, **emu_kw):
+    source = TrajectorySource(head_motion(), IdealLab(), np.random.default_rng(0))
+    return FobEmulator(source, EmulatorConfig(birds=birds, ert=ert, **emu_kw), faults)
+
+
+@pytest.fixture
+def fast():
+    return fast_config
