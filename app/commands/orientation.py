@@ -1,0 +1,219 @@
+"""``arreg orientation study|compare|budget``: orientation-dependent error on the simulated lab (issue 7)."""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from calib.atomic_write import atomic_write
+from calib.errors import InputError
+from tracking.resources import lab_path
+
+NEW_METHODS = ["orientation-lut", "orientation-poly"]
+DEFAULT_BUDGETS = "1000,2000,4000,8000,12801,25000"
+
+
+def register(subparsers) -> None:
+    top = subparsers.add_parser("orientation", help="measure and correct orientation-dependent tracker error",
+                                description="The paper's §4.7 open problem on the simulated lab: how error depends "
+                                            "on the receiver's orientation, and orientation-aware corrections.")
+    sub = top.add_subparsers(dest="orientation_command", metavar="ACTION", required=True)
+
+    s = sub.add_parser("study", help="§4.7 fixed-position sweeps at several positions",
+                       description="At each position (the volume's centre and a grid at its quartiles) measure "
+                                   "orientation and position error over azimuth x elevation x roll, and how much of "
+                                   "what a position-only correction leaves a model of orientation explains "
+                                   "(2-fold cross-validated).")
+    _common(s)
+    s.add_argument("--per-axis", type=int, default=2, help="grid positions per axis besides the centre (default 2)")
+    s.add_argument("--az-step", type=float, default=20.0, help="azimuth step, deg (default 20)")
+    s.add_argument("--el-step", type=float, default=20.0, help="elevation step, deg (default 20, up to ±60)")
+    s.add_argument("--rolls", default="-40,0,40", help="roll angles, deg, comma-separated (default -40,0,40)")
+    s.add_argument("--out", help="directory for study.json and PNG plots")
+    s.set_defaults(func=_study)
+
+    c = sub.add_parser("compare", help="every method on independent test data (the issue's targets)",
+                       description="Build lut and the orientation-aware methods on --train samples from --lab; "
+                                   "score them on --test independent samples from --test-lab (default: --lab).")
+    _common(c)
+    c.add_argument("--train", type=int, default=12801, help="training samples (default 12801, the paper's)")
+    c.add_argument("--test", type=int, default=3000, help="test samples (default 3000)")
+    c.add_argument("--test-lab", help="lab for the test samples, e.g. unc-lab-receiver-b (default: --lab)")
+    c.add_argument("--methods", default=",".join(NEW_METHODS), help="methods besides lut, comma-separated")
+    c.set_defaults(func=_compare)
+
+    b = sub.add_parser("budget", help="error after correction vs number of collection samples",
+                       description="Each method built on the first N samples of one session, for each N in "
+                                   "--budgets, scored on independent test samples; compared with the paper's "
+                                   "26x estimate for a 6D table.")
+    _common(b)
+    b.add_argument("--budgets", default=DEFAULT_BUDGETS, help=f"sample counts (default {DEFAULT_BUDGETS})")
+    b.add_argument("--test", type=int, default=3000, help="test samples (default 3000)")
+    b.add_argument("--methods", default="lut," + ",".join(NEW_METHODS), help="methods, comma-separated")
+    b.add_argument("--out", help="directory for budget.json and sample_budget.png")
+    b.set_defaults(func=_budget)
+
+
+def _common(p) -> None:
+    p.add_argument("--lab", default="unc-lab", help="lab name under assets/labs or a TOML path (default unc-lab)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--json", action="store_true", help="print the results as JSON on stdout")
+
+
+def _load_lab(name: str):
+    from tracking.sim.lab import Lab
+    path = lab_path(name)
+    if not path.exists():
+        raise InputError(str(path), None, "no such lab file")
+    return Lab.from_toml(path)
+
+
+def _numbers(text: str, what: str, kind=float) -> list:
+    try:
+        values = [kind(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise InputError(None, what, f"expected comma-separated numbers, got {text!r}") from None
+    if not values:
+        raise InputError(None, what, "empty list")
+    return values
+
+
+def _methods(text: str) -> list[str]:
+    from calib.correction import method_names
+    names = [m.strip() for m in text.split(",") if m.strip()]
+    unknown = [m for m in names if m not in method_names()]
+    if unknown or not names:
+        raise InputError(None, "--methods", f"unknown method(s) {unknown} (known: {', '.join(method_names())})")
+    return names
+
+
+def _out_dir(path: str | None) -> Path | None:
+    if path is None:
+        return None
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(path, None, f"cannot create output directory: {exc.strerror}") from None
+    return out
+
+
+def _write_json(path: Path, data) -> None:
+    with atomic_write(path, "w") as handle:
+        json.dump(data, handle, indent=2)
+
+
+def _emit(args, data, table_lines: list[str]) -> None:
+    if args.json:
+        print(json.dumps(data, indent=2))
+    else:
+        print("\n".join(table_lines))
+
+
+def _study(args) -> int:
+    from app import orientation_study as st
+    lab = _load_lab(args.lab)
+    if args.per_axis < 1 or args.az_step <= 0 or args.el_step <= 0:
+        raise InputError(None, "--per-axis/--az-step/--el-step", "must be positive")
+    out = _out_dir(args.out)
+    angles = st.orientation_grid(args.az_step, args.el_step, rolls_deg=_numbers(args.rolls, "--rolls"))
+    studies = st.fixed_position_study(lab, st.study_positions(lab, args.per_axis), angles, seed=args.seed)
+    rows = [s.stats for s in studies]
+    data = {"lab": lab.name, "receiver_serial": lab.receiver_serial, "positions": rows}
+    lines = [f"{lab.name} (receiver {lab.receiver_serial}): {len(angles)} orientations at each position",
+             f"{'position (m)':>22} {'ori err':>8} {'3D left':>8} {'expl.':>6} {'left':>6}"
+             f" | {'pos err':>8} {'3D left':>8} {'expl.':>6} {'left':>6}",
+             f"{'':>22} {'deg':>8} {'deg':>8} {'%':>6} {'deg':>6} | {'mm':>8} {'mm':>8} {'%':>6} {'mm':>6}"]
+    for r in rows:
+        p = "[" + ", ".join(f"{v:5.2f}" for v in r["position_m"]) + "]"
+        lines.append(f"{p:>22} {r['orientation_error_deg']['mean']:8.2f} {r['orientation_left_by_3d_deg']:8.2f}"
+                     f" {100 * r['orientation_explained_by_orientation']:6.1f}"
+                     f" {r['orientation_left_by_orientation_model_deg']:6.2f}"
+                     f" | {r['position_error_mm']['mean']:8.2f} {r['position_left_by_3d_mm']:8.2f}"
+                     f" {100 * r['position_explained_by_orientation']:6.1f} {r['position_left_by_orientation_model_mm']:6.2f}")
+    lines.append("3D left: RMS about the mean over orientations (what a position-only correction must leave); "
+                 "expl.: share of it a model of orientation explains (held-out); left: what that model leaves.")
+    if out is not None:
+        from app.orientation_plots import plot_error_maps, plot_error_vs_angles
+        _write_json(out / "study.json", data)
+        plots = plot_error_maps(studies, out) + [plot_error_vs_angles(studies, out)]
+        lines.append(f"wrote {out / 'study.json'} and {len(plots)} plots in {out}")
+    _emit(args, data, lines)
+    return 0
+
+
+def _compare_lines(rows: list[dict]) -> list[str]:
+    lines = [f"{'method':<18}{'n':>6}{'pos mm':>9}{'x lut':>7}{'x raw':>7}{'ori deg':>9}{'x lut':>7}{'x raw':>7}"
+             f"{'worse pos':>10}{'worse ori':>10}"]
+    for r in rows:
+        lines.append(f"{r['method']:<18}{r['evaluated']:>6}{r['position_mm']:9.2f}{r['position_vs_reference']:7.2f}"
+                     f"{r['position_vs_uncorrected']:7.2f}{r['orientation_deg']:9.3f}{r['orientation_vs_reference']:7.2f}"
+                     f"{r['orientation_vs_uncorrected']:7.2f}{r['worse_position']:>10}{r['worse_orientation']:>10}")
+    r0 = rows[0]
+    lines.append(f"uncorrected: position {r0['position_before_mm']:.2f} mm, orientation {r0['orientation_before_deg']:.3f} deg")
+    return lines
+
+
+def _compare(args) -> int:
+    from app import orientation_study as st
+    lab = _load_lab(args.lab)
+    test_lab = _load_lab(args.test_lab) if args.test_lab else lab
+    methods = _methods(args.methods)
+    if args.train < 10 or args.test < 1:
+        raise InputError(None, "--train/--test", "need at least 10 training and 1 test sample")
+    train = st.random_samples(lab, args.train, seed=2 * args.seed + 1)
+    test = st.random_samples(test_lab, args.test, seed=2 * args.seed + 2)
+    rows = st.compare_methods(train, test, methods, provenance={"lab": lab.name, "receiver_serial": lab.receiver_serial})
+    warning = None
+    if test_lab.receiver_serial != lab.receiver_serial:
+        warning = (f"arreg: warning: test receiver {test_lab.receiver_serial} but the models were built for "
+                   f"{lab.receiver_serial}")
+        print(warning, file=sys.stderr)
+    data = {"train_lab": lab.name, "test_lab": test_lab.name, "train_samples": args.train,
+            "receiver_mismatch": warning is not None, "methods": rows}
+    lines = [f"trained on {args.train} samples from {lab.name} ({lab.receiver_serial}), tested on "
+             f"{rows[0]['evaluated']} samples from {test_lab.name} ({test_lab.receiver_serial}) inside the lut table"]
+    _emit(args, data, lines + _compare_lines(rows))
+    return 0
+
+
+def _budget(args) -> int:
+    from app import orientation_study as st
+    from app.progress import progress
+    lab = _load_lab(args.lab)
+    budgets = sorted(set(_numbers(args.budgets, "--budgets", int)))
+    if budgets[0] < 10:
+        raise InputError(None, "--budgets", "every budget needs at least 10 samples")
+    methods = _methods(args.methods)
+    out = _out_dir(args.out)
+    train = st.random_samples(lab, budgets[-1], seed=2 * args.seed + 1)
+    test = st.random_samples(lab, args.test, seed=2 * args.seed + 2)
+    with progress() as bar:
+        task = bar.add_task("budget", total=len(budgets) * len(methods), status="")
+        rows = st.budget_curve(train, test, budgets, methods, on_step=lambda: bar.advance(task))
+    # the reference: the paper's table at the largest budget up to the paper's 12801 samples
+    paper_budget = max([n for n in budgets if n <= st.PAPER_SAMPLES], default=budgets[0])
+    ref = [r for r in rows if r["method"] == "lut" and r["samples"] == paper_budget]
+    matches = {}
+    if ref:
+        target = ref[0]["orientation_deg"]
+        matches = {m: st.samples_to_match(rows, m, target) for m in methods}
+    data = {"lab": lab.name, "budgets": budgets, "rows": rows, "paper_6d_samples": st.PAPER_6D_FACTOR * st.PAPER_SAMPLES,
+            "samples_to_match_lut_orientation": {"lut_samples": ref[0]["samples"] if ref else None,
+                                                 "lut_orientation_deg": ref[0]["orientation_deg"] if ref else None,
+                                                 "by_method": matches}}
+    lines = [f"{'samples':>8} {'method':<18}{'pos mm':>9}{'ori deg':>9}{'worse pos':>10}{'worse ori':>10}"]
+    for r in rows:
+        lines.append(f"{r['samples']:>8} {r['method']:<18}{r['position_mm']:9.2f}{r['orientation_deg']:9.3f}"
+                     f"{r['worse_position']:>10}{r['worse_orientation']:>10}")
+    if ref:
+        lines.append(f"paper's 6D-table estimate: {st.PAPER_6D_FACTOR} x {st.PAPER_SAMPLES} = "
+                     f"{st.PAPER_6D_FACTOR * st.PAPER_SAMPLES} samples; samples each method needs to match lut's "
+                     f"{ref[0]['orientation_deg']:.3f} deg at {ref[0]['samples']}: "
+                     + ", ".join(f"{m} {n if n is not None else '>' + str(budgets[-1])}" for m, n in matches.items()))
+    if out is not None:
+        from app.orientation_plots import plot_budget
+        _write_json(out / "budget.json", data)
+        lines.append(f"wrote {out / 'budget.json'} and {plot_budget(rows, out)}")
+    _emit(args, data, lines)
+    return 0
