@@ -1,0 +1,19 @@
+import pytest
+
+from tracking.resources import lab_path
+from tracking.sim.lab import Lab
+
+
+@pytest.fixture(scope="session")
+def unc_lab():
+    return Lab.from_toml(lab_path("unc-lab"))
+
+
+@pytest.fixture(scope="session")
+def outdoors_lab():
+    return Lab.from_toml(lab_path("outdoors"))
+
+
+@pytest.fixture(scope="session")
+def ideal_lab():
+    return Lab.from_toml(lab_path("undistorted"))
