@@ -89,14 +89,20 @@ class Journal:
 
     # --- opening -----------------------------------------------------------------------
 
-    @classmethod
-    def create(cls, path: str | os.PathLike, meta: dict, planned_samples: int) -> "Journal":
-        """Start a new session; refuses an existing file (use :meth:`open` to resume)."""
+    @staticmethod
+    def check_new(path: str | os.PathLike, planned_samples: int) -> None:
+        """Raise :class:`InputError` now if a new journal could not be created at ``path``."""
         path = Path(path)
         if path.exists():
             raise InputError(path, None, "journal already exists: pass --resume to continue it, "
                                          "or choose a new file")
         _check_free_space(path, planned_samples)
+
+    @classmethod
+    def create(cls, path: str | os.PathLike, meta: dict, planned_samples: int) -> "Journal":
+        """Start a new session; refuses an existing file (use :meth:`open` to resume)."""
+        path = Path(path)
+        cls.check_new(path, planned_samples)
         journal = cls(path, _connect(path, create=True))
         try:
             journal._probe_write()

@@ -1,7 +1,7 @@
 """``arreg collect``: crash-safe sample collection into an SQLite journal; ``arreg collect export``."""
 from __future__ import annotations
 
-import argparse
+import contextlib
 import json
 import sys
 
@@ -39,23 +39,22 @@ def run_collect(args) -> int:
     if total is None or total < 1:
         raise InputError(None, "--samples", "required: how many samples the session takes (>= 1)")
     aux = load_auxiliary(args.aux) if args.aux else None
-    # Check the journal can take the whole session before touching any device.
-    journal = Journal.open(args.journal, planned_samples=total) if args.resume else None
     from app.collection.session import open_session  # devices (and the simulated lab) load only here
 
-    try:
+    with contextlib.ExitStack() as stack:
+        # The journal must be able to take the whole session before any device is touched.
+        if args.resume:
+            journal = stack.enter_context(Journal.open(args.journal, planned_samples=total))
+        else:
+            Journal.check_new(args.journal, total)
         session = open_session(s["port"], s.get("lab"), s["seed"], s["tracker_readings"], s["truth_readings"],
                                total, CutOffs(), aux, args.truth_replay)
-    except BaseException:
-        if journal is not None:
-            journal.close()
-        raise
-    try:
-        if journal is None:
-            journal = Journal.create(args.journal, session.meta, planned_samples=total)
-        else:
+        stack.callback(session.close)
+        if args.resume:
             journal.set_meta("samples", total)
-            journal.set_meta("resumed", (stored or {}).get("resumed", 0) + 1)
+            journal.set_meta("resumed", stored.get("resumed", 0) + 1)
+        else:
+            journal = stack.enter_context(Journal.create(args.journal, session.meta, planned_samples=total))
         todo = remaining(journal, total)
         with progress(disable=args.no_progress) as bar:
             task = bar.add_task("collect", total=total, completed=total - len(todo), status="")
@@ -63,9 +62,6 @@ def run_collect(args) -> int:
                             session.operator, on_sample=lambda st: bar.update(task, advance=1, status=st.status()))
         committed = len(journal.committed())
         kept, rejected = journal.counts()
-    finally:
-        session.close()
-        journal.close()
     summary = {"journal": str(args.journal), "samples_planned": total, "committed": committed, "kept": kept,
                "rejected": rejected, "taken_this_run": state.done_this_run, "unplaceable": state.skipped,
                "rate_samples_per_s": round(state.rate(), 2), "seed": s["seed"], "lab": s.get("lab") or s["port"]}

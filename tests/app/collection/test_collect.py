@@ -1,0 +1,101 @@
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections import namedtuple
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from app.cli import main
+from app.collection.journal import Journal
+from calib.readings_csv import read_readings
+from calib.samples import summarize_samples
+
+ARRREG = [sys.executable, "-m", "app.cli"]
+
+
+def _collect(journal, *extra, samples=24, seed=11):
+    return main(["collect", "--lab", "unc-lab", "--samples", str(samples), "--journal", str(journal), "--seed",
+                 str(seed), "--no-progress", *extra])
+
+
+def _export(journal, out):
+    assert main(["collect", "export", str(journal), "-o", str(out)]) == 0
+    return Path(out).read_text()
+
+
+def test_collect_export_is_paired_and_close_to_truth(tmp_path, capsys):
+    assert _collect(tmp_path / "a.sqlite", "--json") == 0
+    assert '"committed": 24' in capsys.readouterr().out
+    text = _export(tmp_path / "a.sqlite", tmp_path / "a.csv")
+    readings = read_readings(tmp_path / "a.csv")
+    s = summarize_samples(readings)
+    assert len(s) >= 23  # a sample the simulated person cannot reach is skipped, never faked
+    assert (s.n_tracker == 11).all() and (s.n_truth == 3).all()
+    err = np.linalg.norm(s.tracker_position_m - s.truth_position_m, axis=1)
+    assert 0.0005 < np.median(err) < 0.1  # distorted, but the loop is closed: same receiver, same frame
+    with Journal.open(tmp_path / "a.sqlite", writable=False) as j:
+        meta = j.meta()
+    assert meta["lab"] == "unc-lab" and meta["seed"] == 11 and meta["fob"]["config"]["ert"] is True
+    assert meta["calibrations"]["auxiliary_transforms"]["receiver2tip"]["position_m"]
+    assert "exported from an arreg collection journal" in text
+
+
+def test_resume_equals_uninterrupted_run(tmp_path):
+    assert _collect(tmp_path / "full.sqlite") == 0
+    assert _collect(tmp_path / "part.sqlite", samples=10) == 0
+    assert _collect(tmp_path / "part.sqlite", "--resume", samples=24) == 0
+    assert _export(tmp_path / "full.sqlite", tmp_path / "f.csv") == _export(tmp_path / "part.sqlite", tmp_path / "p.csv")
+    with Journal.open(tmp_path / "part.sqlite", writable=False) as j:
+        assert j.meta()["resumed"] == 1
+
+
+def test_resume_refuses_a_different_session(tmp_path, capsys):
+    assert _collect(tmp_path / "a.sqlite", samples=3) == 0
+    assert _collect(tmp_path / "a.sqlite", "--resume", seed=12) == 2
+    assert "--resume with seed=12 but the session has 11" in capsys.readouterr().err
+    assert _collect(tmp_path / "a.sqlite", samples=3) == 2
+    assert "already exists: pass --resume" in capsys.readouterr().err
+
+
+def test_full_disk_fails_before_any_sample(tmp_path, monkeypatch, capsys):
+    import shutil
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: usage(1 << 30, (1 << 30) - (3 << 20), 3 << 20))
+    assert _collect(tmp_path / "a.sqlite", samples=5000) == 2
+    assert "not enough free disk space" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
+
+
+def _kill_run(journal, delay, samples, seed):
+    proc = subprocess.Popen(ARRREG + ["collect", "--lab", "unc-lab", "--samples", str(samples), "--journal",
+                                      str(journal), "--seed", str(seed), "--no-progress"]
+                            + (["--resume"] if journal.exists() else []),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=Path(__file__).parents[3])
+    time.sleep(delay)
+    proc.send_signal(signal.SIGKILL)
+    return proc.wait()
+
+
+@pytest.mark.slow
+def test_sigkill_at_random_moments_loses_only_the_sample_in_progress(tmp_path):
+    rng = np.random.default_rng(4)
+    journal, samples, seed = tmp_path / "k.sqlite", 400, 3
+    counts = []
+    for delay in rng.uniform(1.0, 4.0, size=4):
+        _kill_run(journal, delay, samples, seed)
+        if journal.exists():
+            with Journal.open(journal, writable=False) as j:
+                committed = j.committed()
+                j.samples()  # every committed sample reads back, CRC-checked
+            assert len(np.unique(committed)) == len(committed)
+            counts.append(len(committed))
+    assert counts == sorted(counts)
+    assert 0 < counts[-1] < samples, "the kills must land mid-session for the test to mean anything"
+    assert _collect(journal, "--resume", samples=samples, seed=seed) == 0
+    assert _collect(tmp_path / "ref.sqlite", samples=samples, seed=seed) == 0
+    assert _export(journal, tmp_path / "k.csv") == _export(tmp_path / "ref.sqlite", tmp_path / "r.csv")
