@@ -85,3 +85,13 @@ def test_unknown_port_and_empty_file(tmp_path, rng):
     (tmp_path / "e.tsv").write_text("")
     with pytest.raises(InputError, match="empty file"):
         read_ndi_tsv(tmp_path / "e.tsv")
+
+
+def test_cli_import_ndi(tmp_path, rng, capsys):
+    from app.cli import main
+    path, _, t = _write(tmp_path, rng)
+    assert main(["import", "ndi", str(path), "--tracker-port", "2", "--truth-port", "1", "-o", str(tmp_path / "o.csv"),
+                 "--json"]) == 0
+    assert '"samples": 6' in capsys.readouterr().out
+    from calib.readings_csv import read_readings
+    assert_allclose(read_readings(tmp_path / "o.csv").of_source("tracker").position_m, t[:, 1] / 1000)

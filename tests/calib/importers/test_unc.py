@@ -97,3 +97,21 @@ def test_non_unit_quaternion_and_elapsed_inf_and_empty(tmp_path, rng):
     path.write_bytes(b"")
     with pytest.raises(InputError, match="empty file"):
         read_unc(path, aux)
+
+
+def test_cli_import_unc_and_bad_file_leaves_no_output(tmp_path, rng, capsys):
+    from app.cli import main
+    from calib.importers.auxiliary_json import save_auxiliary
+    aux, true_pos, _, data = _session(rng)
+    write_unc(tmp_path / "s.dat", *data)
+    save_auxiliary(tmp_path / "aux.json", aux)
+    assert main(["import", "unc", str(tmp_path / "s.dat"), "--aux", str(tmp_path / "aux.json"),
+                 "-o", str(tmp_path / "s.csv")]) == 0
+    assert "wrote 4 samples (44 tracker, 12 truth rows)" in capsys.readouterr().out
+    assert_allclose(read_readings(tmp_path / "s.csv").of_source("truth").position_m, np.repeat(true_pos, 3, axis=0),
+                    atol=1e-12)
+    (tmp_path / "bad.dat").write_bytes((tmp_path / "s.dat").read_bytes()[:-8])
+    assert main(["import", "unc", str(tmp_path / "bad.dat"), "--aux", str(tmp_path / "aux.json"),
+                 "-o", str(tmp_path / "bad.csv")]) == 2
+    assert "truncated record" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["aux.json", "bad.dat", "s.csv", "s.dat"]

@@ -1,0 +1,59 @@
+"""``arreg import unc|ndi``: other tools' recordings to the interchange CSV."""
+from __future__ import annotations
+
+import json
+
+from calib.auxiliary import AuxiliaryTransforms
+from calib.importers import load_auxiliary, read_ndi_tsv, read_unc
+from calib.readings_csv import write_readings
+
+
+def _report(args, readings, kind: str) -> int:
+    write_readings(args.output, readings)
+    n = len(set(readings.sample.tolist()))
+    summary = {"input": args.input, "output": args.output, "format": kind, "samples": n,
+               "tracker_rows": int((readings.source == "tracker").sum()),
+               "truth_rows": int((readings.source == "truth").sum())}
+    print(json.dumps(summary) if args.json else
+          f"wrote {n} samples ({summary['tracker_rows']} tracker, {summary['truth_rows']} truth rows) to {args.output}")
+    return 0
+
+
+def run_unc(args) -> int:
+    readings, _ = read_unc(args.input, load_auxiliary(args.aux), args.tracker_readings, args.truth_readings)
+    return _report(args, readings, "unc-magtrack")
+
+
+def run_ndi(args) -> int:
+    aux = load_auxiliary(args.aux) if args.aux else AuxiliaryTransforms.identity()
+    readings = read_ndi_tsv(args.input, args.tracker_port, args.truth_port, aux, args.rows_per_sample)
+    return _report(args, readings, "ndi-track-tsv")
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("import", help="convert UNC MagTrack or NDI Track recordings to the interchange CSV",
+                              description="Convert other tools' recordings of paired tracker/truth readings to the "
+                                          "interchange CSV (metres, transmitter frame, w-first quaternions).")
+    sub = p.add_subparsers(dest="format", metavar="FORMAT", required=True)
+    unc = sub.add_parser("unc", help="UNC MagTrack binary (11 FOB + 3 Faro readings per sample)",
+                         description="Records of big-endian float64: per sample N FOB readings (receiver2transmitter), "
+                                     "M Faro readings (tip2base), then elapsed seconds; a reading is x y z qx qy qz qw "
+                                     "in metres. The Faro readings are closed with --aux.")
+    unc.add_argument("input", metavar="FILE")
+    unc.add_argument("--aux", required=True, help="auxiliary transforms JSON (receiver2tip, base2transmitter)")
+    unc.add_argument("--tracker-readings", dest="tracker_readings", type=int, default=11)
+    unc.add_argument("--truth-readings", dest="truth_readings", type=int, default=3)
+    unc.set_defaults(func=run_unc)
+    ndi = sub.add_parser("ndi", help="NDI Track TSV export (per port: Frame, Face, State, Q0..Qz, Tx..Tz, Error)",
+                         description="Tab-separated NDI Track export, millimetres, Q0 scalar. One port is the tracker, "
+                                     "another the truth (closed with --aux, identity by default).")
+    ndi.add_argument("input", metavar="FILE.tsv")
+    ndi.add_argument("--tracker-port", dest="tracker_port", type=int, default=1)
+    ndi.add_argument("--truth-port", dest="truth_port", type=int, default=2)
+    ndi.add_argument("--rows-per-sample", dest="rows_per_sample", type=int, default=1,
+                     help="consecutive rows grouped into one sample")
+    ndi.add_argument("--aux", help="auxiliary transforms JSON for the truth port")
+    ndi.set_defaults(func=run_ndi)
+    for q in (unc, ndi):
+        q.add_argument("-o", "--output", required=True, help="output interchange CSV")
+        q.add_argument("--json", action="store_true", help="print the summary as JSON")
