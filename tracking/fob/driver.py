@@ -219,10 +219,12 @@ class FobDriver:
         self.port.reset_input_buffer()
         if not c.is_standalone:
             self._sleep(c.autoconfig_wait_before_s)
-            self.send(cmd.auto_config(c.birds + int(c.ert)))
+            self.error_code()  # clears what POINT raises on a flock not configured yet
+            n_units = c.birds + int(c.ert)
+            self.send(cmd.auto_config(n_units))
             self._sleep(c.autoconfig_wait_after_s)
             self.port.reset_input_buffer()
-            self.error_code()  # clears what the pre-configuration POINT may have raised
+            self.check_error(f"AUTO-CONFIG ({n_units} units)")
             self.send(cmd.group_mode(True))
         setup = bytearray()
         for a in c.addresses:
@@ -326,8 +328,11 @@ class FobDriver:
                 why = f"no record for {t - last_record:.1f} s" if stalled else f"{len(resync_times)} sync losses"
                 log.warning("Flock of Birds: %s; re-initialising", why)
                 self.reinitialisations += 1
-                self.initialize()
-                self.start_stream()
+                try:
+                    self.initialize()
+                    self.start_stream()
+                except FobError as exc:  # still dead: try again after another stall period
+                    log.warning("Flock of Birds: re-initialisation failed (%s); retrying", exc)
                 last_record = self._now()
                 resync_times.clear()
 

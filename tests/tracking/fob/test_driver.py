@@ -1,0 +1,182 @@
+"""The driver against the emulator through the in-process transport (same code path as a real port)."""
+import logging
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from calib import rotations as rot
+from calib.errors import InputError
+from tracking.fob import scaling
+from tracking.fob.driver import FobDeviceError, FobDriver, FobError
+from tracking.fob.faults import Faults
+from tracking.fob.records import Format
+from tracking.fob.transport import InProcessSerial
+
+from .conftest import fast_config, head_emulator, pushed_port
+
+STEP_M = scaling.step(144.0) * scaling.INCH_M
+
+
+class Spy(InProcessSerial):
+    """Records every byte the host writes."""
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.sent = bytearray()
+
+    def write(self, data):
+        self.sent += data
+        return super().write(data)
+
+
+def test_round_trip_gives_back_the_pushed_pose_standalone_and_flock():
+    for birds, ert, fs in ((1, False, 36.0), (2, True, 144.0)):
+        port = pushed_port(birds=birds, ert=ert)
+        fob = FobDriver(port, fast_config(birds=birds, ert=ert))
+        fob.initialize()
+        q = rot.quat_from_euler_zyx(0.4, -0.3, 0.2)
+        for a in fob.config.addresses:
+            port.emulator.source.push(a, [0.3, 0.05 * a, 0.4], q)
+        readings = fob.point()
+        assert [r.bird for r in readings] == fob.config.addresses
+        for r in readings:
+            assert_allclose(r.position_m, [0.3, 0.05 * r.bird, 0.4], atol=scaling.step(fs) * 0.0254 / 2 + 1e-12)
+            assert rot.angle_between_deg(r.quat_wxyz, q) < 0.03
+            assert r.receiver2transmitter.name == "receiver2transmitter"
+        fob.close()
+
+
+def test_start_up_bytes_for_an_ert_flock_and_no_position_scaling():
+    emu = pushed_port(birds=2, ert=True).emulator
+    port = Spy(emu, timeout=0.1)
+    FobDriver(port, fast_config(birds=2, ert=True)).initialize()
+    sent = bytes(port.sent)
+    assert sent.startswith(b"B") and b"P\x32\x03" in sent and b"P\x23\x01" in sent
+    assert b"\xf2]\xf2L\x0c\x00\xf3]\xf3L\x0c\x00" in sent
+    assert b"P\x03" not in sent  # never POSITION SCALING with the ERT
+    with pytest.raises(ValueError, match="not for an ERT"):
+        fast_config(ert=True, long_range_72in=True)
+
+
+def test_as_is_quaternion_option_reads_the_conjugate():
+    port = pushed_port()
+    fob = FobDriver(port, fast_config(quaternion="as-is"))
+    fob.initialize()
+    q = rot.quat_from_euler_zyx(0.4, 0.0, 0.0)
+    port.emulator.source.push(0, [0.3, 0.0, 0.4], q)
+    assert rot.angle_between_deg(fob.point()[0].quat_wxyz, rot.quat_conjugate(q)) < 0.03
+
+
+def test_stream_timestamps_are_monotonic_and_follow_the_measurement_rate():
+    emu = head_emulator(birds=2, ert=True)
+    fob = FobDriver(InProcessSerial(emu, timeout=0.1), fast_config(birds=2, ert=True))
+    fob.initialize()
+    readings = list(fob.readings(400))
+    t = np.array([r.t_host_s for r in readings[::2]])
+    assert np.all(np.diff(t) > 0)
+    assert_allclose(np.median(np.diff(t)), 1 / emu.measurement_rate_hz, rtol=0.01)
+    assert {r.bird for r in readings} == {2, 3} and fob.parser.resyncs == 0
+
+
+def test_info_decodes_every_unit():
+    fob = FobDriver(pushed_port(birds=1, ert=True), fast_config(ert=True))
+    fob.initialize()
+    info = fob.info()
+    assert [u["model_id"] for u in info.units] == ["6DERC", "6DFOB"]
+    assert info.units[0]["status"]["master"] and info.units[1]["revision"] == "3.67"
+    assert abs(info.units[1]["measurement_rate_hz"] - 103.3) < 0.1
+    assert [u.address for u in info.flock] == [1, 2] and info.flock[0].ert
+
+
+class Mute:
+    """A port with nothing on the other end."""
+
+    timeout = 0.1
+    rts = False
+
+    def write(self, data):
+        return len(data)
+
+    def read(self, n):
+        return b""
+
+    def flush(self):
+        pass
+
+    def reset_input_buffer(self):
+        pass
+
+    def close(self):
+        pass
+
+
+def test_timeout_names_the_command():
+    fob = FobDriver(Mute(), fast_config(rts_reset=False, reply_timeout_s=0.05))
+    with pytest.raises(FobError, match=r"no reply to EXAMINE error code \(param 10\) within 0.05 s"):
+        fob.initialize()
+
+
+def test_wrong_reply_length_is_reported():
+    class Short(Mute):
+        replies = [b"6D"]
+
+        def read(self, n):
+            return self.replies.pop() if self.replies else b""
+
+    fob = FobDriver(Short(), fast_config(reply_timeout_s=0.05))
+    with pytest.raises(FobError, match="EXAMINE model id .*expected 10 reply bytes, got"):
+        fob.examine(15)
+
+
+def test_device_error_code_is_decoded_to_the_manual_text():
+    class Failing(InProcessSerial):
+        def write(self, data):  # the ERT "falls off" once the flock is configured
+            if data == b"P\x23\x01":
+                self.emulator.set_error(30)
+            return super().write(data)
+
+    port = Failing(pushed_port(birds=2, ert=True).emulator, timeout=0.1)
+    with pytest.raises(FobDeviceError, match="start-up: device error 30: Extended Range Transmitter Not Attached"):
+        FobDriver(port, fast_config(birds=2, ert=True)).initialize()
+
+
+def test_wrong_unit_count_fails_on_flock_status():
+    port = pushed_port(birds=1, ert=True)
+    with pytest.raises(FobDeviceError, match=r"AUTO-CONFIG \(3 units\): device error 13: No FBB Command Response"):
+        FobDriver(port, fast_config(birds=2, ert=True)).initialize()
+
+
+def test_missing_port_is_an_input_error(tmp_path):
+    with pytest.raises(InputError, match="no such serial port"):
+        FobDriver(str(tmp_path / "ttyUSB9"))
+
+
+def test_stall_triggers_reinitialisation_and_the_stream_continues(caplog):
+    faults = Faults()
+    emu = head_emulator(faults=faults)
+    fob = FobDriver(InProcessSerial(emu, timeout=0.1), fast_config())
+    fob.initialize()
+    faults.stall(1.0, 3.0)
+    with caplog.at_level(logging.WARNING, logger="tracking.fob.driver"):
+        readings = list(fob.readings(500))
+    assert len(readings) == 500 and fob.reinitialisations >= 1
+    assert "no record for 2.0 s; re-initialising" in caplog.text
+    t = np.array([r.t_host_s for r in readings])
+    assert np.max(np.diff(t)) >= 2.0 and t[-1] > 4.0
+
+
+def test_repeated_sync_loss_triggers_reinitialisation(caplog):
+    faults = Faults(corrupt_prob=0.05, seed=3)
+    emu = head_emulator(faults=faults)
+    fob = FobDriver(InProcessSerial(emu, timeout=0.1), fast_config(format=Format.POSITION_QUATERNION))
+    faults.corrupt_prob = 0.0
+    fob.initialize()
+    faults.corrupt_prob = 0.05
+    with caplog.at_level(logging.WARNING, logger="tracking.fob.driver"):
+        readings = []
+        for r in fob.readings(300):
+            readings.append(r)
+            if fob.reinitialisations:
+                faults.corrupt_prob = 0.0
+    assert len(readings) == 300 and fob.reinitialisations >= 1 and "sync losses" in caplog.text
