@@ -95,6 +95,15 @@ class LutModel(CorrectionModel):
         base, _ = self.table.locate(p)
         return in_box & self._cell_ok[base]
 
+    def correct(self, position_m, quat_wxyz) -> tuple[np.ndarray, np.ndarray]:
+        if self.corners != "slerp":
+            return super().correct(position_m, quat_wxyz)
+        p = np.asarray(position_m, dtype=float).reshape(-1, 3)
+        q = np.asarray(quat_wxyz, dtype=float).reshape(-1, 4)
+        if len(p) != len(q):
+            raise ValueError(f"{len(p)} positions but {len(q)} quaternions")
+        return self.table.correct(p, q, self._local)
+
     def correct_one(self, position_m, quat_wxyz) -> tuple[np.ndarray, np.ndarray]:
         if self.corners != "slerp":
             return super().correct_one(position_m, quat_wxyz)

@@ -25,9 +25,11 @@ from calib import rotations as rot
 from calib.averaging import project_to_rotation
 
 CORNER_MODES = ("slerp", "svd", "gaussian")
-CHUNK = 1 << 14
+CHUNK = 1 << 15
 _TINY = 1e-30  # keeps sin(t·θ)/sin(θ) finite (= t) when two corners are equal
-_SERIES_MAX_RAD = 0.25
+# Below this angle between two blended quaternions the slerp weights come from a series
+# (relative error < 1e-11, see _blend); wider pairs use the trig formula.
+_SERIES_MAX_RAD = 0.1
 _SERIES_MAX_U = 1.0 - math.cos(_SERIES_MAX_RAD)
 
 
@@ -62,7 +64,9 @@ class CellTable:
         # so a batch lookup is one contiguous gather (rows past the last cell are unused).
         n_pts = len(self.values)
         idx = np.minimum(np.arange(n_pts)[:, None] + self.offsets, n_pts - 1)
-        self.packed = np.ascontiguousarray(self.values[idx].reshape(n_pts, 56).T)  # (56, n_pts)
+        # float32: half the memory traffic of the gather, which dominates the batch cost;
+        # it limits the batch path to ~1e-7 relative (< 1 µm, < 1e-5 degree).
+        self.packed = np.ascontiguousarray(self.values[idx].reshape(n_pts, 56), dtype=np.float32)
 
     # --- locating -------------------------------------------------------------------------
     def locate(self, position_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -90,26 +94,44 @@ class CellTable:
         for start in range(0, len(p), CHUNK):
             chunk = p[start:start + CHUNK]
             if mode == "slerp":
-                out[start:start + CHUNK] = self._slerp_chunk(chunk)
+                out[start:start + CHUNK] = self._slerp_chunk(chunk).T
             else:
                 out[start:start + CHUNK] = self._averaged_chunk(chunk, mode, sigma_m or self.resolution_m)
         return out[:, :3], out[:, 3:]
 
     def _slerp_chunk(self, p: np.ndarray) -> np.ndarray:
-        f = p - self.origin_m
+        """(7, n) interpolated ``(dx, dy, dz, qw, qx, qy, qz)`` for positions (n, 3)."""
+        f = p.T - self.origin_m[:, None]
         f *= self._inv
-        np.clip(f, 0.0, self._hi, out=f)
+        np.clip(f, 0.0, self._hi[:, None], out=f)
         i = f.astype(np.intp)  # f >= 0, so truncation is floor
-        np.minimum(i, self._hi_cell, out=i)
+        np.minimum(i, self._hi_cell[:, None], out=i)
         f -= i
-        base = i[:, 0] * self.strides[0] + i[:, 1] * self.strides[1] + i[:, 2]
-        c = self.packed.take(base, axis=1)  # (56, n): corner k in rows 7k..7k+6
-        t = np.ascontiguousarray(f.T)
+        base = i[0] * self.strides[0] + i[1] * self.strides[1] + i[2]
+        c = np.ascontiguousarray(self.packed.take(base, axis=0).T)  # (56, n): corner k in rows 7k..7k+6
         k = [c[7 * j:7 * j + 7] for j in range(8)]
-        # corner order bx*4 + by*2 + bz: x pairs (k, k+4), then y (k, k+2), then z (0, 1)
-        cx = [_blend(k[j], k[j + 4], t[0]) for j in (0, 1, 2, 3)]
-        cy = [_blend(cx[j], cx[j + 2], t[1]) for j in (0, 1)]
-        return _blend(cy[0], cy[1], t[2]).T
+        f = f.astype(np.float32)
+        # corner order bx*4 + by*2 + bz: x pairs (j, j+4), then y (j, j+2), then z (0, 1)
+        wx, wy, wz = (_SlerpWeights(f[d]) for d in range(3))
+        cx = [_blend(k[j], k[j + 4], wx) for j in (0, 1, 2, 3)]
+        cy = [_blend(cx[j], cx[j + 2], wy) for j in (0, 1)]
+        return _blend(cy[0], cy[1], wz)
+
+    def correct(self, position_m: np.ndarray, quat_wxyz: np.ndarray, local: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Corrected (N, 3) positions and (N, 4) quaternions (slerp corners), fused per chunk.
+
+        ``local``: the error multiplies on the right (measured × error), else on the left.
+        """
+        p = np.asarray(position_m, dtype=float).reshape(-1, 3)
+        q = np.asarray(quat_wxyz, dtype=float).reshape(-1, 4)
+        out_p, out_q = np.empty_like(p), np.empty_like(q)
+        for start in range(0, len(p), CHUNK):
+            sl = slice(start, start + CHUNK)
+            v = self._slerp_chunk(p[sl])
+            np.add(p[sl], v[:3].T, out=out_p[sl])
+            m, e = q[sl].T, v[3:].astype(float)
+            out_q[sl] = (_multiply_soa(m, e) if local else _multiply_soa(e, m)).T
+        return out_p, out_q
 
     def _averaged_chunk(self, p: np.ndarray, mode: str, sigma_m: float) -> np.ndarray:
         vals, t = self.corners(p)
@@ -143,41 +165,62 @@ class CellTable:
         return _blend_one(cy[0], cy[1], tz)
 
 
-def _sinc_poly(x2: np.ndarray) -> np.ndarray:
-    """sin(x)/x from x² by its Taylor series (error < 1e-12 for |x| <= _SERIES_MAX_RAD)."""
-    return 1.0 + x2 * (-1.0 / 6.0 + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 / 362880.0)))
+class _SlerpWeights:
+    """Per-point pieces of the slerp weights for one interpolation parameter t (n,).
+
+    With x = θ², ``sin(tθ)/sin θ = t + x·t(1-t²)/6 + x²·t(7-10t²+3t⁴)/360 + O(x³)``;
+    the O(x³) term is below 1e-11 relative for θ <= 0.1 rad. The t-polynomials are the
+    same for every blend along one axis, so they are computed once per axis.
+    """
+
+    def __init__(self, t: np.ndarray):
+        s = 1.0 - t
+        t2, s2 = t * t, s * s
+        self.t, self.s = t, s
+        self.t1, self.t2 = t * (1.0 - t2) * (1.0 / 6.0), t * (7.0 + t2 * (3.0 * t2 - 10.0)) * (1.0 / 360.0)
+        self.s1, self.s2 = s * (1.0 - s2) * (1.0 / 6.0), s * (7.0 + s2 * (3.0 * s2 - 10.0)) * (1.0 / 360.0)
 
 
-def _blend(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
+def _blend(a: np.ndarray, b: np.ndarray, w: _SlerpWeights) -> np.ndarray:
     """Lerp rows 0-2 (positions) and slerp rows 3-6 (quaternions) of (7, n) arrays.
 
-    Slerp weights are ``sin((1-t)θ)/sin θ`` and ``sin(tθ)/sin θ``. Neighbouring table
-    entries differ by well under a degree, where numpy's arccos/sin dominate the cost, so
-    θ² comes from the series of acos(1-u)² and the weights from the sinc series; both are
-    exact to ~1e-12 for θ <= 0.25 rad. Wider pairs are recomputed with the trig formula.
+    θ² comes from u = 1 - |cos θ| as ``u(2 + u/3)`` (acos series; good to 1e-6 relative
+    at 0.1 rad, which moves the weights by < 1e-8), the weights from the series in
+    :class:`_SlerpWeights`. Pairs wider than 0.1 rad are recomputed with the trig formula.
     """
     out = np.empty_like(a)
+    t = w.t
     np.subtract(b[:3], a[:3], out=out[:3])
     out[:3] *= t
     out[:3] += a[:3]
     qa, qb = a[3:], b[3:]
-    d = np.einsum("ij,ij->j", qa, qb)
-    sign = np.copysign(1.0, d)  # shorter arc
+    d = qa[0] * qb[0]
+    d += qa[1] * qb[1]
+    d += qa[2] * qb[2]
+    d += qa[3] * qb[3]
+    sign = np.copysign(np.float32(1.0), d)  # shorter arc
     u = 1.0 - np.abs(d)
-    theta2 = u * (2.0 + u * (1.0 / 3.0 + u * (8.0 / 45.0 + u * (4.0 / 35.0))))
-    s = 1.0 - t
-    inv_den = 1.0 / _sinc_poly(theta2)
-    w0 = s * _sinc_poly(s * s * theta2) * inv_den
-    w1 = t * _sinc_poly(t * t * theta2) * inv_den * sign
+    x = u * (2.0 + u * np.float32(1.0 / 3.0))
+    w0 = w.s + x * (w.s1 + x * w.s2)
+    w1 = t + x * (w.t1 + x * w.t2)
+    w1 *= sign
     wide = u > _SERIES_MAX_U
     if wide.any():
-        theta = np.arccos(np.minimum(np.abs(d[wide]), 1.0))
+        theta = np.arccos(np.minimum(np.abs(d[wide]), 1.0)) + _TINY
         inv = 1.0 / np.sin(theta)
-        w0[wide] = np.sin(s[wide] * theta) * inv
+        w0[wide] = np.sin(w.s[wide] * theta) * inv
         w1[wide] = np.sin(t[wide] * theta) * inv * sign[wide]
     np.multiply(qa, w0, out=out[3:])
     out[3:] += qb * w1
     return out
+
+
+def _multiply_soa(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton products of (4, n) quaternion columns ``a * b``."""
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
 
 
 def _blend_one(a: list[float], b: list[float], t: float) -> list[float]:
