@@ -20,6 +20,26 @@ from tracking.truth import SimFaroTruth
 CHUNK = 256
 
 
+def reachable_sessions(lab, n_samples: int, seed: int, first_sample: int) -> list:
+    """Sessions covering samples ``first_sample ..+n_samples`` except those nobody can reach.
+
+    ``generate_session`` refuses a whole batch when one sample finds no reachable pose; then
+    the batch is generated one sample at a time and the unreachable samples are left out
+    (they stay unreachable on every run: sample k depends only on (seed, k)).
+    """
+    try:
+        return [generate_session(lab, n_samples, seed, first_sample)]
+    except ValueError:
+        pass
+    out = []
+    for k in range(first_sample, first_sample + n_samples):
+        try:
+            out.append(generate_session(lab, 1, seed, k))
+        except ValueError:
+            continue
+    return out
+
+
 class QueuedPoseSource:
     """An emulator pose source that reports pre-measured poses in order (one bird).
 
@@ -68,18 +88,9 @@ class SimOperator:
     def _load_chunk(self, k: int) -> None:
         lo = (k // CHUNK) * CHUNK
         n = min(CHUNK, max(self.total, k + 1) - lo)
-        try:
-            chunk: list[tuple | None] = self._measure(generate_session(self.lab, n, self.seed, lo))
-        except ValueError:
-            # The session generator refuses a whole batch when one sample finds no reachable
-            # pose; fall back to one sample at a time and mark those samples unplaceable.
-            chunk = []
-            for j in range(lo, lo + n):
-                try:
-                    chunk += self._measure(generate_session(self.lab, 1, self.seed, j))
-                except ValueError:
-                    chunk.append(None)
-        self._lo, self._chunk = lo, chunk
+        by_id = {int(i): entry for session in reachable_sessions(self.lab, n, self.seed, lo)
+                 for i, entry in zip(session.sample_id, self._measure(session))}
+        self._lo, self._chunk = lo, [by_id.get(j) for j in range(lo, lo + n)]
 
     def prepare(self, k: int) -> bool:
         """Put the receiver at sample k: queue its FOB measurements, hold its arm poses.
@@ -95,3 +106,26 @@ class SimOperator:
         self.source.load(fob_p, fob_q)
         self.truth.hold(arm_p, arm_q, arm_z)
         return True
+
+
+def touch_square(lab, side_m: float, rng: np.random.Generator, fob_readings: int = 11
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The paper's Frame calibrations, simulated: a square of side ``side_m`` on the Frame's underside.
+
+    Returns the corners (4, 3) in the Frame, the Faro tip touching them (4, 3) in the Faro
+    base frame (with the arm's noise), and the FOB receiver centred on them (4, 3) in the
+    transmitter frame (mean of ``fob_readings`` distorted readings each). The Frame is above
+    the ERT, so the FOB is read in the upper hemisphere there.
+    """
+    from calib.point_registration import square_corners
+    from calib.transforms import invert_transform, transform_points
+
+    corners = square_corners(side_m, center_m=(side_m / 2 + 0.1, side_m / 2 + 0.1, 0.0))
+    faro = lab.faro
+    frame2base = invert_transform(faro.base2transmitter.as_matrix()) @ faro.frame2transmitter.as_matrix()
+    touched = transform_points(frame2base, corners) + faro.position_sigma_m * rng.standard_normal((4, 3))
+    at_tx = transform_points(faro.frame2transmitter.as_matrix(), corners)
+    upper = replace(lab, hemisphere="upper")
+    quat = np.tile(faro.frame2transmitter.quat_wxyz, (4 * fob_readings, 1))
+    pos, _ = upper.measure(np.repeat(at_tx, fob_readings, axis=0), quat, rng)
+    return corners, touched, pos.reshape(4, fob_readings, 3).mean(axis=1)
