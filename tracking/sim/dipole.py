@@ -55,13 +55,13 @@ def field_of_sources(points_m: ArrayLike, source_positions_m: ArrayLike, source_
         return out
     flat_m = m.reshape(len(s), 9)
     for lo in range(0, len(p), _CHUNK):
-        d = p[lo:lo + _CHUNK, None, :] - s[None, :, :]  # (n, K, 3)
-        inv_r = 1.0 / np.linalg.norm(d, axis=-1)  # (n, K)
+        d = s[:, None, :] - p[None, lo:lo + _CHUNK, :]  # (K, n, 3), sign irrelevant: T is even
+        inv_r = 1.0 / np.sqrt(np.sum(d * d, axis=-1))  # (K, n)
         u = d * inv_r[..., None]
         w = inv_r ** 3
-        # T m = (3 u (u^T m) - m) / r^3: one (K,3,3) contraction and two matmuls instead of
-        # forming every (n, K, 3, 3) tensor.
-        v = np.einsum("nka,kab->nkb", u, m)
-        out[lo:lo + _CHUNK] = 3.0 * np.matmul(np.swapaxes(u * w[..., None], 1, 2), v) \
-            - (w @ flat_m).reshape(-1, 3, 3)
+        # T m = (3 u (u^T m) - m) / r^3: batched matmuls over K instead of forming every
+        # (n, K, 3, 3) tensor.
+        v = u @ m  # (K, n, 3): u^T m per source
+        out[lo:lo + _CHUNK] = 3.0 * np.einsum("kna,knb->nab", u * w[..., None], v, optimize=True) \
+            - (w.T @ flat_m).reshape(-1, 3, 3)
     return out

@@ -81,8 +81,8 @@ def refine(measured: ArrayLike, position_m: np.ndarray, rotation: np.ndarray,
         resid = (m - model).reshape(-1, 9)
         jac = np.empty((len(p), 9, 6))
         dt = dipole_tensor_derivative(p)  # (N, 3, 3, 3), last axis = d/dp_k
-        jac[:, :, :3] = np.einsum("nab,nbck->nack", r_t, dt).reshape(-1, 9, 3)
-        jac[:, :, 3:] = np.moveaxis(-np.einsum("kab,nbc->nkac", basis, model).reshape(-1, 3, 9), 1, 2)
+        jac[:, :, :3] = (r_t @ dt.reshape(-1, 3, 9)).reshape(-1, 9, 3)
+        jac[:, :, 3:] = -np.moveaxis((basis[None] @ model[:, None]).reshape(-1, 3, 9), 1, 2)
         jt = np.swapaxes(jac, 1, 2)
         normal = jt @ jac
         normal += _DAMPING * np.trace(normal, axis1=1, axis2=2)[:, None, None] * np.eye(6)
