@@ -35,6 +35,7 @@ from tracking.fob.units import EmulatorConfig, Unit
 
 HEMISPHERE_AXIS = {"forward": (0, 1), "aft": (0, -1), "right": (1, 1), "left": (1, -1),
                    "lower": (2, 1), "upper": (2, -1)}  # (axis, sign), Z down
+STREAM_BLOCK = 32  # stream measurements computed per call of a batched pose source
 
 
 class FobEmulator:
@@ -67,6 +68,7 @@ class FobEmulator:
         self._out: deque[tuple[float, bytes]] = deque()
         self._line_free_s = t_s
         self._transmitter = (self.master, 0)
+        self._pose_cache: dict = {}
 
     @property
     def measurement_rate_hz(self) -> float:
@@ -144,7 +146,8 @@ class FobEmulator:
             return
         if name == "POINT":
             self.streaming = None
-            self._send(self._records(target, self._measurement_time(t_s)), t_s)
+            tick = math.floor(t_s * self.measurement_rate_hz)  # the latest measurement
+            self._send(self._records(target, tick / self.measurement_rate_hz, tick), t_s)
         elif name == "STREAM":
             self.streaming = unit.address
             self._tick = max(self._tick, math.floor(t_s * self.measurement_rate_hz) + 1)
@@ -282,15 +285,25 @@ class FobEmulator:
 
     # --- device -> host ----------------------------------------------------------------
 
-    def _measurement_time(self, t_s: float) -> float:
-        return math.floor(t_s * self.measurement_rate_hz) / self.measurement_rate_hz
-
     def _full_scale_in(self, unit: Unit) -> float:
         if self.config.ert:
             return POSITION_FULL_SCALE_IN["ert"]
         return POSITION_FULL_SCALE_IN["scaling1" if unit.position_scaling else "standard"]
 
-    def _records(self, target: int | None, t_meas: float) -> bytes:
+    def _poses(self, t_meas: float, birds: list[int], tick: int | None):
+        """Reported poses for measurement ``tick``; a time-driven source is measured in blocks."""
+        batch = getattr(self.source, "poses_at_times", None)
+        if tick is None or batch is None:
+            return self.source.poses_at(t_meas, birds)
+        key = (tick, self.rate_count, tuple(birds))
+        if key not in self._pose_cache:
+            self._pose_cache.clear()
+            ticks = tick + np.arange(STREAM_BLOCK)
+            for k, poses in zip(ticks, batch(ticks / self.measurement_rate_hz, birds)):
+                self._pose_cache[(int(k), self.rate_count, tuple(birds))] = poses
+        return self._pose_cache[key]  # a POINT within one measurement period repeats it
+
+    def _records(self, target: int | None, t_meas: float, tick: int | None = None) -> bytes:
         """POINT/STREAM output for a command addressed to ``target`` (None: the master)."""
         address = self.master if target is None else target
         group = self.group and address == self.master
@@ -298,7 +311,7 @@ class FobEmulator:
         if not birds or not all(self.units[b].has_sensor and self._running(b) for b in birds):
             self.error_code = 9 if not self.configured else 6
             return b""
-        poses = self.source.poses_at(t_meas, birds)
+        poses = self._poses(t_meas, birds, tick)
         out = bytearray()
         for b, (p, q) in zip(birds, poses):
             u = self.units[b]
@@ -327,7 +340,8 @@ class FobEmulator:
         while self.streaming is not None and self._tick / rate <= t_s:
             t_k = self._tick / rate
             if self._tick % self.report_every == 0:
-                self._send(self._records(self.streaming if self.streaming != self.master else None, t_k), t_k)
+                target = None if self.streaming == self.master else self.streaming
+                self._send(self._records(target, t_k, self._tick), t_k)
             self._tick += 1
             if self.streaming is not None and not self._running_any():
                 self.streaming = None

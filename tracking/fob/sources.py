@@ -72,28 +72,48 @@ class TrajectorySource(_LabSource):
         super().__init__(lab, rng)
         self.trajectory = trajectory
 
-    def true_poses_at(self, t_s: float, birds: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+    def true_poses_at(self, t_s, birds: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+        """TRUE poses at time(s) ``t_s`` (scalar or (M,)): positions (..., n_birds, 3), quaternions (..., n_birds, 4)."""
         p, q = self.trajectory.at(t_s)
         offsets = np.arange(len(birds))[:, None] * np.array([0.0, BIRD_SPACING_M, 0.0])
-        return p + offsets, np.repeat(q[None], len(birds), axis=0)
+        return p[..., None, :] + offsets, np.repeat(q[..., None, :], len(birds), axis=-2)
 
     def poses_at(self, t_s, birds):
-        return self._measure(*self.true_poses_at(t_s, birds))
+        return self._measure(*self.true_poses_at(float(t_s), birds))
+
+    def poses_at_times(self, times_s: Sequence[float], birds: Sequence[int]) -> list[list[tuple[np.ndarray, np.ndarray]]]:
+        """:meth:`poses_at` for many times in one lab call (the emulator's stream blocks)."""
+        p, q = self.true_poses_at(np.asarray(times_s, dtype=float), birds)
+        flat = self._measure(p.reshape(-1, 3), q.reshape(-1, 4))
+        n = len(birds)
+        return [flat[i * n:(i + 1) * n] for i in range(len(times_s))]
 
 
 class PushedPoseSource(_LabSource):
     """The true pose of each bird is whatever was last pushed (default: 0.5 m below)."""
 
     DEFAULT = (np.array([0.0, 0.0, 0.5]), rot.IDENTITY_WXYZ)
+    PRE_DRAW = 12
 
     def __init__(self, lab, rng: np.random.Generator):
         super().__init__(lab, rng)
         self._true: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._drawn: dict[tuple, list] = {}
 
     def push(self, bird: int, position_m, quat_wxyz) -> None:
         """Set the TRUE receiver2transmitter pose of ``bird`` (its FBB address)."""
         self._true[bird] = (np.asarray(position_m, float).reshape(3), rot.normalize(np.asarray(quat_wxyz, float).reshape(4)))
+        self._drawn.clear()
 
     def poses_at(self, t_s, birds):
-        true = [self._true.get(b, self.DEFAULT) for b in birds]
-        return self._measure(np.array([p for p, _ in true]), np.array([q for _, q in true]))
+        # The true pose is fixed between pushes, so measurements of it are drawn in blocks
+        # (one lab call per PRE_DRAW readings: the paper's 11 POINTs per sample cost one call).
+        key = tuple(birds)
+        if not self._drawn.get(key):
+            true = [self._true.get(b, self.DEFAULT) for b in birds]
+            pos = np.tile(np.array([p for p, _ in true]), (self.PRE_DRAW, 1))
+            quat = np.tile(np.array([q for _, q in true]), (self.PRE_DRAW, 1))
+            flat = self._measure(pos, quat)
+            n = len(birds)
+            self._drawn[key] = [flat[i * n:(i + 1) * n] for i in range(self.PRE_DRAW)][::-1]
+        return self._drawn[key].pop()

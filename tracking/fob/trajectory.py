@@ -33,15 +33,18 @@ class Trajectory:
     position_m: np.ndarray
     quat_wxyz: np.ndarray
 
-    def at(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
-        """Pose (position (3,), quaternion (4,)) at ``t_s``, wrapping around the period."""
+    def at(self, t_s) -> tuple[np.ndarray, np.ndarray]:
+        """Pose at time(s) ``t_s`` (scalar or (M,)), wrapping around the period:
+        positions (..., 3) and quaternions (..., 4)."""
         t = self.t_s
+        ts = np.asarray(t_s, dtype=float)
         if len(t) == 1:
-            return self.position_m[0].copy(), self.quat_wxyz[0].copy()
-        tt = t[0] + (t_s - t[0]) % (t[-1] - t[0])
-        i = int(np.clip(np.searchsorted(t, tt, side="right") - 1, 0, len(t) - 2))
+            return (np.broadcast_to(self.position_m[0], ts.shape + (3,)).copy(),
+                    np.broadcast_to(self.quat_wxyz[0], ts.shape + (4,)).copy())
+        tt = t[0] + (ts - t[0]) % (t[-1] - t[0])
+        i = np.clip(np.searchsorted(t, tt, side="right") - 1, 0, len(t) - 2)
         f = (tt - t[i]) / (t[i + 1] - t[i])
-        p = (1 - f) * self.position_m[i] + f * self.position_m[i + 1]
+        p = (1 - f)[..., None] * self.position_m[i] + f[..., None] * self.position_m[i + 1]
         return p, rot.quat_slerp(self.quat_wxyz[i], self.quat_wxyz[i + 1], f)
 
 
