@@ -30,7 +30,7 @@ def _edit(pattern: str, replacement: str) -> str:
     (_edit(r"^hemisphere = .*$", 'hemisphere = "sideways"'), "device.hemisphere", "must be one of"),
     (_edit(r"^serial = .*$", ""), "receiver.serial", "missing"),
     (_edit(r"^base_position_m = .*$", "base_position_m = [0.2, -0.1]"), "faro.base_position_m", "shape"),
-    (_edit(r"^segments = 32$", "segments = 3.5"), "conduit[0].segments", "must be an integer"),
+    (_edit(r"^segments = 16$", "segments = 3.5"), "conduit[0].segments", "must be an integer"),
     (_edit(r"^polarizability_m3 = 8.0e-3$", "polarizability_m3 = 8.0e-3\ncolour = 1"), "crt[0].colour", "unknown key"),
     (_edit(r"^min_range_m = 0.3$", "min_range_m = 3.0"), "operator.min_range_m", "less than"),
     (_edit(r"^(coil_matrix = \[\[1.019)", r"coil_matrix = [[-1.019"), "receiver.coil_matrix", "positive determinant"),
