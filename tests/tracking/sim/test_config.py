@@ -60,7 +60,7 @@ def test_optional_tables_may_be_left_out(tmp_path):
     assert not any(type(d).__name__ == "FloorImage" for d in lab.distorters)
 
 
-@pytest.mark.parametrize("name", ["unc-lab", "outdoors", "undistorted"])
+@pytest.mark.parametrize("name", ["unc-lab", "unc-lab-receiver-b", "outdoors", "undistorted"])
 def test_shipped_labs_load(name):
     lab = Lab.from_toml(lab_path(name))
     assert lab.name == name and lab.path.name == f"{name}.toml"
