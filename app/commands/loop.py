@@ -1,0 +1,160 @@
+"""``arreg loop calibrate``: the transformation loop's auxiliary transforms from paired samples."""
+from __future__ import annotations
+
+import json
+import sys
+
+import numpy as np
+
+from calib import rotations as rot
+from calib.errors import InputError
+from calib.importers.auxiliary_json import pose_json, save_auxiliary
+from calib.loop_calibration import PROCEDURES
+from calib.transforms import Pose
+
+
+def _load(args):
+    """(PairedSamples, lab or None, provenance) from a journal or a direct simulation."""
+    from app.collection.paired import PairedSamples
+    from tracking.resources import lab_path
+
+    lab_name = args.lab
+    if args.journal:
+        samples, meta = PairedSamples.from_journal(args.journal)
+        if lab_name is None and str(meta.get("port", "")).startswith("sim://"):
+            lab_name = meta.get("lab")
+        provenance = {"journal": args.journal, "seed": meta.get("seed"), "lab": meta.get("lab")}
+    elif lab_name:
+        samples = None
+        provenance = {"simulated": True, "lab": lab_name, "seed": args.seed, "samples": args.samples}
+    else:
+        raise InputError(None, "arguments", "give a JOURNAL (arreg collect) or --lab to simulate a session")
+    lab = None
+    if lab_name:
+        from tracking.sim.lab import Lab
+        lab = Lab.from_toml(lab_path(lab_name))
+    if samples is None:
+        samples = PairedSamples.simulate(lab, args.samples, args.seed)
+    return samples, lab, provenance
+
+
+def _fmt_pose(pose: Pose) -> str:
+    e = np.degrees(rot.euler_zyx_from_quat(pose.quat_wxyz))
+    p = pose.position_m
+    return f"[{p[0]:+.4f} {p[1]:+.4f} {p[2]:+.4f}] m  zyx [{e[0]:+7.2f} {e[1]:+7.2f} {e[2]:+7.2f}] deg"
+
+
+def run_calibrate(args) -> int:
+    from app.collection import loop_study as study
+    from app.collection.sim_operator import touch_square
+
+    samples, lab, provenance = _load(args)
+    truth_aux = None
+    if lab is not None:
+        from calib.auxiliary import AuxiliaryTransforms
+        truth_aux = AuxiliaryTransforms(lab.faro.receiver2tip, lab.faro.base2transmitter)
+    # Noise cut-offs need the truth closed by *some* loop; the tracker's share does not depend on it.
+    quiet = samples.subset(study.quiet(samples, truth_aux or _identity()))
+    if len(quiet) < 3:
+        raise InputError(args.journal, None, f"only {len(quiet)} quiet samples: need at least 3")
+    square = None
+    if args.procedure == "paper":
+        if lab is None:
+            raise InputError(None, "--procedure paper", "needs the simulated lab's square touches (--lab)")
+        square = touch_square(lab, args.square, np.random.default_rng([args.seed, 2**31]))
+    try:
+        cal = study.calibrate_loop(quiet, args.procedure, args.count, args.max_distance, args.method, square)
+    except ValueError as exc:
+        raise InputError(args.journal, None, str(exc)) from None
+    res = cal.residuals
+    report = {
+        "procedure": cal.procedure, "samples": len(samples), "quiet_samples": len(quiet), "poses_used": len(cal.used),
+        "max_used_distance_m": float(np.linalg.norm(quiet.averaged()[1][cal.used, :3, 3], axis=1).max()),
+        "receiver2tip": pose_json(cal.aux.receiver2tip), "base2transmitter": pose_json(cal.aux.base2transmitter),
+        "residuals": res.summary(), "loop_check": study.loop_check(cal, quiet), "provenance": provenance}
+    if cal.frame2base is not None:
+        report["frame2base_rms_mm"] = 1000 * cal.frame2base.rms_m
+        report["frame2transmitter_rms_mm"] = 1000 * cal.frame2transmitter.rms_m
+    if lab is not None:
+        report["errors_vs_truth"] = study.errors_vs_truth(cal, lab.faro)
+    if args.recalibrate:
+        if lab is None:
+            raise InputError(None, "--recalibrate", "measuring the effect needs the simulator's truth (--lab)")
+        from calib.correction import build_model
+        effect = study.recalibration_study(quiet, lab.faro, lambda s: build_model("lut", s), args.count,
+                                           args.max_distance, args.method)
+        effect.pop("aux_recalibrated")
+        report["recalibration"] = effect
+    if args.output:
+        save_auxiliary(args.output, cal.aux, {k: v for k, v in report.items() if k not in ("receiver2tip", "base2transmitter")})
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    _print(report, cal)
+    return 0
+
+
+def _identity():
+    from calib.auxiliary import AuxiliaryTransforms
+    return AuxiliaryTransforms.identity()
+
+
+def _print(report: dict, cal) -> None:
+    r = report["residuals"]
+    print(f"loop calibration ({report['procedure']}): {report['poses_used']} of {report['quiet_samples']} quiet "
+          f"samples used (nearest the transmitter, up to {report['max_used_distance_m']:.2f} m)")
+    errors = report.get("errors_vs_truth", {})
+    rows = [("receiver2tip", cal.aux.receiver2tip), ("base2transmitter", cal.aux.base2transmitter)]
+    if cal.frame2base is not None:
+        rows.append(("frame2base", Pose.from_matrix(cal.frame2base.a2b, "frame", "base")))
+    for name, pose in rows:
+        e = errors.get(name)
+        err = f"   error vs truth {e['position_mm']:6.2f} mm {e['angle_deg']:5.2f} deg" if e else ""
+        print(f"  {name:17s} {_fmt_pose(pose)}{err}")
+    print(f"  residuals: translation rms {1000 * r['translation_rms_m']:.2f} mm (max {1000 * r['translation_max_m']:.2f}), "
+          f"rotation rms {r['rotation_rms_deg']:.3f} deg (max {r['rotation_max_deg']:.3f})")
+    if "frame2base_rms_mm" in report:
+        print(f"  square touch: Frame-to-Faro rms {report['frame2base_rms_mm']:.2f} mm, "
+              f"Frame-to-FOB rms {report['frame2transmitter_rms_mm']:.2f} mm")
+    lc = report["loop_check"]
+    print(f"  loop check (tolerance 3x rms = {lc['tolerance_mm']:.1f} mm / {lc['tolerance_deg']:.2f} deg): "
+          f"{100 * lc['used_within_tolerance']:.0f} % of used poses close; over all quiet samples "
+          f"{100 * lc['all_within_tolerance']:.0f} % (median {lc['all_median_mm']:.1f} mm, {lc['all_median_deg']:.2f} deg "
+          f"— the distortion the table corrects)")
+    if "recalibration" in report:
+        print("  future-work option (even samples train, odd test): re-run the loop calibration on LUT-corrected "
+              "readings, rebuild the table")
+        for name, v in report["recalibration"].items():
+            a = v["aux_errors"]
+            print(f"    {name:13s} receiver2tip err {a['receiver2tip']['position_mm']:.2f} mm "
+                  f"{a['receiver2tip']['angle_deg']:.2f} deg, base2transmitter err "
+                  f"{a['base2transmitter']['position_mm']:.2f} mm {a['base2transmitter']['angle_deg']:.2f} deg; "
+                  f"held-out corrected error {v['corrected_position_mm_mean']:.2f} mm "
+                  f"{v['corrected_orientation_deg_mean']:.2f} deg ({v['test_samples']} samples)")
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("loop", help="calibrate the transformation loop (receiver2tip, base2transmitter)",
+                              description="The paper's §3.5 loop: estimate the auxiliary transforms that close the "
+                                          "truth tracker's readings into the FOB's frame.")
+    sub = p.add_subparsers(dest="loop_action", metavar="ACTION", required=True)
+    c = sub.add_parser("calibrate", help="estimate the auxiliary transforms and print their errors",
+                       description="Estimate receiver2tip and base2transmitter from paired samples (a journal from "
+                                   "arreg collect, or a session simulated on --lab), using the samples nearest the "
+                                   "transmitter; print each transform, its residuals and, on a simulated lab, its "
+                                   "error against the simulator's truth.")
+    c.add_argument("journal", nargs="?", metavar="JOURNAL", help="collection journal (arreg collect)")
+    c.add_argument("--lab", help="simulated lab (for truth, square touches, or to simulate a session)")
+    c.add_argument("--samples", type=int, default=2000, help="samples to simulate without a journal (2000)")
+    c.add_argument("--seed", type=int, default=0, help="seed of the simulated session / square touches (0)")
+    c.add_argument("--procedure", choices=PROCEDURES, default="hand-eye",
+                   help="hand-eye: AX=YB (default); paper: square touches for Frame-to-Faro and Frame-to-FOB")
+    c.add_argument("--count", type=int, default=200, help="poses nearest the transmitter to use (200)")
+    c.add_argument("--max-distance", dest="max_distance", type=float, help="only poses within this range (m)")
+    c.add_argument("--method", default="auto", choices=("shah", "li", "lsq", "auto"), help="AX=YB solver (auto)")
+    c.add_argument("--square", type=float, default=0.6, help="side of the touched square, m (paper procedure)")
+    c.add_argument("--recalibrate", action="store_true",
+                   help="also re-run the calibration on LUT-corrected readings and report the effect")
+    c.add_argument("-o", "--output", help="write the auxiliary transforms JSON (arreg collect --aux, arreg import)")
+    c.add_argument("--json", action="store_true", help="print the report as JSON")
+    c.set_defaults(func=run_calibrate)
