@@ -113,3 +113,16 @@ def test_a_vrpn_style_host_drives_it_unmodified(flock_link):
         assert emu.asleep
     finally:
         os.close(fd)
+
+
+def test_busy_port_is_an_input_error(flock_link):
+    from calib.errors import InputError
+    from tracking.fob.driver import open_port
+
+    _, path, _ = flock_link
+    first = open_port(str(path))
+    try:
+        with pytest.raises(InputError, match="port busy"):
+            open_port(str(path))
+    finally:
+        first.close()
