@@ -1,0 +1,83 @@
+import json
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from app.cli import main
+from calib.correction import load_model
+from calib.correction.synthetic import make_samples
+from calib.readings_csv import Readings, read_readings, write_readings
+
+
+def _write(path, samples, serial="RX-1"):
+    n = len(samples)
+    pos, quat = np.empty((2 * n, 3)), np.empty((2 * n, 4))
+    pos[0::2], pos[1::2] = samples.tracker_position_m, samples.truth_position_m
+    quat[0::2], quat[1::2] = samples.tracker_quat_wxyz, samples.truth_quat_wxyz
+    write_readings(path, Readings(np.repeat(samples.sample_id + 100, 2), np.tile(["tracker", "truth"], n), pos, quat,
+                                  ["lab: synthetic", "seed: 1", f"receiver_serial: {serial}"]))
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("lut")
+    _write(d / "train.csv", make_samples(2500, seed=1, radius_m=0.5))
+    _write(d / "test.csv", make_samples(300, seed=2, radius_m=0.45))
+    assert main(["lut", "build", str(d / "train.csv"), "-o", str(d / "t.npz")]) == 0
+    return d
+
+
+def test_build_records_parameters_and_provenance(files):
+    m = load_model(files / "t.npz")
+    assert m.method == "lut" and m.metadata["receiver_serial"] == "RX-1"
+    assert m.metadata["params"]["resolution"] == 0.05 and m.metadata["error_frame"] == "world"
+    assert len(m.metadata["input_sha256"]) == 64 and m.metadata["samples_used"] == 2500
+
+
+def test_apply_corrects_tracker_rows_only(files):
+    assert main(["lut", "apply", str(files / "t.npz"), str(files / "test.csv"), "-o", str(files / "out.csv")]) == 0
+    src, out = read_readings(files / "test.csv"), read_readings(files / "out.csv")
+    np.testing.assert_array_equal(out.sample, src.sample)
+    truth = src.source == "truth"
+    assert_allclose(out.position_m[truth], src.position_m[truth])
+    moved = np.linalg.norm(out.position_m[~truth] - src.position_m[~truth], axis=1)
+    assert moved.mean() > 0.005
+
+
+def test_evaluate_json(files, capsys):
+    capsys.readouterr()
+    assert main(["lut", "evaluate", str(files / "t.npz"), str(files / "test.csv"), "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["position_mm"]["after"]["mean"] < 0.3 * r["position_mm"]["before"]["mean"]
+    assert set(r["orientation_deg"]["after"]) == {"mean", "median", "p95", "max"}
+    assert r["inside"] + r["outside"] == 300 and r["evaluated"] == r["inside"]
+
+
+@pytest.mark.parametrize("method", ["polynomial", "rbf-thin-plate"])
+def test_baselines_behind_the_same_commands(files, capsys, method):
+    out = files / f"{method}.npz"
+    assert main(["lut", "build", str(files / "train.csv"), "-o", str(out), "--method", method]) == 0
+    capsys.readouterr()
+    assert main(["lut", "evaluate", str(out), str(files / "test.csv"), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["method"] == method
+
+
+def test_bad_input_is_one_line_error_and_nothing_written(files, tmp_path, capsys):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("sample,source,x,y,z,qw,qx,qy,qz\n1,tracker,0,0,0,2,0,0,0\n")
+    out = tmp_path / "never.npz"
+    assert main(["lut", "build", str(bad), "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("arreg: error:") and "line 2" in err and err.count("\n") == 1
+    assert not out.exists()
+    assert main(["lut", "evaluate", str(files / "test.csv"), str(files / "test.csv")]) == 2
+    assert "not a correction model file" in capsys.readouterr().err
+
+
+def test_receiver_mismatch_warns(files, tmp_path, capsys):
+    other = tmp_path / "other.csv"
+    _write(other, make_samples(50, seed=5, radius_m=0.4), serial="RX-2")
+    capsys.readouterr()
+    assert main(["lut", "apply", str(files / "t.npz"), str(other), "-o", str(tmp_path / "o.csv")]) == 0
+    assert "receiver_serial RX-2 but the model was built for RX-1" in capsys.readouterr().err
