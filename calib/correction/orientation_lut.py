@@ -11,6 +11,7 @@ corners of the reading's cell (clamped to the grid outside it), so the correctio
 from __future__ import annotations
 
 import numpy as np
+from scipy import sparse
 from scipy.spatial import cKDTree
 
 from calib.correction.base import register
@@ -58,21 +59,21 @@ class OrientationLutModel(OrientationResidualModel):
         grid = Grid.covering(position_m, params["orientation_resolution"])
         pairs = cKDTree(grid.points()).sparse_distance_matrix(
             cKDTree(position_m), params["orientation_cutoff"], output_type="ndarray")
-        order = np.argsort(pairs["i"], kind="stable")
-        g, s = pairs["i"][order], pairs["j"][order]
-        w = np.exp(-0.5 * (pairs["v"][order] / params["orientation_sigma"]) ** 2)
         n_grid = int(np.prod(grid.shape))
+        w = np.exp(-0.5 * (pairs["v"] / params["orientation_sigma"]) ** 2)
+        weights = sparse.csr_array((w, (pairs["i"], pairs["j"])), shape=(n_grid, len(position_m)))
+        # Every grid point's weighted normal equations at once: (G×S sparse) @ (S × products).
+        # Sparse-dense products run in scipy's own loop, not in (multi-threaded) BLAS, which
+        # a loop of small matmuls on a loaded machine makes 50x slower.
+        iu = np.triu_indices(N_FEATURES)
+        upper = weights @ (design[:, iu[0]] * design[:, iu[1]])
         gram = np.zeros((n_grid, N_FEATURES, N_FEATURES))
-        rhs = np.zeros((n_grid, N_FEATURES, N_OUT))
-        bounds = np.searchsorted(g, np.arange(n_grid + 1))
-        # One weighted normal-equation build per grid point: a handful of BLAS calls each.
-        for k in np.flatnonzero(np.diff(bounds)):
-            sl = slice(bounds[k], bounds[k + 1])
-            xw = design[s[sl]] * w[sl, None]
-            gram[k] = xw.T @ design[s[sl]]
-            rhs[k] = xw.T @ residual[s[sl]]
+        gram[:, iu[0], iu[1]] = upper
+        gram[:, iu[1], iu[0]] = upper
+        rhs = (weights @ (design[:, :, None] * residual[:, None, :]).reshape(len(design), -1)).reshape(
+            n_grid, N_FEATURES, N_OUT)
         coef = ridge_solve(gram, rhs, params["ridge"])
-        weight = np.bincount(g, w, minlength=n_grid)
+        weight = np.bincount(pairs["i"], w, minlength=n_grid)
         shape = grid.shape
         extra = {"orientation_grid": {"origin_m": grid.origin_m.tolist(), "resolution_m": grid.resolution_m,
                                       "shape": list(shape)}}
