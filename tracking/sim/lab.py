@@ -78,7 +78,11 @@ class Lab:
 
     def measure(self, position_m: ArrayLike, quat_wxyz: ArrayLike, rng: np.random.Generator,
                 quantize: bool = True) -> tuple[np.ndarray, np.ndarray]:
-        """What the FOB reports, (N, 3) m and (N, 4) wxyz, for TRUE receiver2transmitter poses (N, 3), (N, 4)."""
+        """What the FOB reports, (N, 3) m and (N, 4) wxyz, for TRUE receiver2transmitter poses (N, 3), (N, 4).
+
+        A pose outside the configured hemisphere is reported mirrored through the transmitter
+        (``-p``, same rotation), as the real device does: a dipole field cannot tell them apart.
+        """
         n = np.asarray(position_m).reshape(-1, 3).shape[0]
         return self.measure_from_normals(position_m, quat_wxyz, rng.standard_normal((n, 3, 3)), quantize)
 

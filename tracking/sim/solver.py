@@ -101,6 +101,8 @@ def refine(measured: ArrayLike, position_m: np.ndarray, rotation: np.ndarray,
 
 def solve_pose(measured: ArrayLike, hemisphere: str = "lower", iterations: int = 8) -> tuple[np.ndarray, np.ndarray]:
     """Reported receiver2transmitter (position (N, 3) m, quaternion (N, 4) wxyz) for measurements (N, 3, 3)."""
+    if np.size(measured) == 0:
+        return np.zeros((0, 3)), np.zeros((0, 4))
     p0, r0 = closed_form(measured, hemisphere)
     p, rmat = refine(measured, p0, r0, iterations)
     return p, rot.quat_from_matrix(rmat)

@@ -121,3 +121,19 @@ def test_survey_positions_stay_in_their_region(unc_lab, region):
     else:
         r = np.linalg.norm(p, axis=1)
         assert np.all((r >= 0.2 - 1e-12) & (r <= 2.0 + 1e-12) & (p[:, 2] > 0))
+
+
+def test_measure_accepts_empty_and_single_poses(unc_lab, rng):
+    pos, quat = unc_lab.measure(np.zeros((0, 3)), np.zeros((0, 4)), rng)
+    assert pos.shape == (0, 3) and quat.shape == (0, 4)
+    pos, quat = unc_lab.measure([0.1, 0.2, 0.8], [1.0, 0.0, 0.0, 0.0], rng)
+    assert pos.shape == (1, 3) and quat.shape == (1, 4)
+    assert np.linalg.norm(pos[0] - [0.1, 0.2, 0.8]) < 0.05
+
+
+def test_lab_reports_poses_above_the_transmitter_mirrored(ideal_lab, rng):
+    p = np.array([[0.3, -0.2, -0.6]])
+    q = rot.normalize(rng.normal(size=(1, 4)))
+    pos, quat = ideal_lab.measure_from_normals(p, q, None, quantize=False)
+    assert_allclose(pos, -p, atol=1e-9)
+    assert rot.angle_between_deg(quat, q)[0] < 1e-6
