@@ -137,3 +137,17 @@ def test_lab_reports_poses_above_the_transmitter_mirrored(ideal_lab, rng):
     pos, quat = ideal_lab.measure_from_normals(p, q, None, quantize=False)
     assert_allclose(pos, -p, atol=1e-9)
     assert rot.angle_between_deg(quat, q)[0] < 1e-6
+
+
+def test_position_noise_grows_as_r4_and_orientation_noise_as_r3(unc_lab):
+    # constant field noise against an r^-3 signal: delta r / r = delta B / 3B
+    direction = np.array([0.3, 0.2, 0.93]) / np.linalg.norm([0.3, 0.2, 0.93])
+    q = np.repeat([[1.0, 0.0, 0.0, 0.0]], 4000, 0)
+    std_p, std_o = [], []
+    for r in (0.8, 1.6):
+        p = np.repeat([r * direction], 4000, 0)
+        pos, quat = unc_lab.measure(p, q, np.random.default_rng(1), quantize=False)
+        std_p.append(np.linalg.norm(pos.std(axis=0)))
+        std_o.append(rot.angle_between_deg(quat, rot.normalize(quat.mean(axis=0))).mean())
+    assert 16 * 0.8 < std_p[1] / std_p[0] < 16 * 1.25
+    assert 8 * 0.8 < std_o[1] / std_o[0] < 8 * 1.25
