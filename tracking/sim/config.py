@@ -29,9 +29,19 @@ class Spec:
     default: Any = None
 
 
-_F = lambda lo=None, hi=None, default=None: Spec("float", lo, hi, default=default)  # noqa: E731
-_I = lambda lo=None, hi=None, default=None: Spec("int", lo, hi, default=default)  # noqa: E731
-_V = lambda lo=-100.0, hi=100.0, default=None: Spec("vec3", lo, hi, default=default)  # noqa: E731
+def _F(lo=None, hi=None, default=None) -> Spec:
+    return Spec("float", lo, hi, default=default)
+
+
+def _I(lo=None, hi=None, default=None) -> Spec:
+    return Spec("int", lo, hi, default=default)
+
+
+def _V(lo=-100.0, hi=100.0, default=None) -> Spec:
+    """A 3-vector; positions default to a +-100 m sanity range."""
+    return Spec("vec3", lo, hi, default=default)
+
+
 _EYE = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
 
 SCHEMA: dict = {
