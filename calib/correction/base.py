@@ -23,7 +23,14 @@ from calib.correction.error_frame import apply_orientation_error, check_error_fr
 from calib.samples import (MAX_NOISE_ORI, MAX_NOISE_POS_M, TRUTH_MAX_NOISE_ORI, TRUTH_MAX_NOISE_POS_M,
                            SampleSet)
 
-DEFAULT_ERROR_FRAME = "world"  # measured on held-out data; see README of the lut command / report
+# World-frame errors (q_true = q_error * q_measured) correct better on held-out data: on the
+# simulated UNC lab (12801 samples, 3 x 300 independent test samples, `arreg experiment
+# independent`) the mean orientation error after correction is 1.69 deg with "world" and
+# 2.43 deg with "local" (before: 3.29 deg). Field distortion bends the field the receiver
+# senses, i.e. it rotates the transmitter-side frame, so the world-side error is what is
+# (nearly) a function of position alone; the local-side error q_m^-1 q_e q_m also depends on
+# the receiver's orientation, which a position-indexed table cannot hold.
+DEFAULT_ERROR_FRAME = "world"
 
 _REGISTRY: dict[str, type["CorrectionModel"]] = {}
 

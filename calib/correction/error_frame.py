@@ -6,7 +6,10 @@
 
 A position-indexed table can only hold one of them as a function of position; which is
 closer to constant over orientations at a point depends on the physics of the error
-(field distortion rotates the *sensed* field, i.e. the world side).
+(field distortion rotates the *sensed* field, i.e. the world side). Measured on held-out
+simulated-lab data, ``world`` leaves 1.69° against 2.43° for ``local``, so it is arreg's
+default (:data:`calib.correction.base.DEFAULT_ERROR_FRAME`); the paper's ``local`` stays
+available with ``--error-frame local``.
 """
 from __future__ import annotations
 

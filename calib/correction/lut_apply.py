@@ -25,7 +25,7 @@ from calib import rotations as rot
 from calib.averaging import project_to_rotation
 
 CORNER_MODES = ("slerp", "svd", "gaussian")
-CHUNK = 1 << 15
+CHUNK = 1 << 14
 _TINY = 1e-30  # keeps sin(t·θ)/sin(θ) finite (= t) when two corners are equal
 # Below this angle between two blended quaternions the slerp weights come from a series
 # (relative error < 1e-11, see _blend); wider pairs use the trig formula.
@@ -108,14 +108,13 @@ class CellTable:
         np.minimum(i, self._hi_cell[:, None], out=i)
         f -= i
         base = i[0] * self.strides[0] + i[1] * self.strides[1] + i[2]
-        c = np.ascontiguousarray(self.packed.take(base, axis=0).T)  # (56, n): corner k in rows 7k..7k+6
-        k = [c[7 * j:7 * j + 7] for j in range(8)]
+        c = np.ascontiguousarray(self.packed.take(base, axis=0).T).reshape(8, 7, -1)  # corner, value, point
         f = f.astype(np.float32)
-        # corner order bx*4 + by*2 + bz: x pairs (j, j+4), then y (j, j+2), then z (0, 1)
-        wx, wy, wz = (_SlerpWeights(f[d]) for d in range(3))
-        cx = [_blend(k[j], k[j + 4], wx) for j in (0, 1, 2, 3)]
-        cy = [_blend(cx[j], cx[j + 2], wy) for j in (0, 1)]
-        return _blend(cy[0], cy[1], wz)
+        # Corner order bx*4 + by*2 + bz, so each stage's pairs are the two contiguous halves:
+        # x blends corners 0-3 with 4-7, y blends the results' 0-1 with 2-3, z 0 with 1.
+        cx = _blend(c[:4], c[4:], _SlerpWeights(f[0]))
+        cy = _blend(cx[:2], cx[2:], _SlerpWeights(f[1]))
+        return _blend(cy[0], cy[1], _SlerpWeights(f[2]))
 
     def correct(self, position_m: np.ndarray, quat_wxyz: np.ndarray, local: bool) -> tuple[np.ndarray, np.ndarray]:
         """Corrected (N, 3) positions and (N, 4) quaternions (slerp corners), fused per chunk.
@@ -129,7 +128,7 @@ class CellTable:
             sl = slice(start, start + CHUNK)
             v = self._slerp_chunk(p[sl])
             np.add(p[sl], v[:3].T, out=out_p[sl])
-            m, e = q[sl].T, v[3:].astype(float)
+            m, e = np.ascontiguousarray(q[sl].T), v[3:].astype(float)
             out_q[sl] = (_multiply_soa(m, e) if local else _multiply_soa(e, m)).T
         return out_p, out_q
 
@@ -182,7 +181,7 @@ class _SlerpWeights:
 
 
 def _blend(a: np.ndarray, b: np.ndarray, w: _SlerpWeights) -> np.ndarray:
-    """Lerp rows 0-2 (positions) and slerp rows 3-6 (quaternions) of (7, n) arrays.
+    """Lerp values 0-2 (positions) and slerp values 3-6 (quaternions) of (..., 7, n) arrays.
 
     θ² comes from u = 1 - |cos θ| as ``u(2 + u/3)`` (acos series; good to 1e-6 relative
     at 0.1 rad, which moves the weights by < 1e-8), the weights from the series in
@@ -190,14 +189,13 @@ def _blend(a: np.ndarray, b: np.ndarray, w: _SlerpWeights) -> np.ndarray:
     """
     out = np.empty_like(a)
     t = w.t
-    np.subtract(b[:3], a[:3], out=out[:3])
-    out[:3] *= t
-    out[:3] += a[:3]
-    qa, qb = a[3:], b[3:]
-    d = qa[0] * qb[0]
-    d += qa[1] * qb[1]
-    d += qa[2] * qb[2]
-    d += qa[3] * qb[3]
+    np.subtract(b[..., :3, :], a[..., :3, :], out=out[..., :3, :])
+    out[..., :3, :] *= t
+    out[..., :3, :] += a[..., :3, :]
+    qa, qb = a[..., 3:, :], b[..., 3:, :]
+    d = qa[..., 0, :] * qb[..., 0, :]
+    for j in (1, 2, 3):
+        d += qa[..., j, :] * qb[..., j, :]
     sign = np.copysign(np.float32(1.0), d)  # shorter arc
     u = 1.0 - np.abs(d)
     x = u * (2.0 + u * np.float32(1.0 / 3.0))
@@ -206,12 +204,13 @@ def _blend(a: np.ndarray, b: np.ndarray, w: _SlerpWeights) -> np.ndarray:
     w1 *= sign
     wide = u > _SERIES_MAX_U
     if wide.any():
+        s_full, t_full = np.broadcast_to(w.s, u.shape), np.broadcast_to(t, u.shape)
         theta = np.arccos(np.minimum(np.abs(d[wide]), 1.0)) + _TINY
         inv = 1.0 / np.sin(theta)
-        w0[wide] = np.sin(w.s[wide] * theta) * inv
-        w1[wide] = np.sin(t[wide] * theta) * inv * sign[wide]
-    np.multiply(qa, w0, out=out[3:])
-    out[3:] += qb * w1
+        w0[wide] = np.sin(s_full[wide] * theta) * inv
+        w1[wide] = np.sin(t_full[wide] * theta) * inv * sign[wide]
+    np.multiply(qa, w0[..., None, :], out=out[..., 3:, :])
+    out[..., 3:, :] += qb * w1[..., None, :]
     return out
 
 
