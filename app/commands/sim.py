@@ -2,11 +2,14 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 from importlib import metadata
+from pathlib import Path
 
 import numpy as np
 
+from calib.errors import InputError
 from calib.readings_csv import write_readings
 from calib.samples import summarize_samples
 from tracking.resources import lab_path
@@ -59,6 +62,11 @@ def sim_survey(args) -> int:
 def sim_collect(args) -> int:
     path = lab_path(args.lab)
     lab = Lab.from_toml(path)
+    folder = Path(args.output).resolve().parent
+    while not folder.exists():  # atomic_write creates missing folders: check the first existing one
+        folder = folder.parent
+    if not os.access(folder, os.W_OK):  # fail before the session, not after it
+        raise InputError(args.output, None, f"cannot write: {folder} is not writable")
     with progress(disable=args.quiet) as bar:
         task = bar.add_task("collect", total=args.samples, status="")
         readings = collect_readings(lab, args.samples, args.seed, args.first_sample,
@@ -68,7 +76,10 @@ def sim_collect(args) -> int:
     comments = [f"arreg sim collect, arreg {_version()}", f"lab {lab.name} ({path})", f"seed {args.seed}",
                 f"receiver_serial {lab.receiver_serial}", f"samples {args.first_sample}..{args.first_sample + args.samples - 1}",
                 "x,y,z metres in the transmitter frame; q receiver2transmitter (w,x,y,z); truth = Faro arm through the loop"]
-    write_readings(args.output, readings, comments)
+    try:
+        write_readings(args.output, readings, comments)
+    except OSError as exc:
+        raise InputError(args.output, None, f"cannot write: {exc.strerror or exc}") from None
     summary = {"output": str(args.output), "lab": lab.name, "receiver_serial": lab.receiver_serial, "seed": args.seed,
                "samples": args.samples, "rows": len(readings), "quiet_samples": kept,
                "rejected_samples": args.samples - kept}
@@ -80,11 +91,17 @@ def sim_collect(args) -> int:
     return 0
 
 
-def _positive(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise ValueError(text)
-    return value
+def _at_least(minimum: int):
+    def parse(text: str) -> int:
+        value = int(text)
+        if value < minimum:
+            raise ValueError(text)
+        return value
+    parse.__name__ = "positive integer" if minimum else "non-negative integer"  # argparse's error text
+    return parse
+
+
+_positive, _non_negative = _at_least(1), _at_least(0)
 
 
 def register(subparsers) -> None:
@@ -96,7 +113,7 @@ def register(subparsers) -> None:
                                         "distance, its noise metrics, and orientation error over azimuth x elevation.")
     survey.add_argument("--lab", default="unc-lab", help="lab TOML path or name under assets/labs (default unc-lab)")
     survey.add_argument("--poses", type=_positive, default=720, help="random poses (default 720, the paper's test set size)")
-    survey.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    survey.add_argument("--seed", type=_non_negative, default=0, help="random seed (default 0)")
     survey.add_argument("--json", action="store_true", help="print the results as JSON on stdout")
     survey.set_defaults(func=sim_survey)
     collect = sub.add_parser("collect", help="simulate a collection session into an interchange CSV",
@@ -104,8 +121,8 @@ def register(subparsers) -> None:
                                          "and 3 Faro readings per sample, written as the interchange CSV.")
     collect.add_argument("--lab", default="unc-lab", help="lab TOML path or name (default unc-lab)")
     collect.add_argument("--samples", type=_positive, required=True, help="number of samples")
-    collect.add_argument("--seed", type=int, default=0, help="session seed; sample k depends only on (seed, k)")
-    collect.add_argument("--first-sample", type=int, default=0, help="id of the first sample (to extend a session)")
+    collect.add_argument("--seed", type=_non_negative, default=0, help="session seed; sample k depends only on (seed, k)")
+    collect.add_argument("--first-sample", type=_non_negative, default=0, help="id of the first sample (to extend a session)")
     collect.add_argument("-o", "--output", required=True, help="interchange CSV to write")
     collect.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     collect.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -77,3 +77,9 @@ def test_cli_survey_json_and_bad_lab(tmp_path, capsys):
     bad.write_text('name = 3\n')
     assert main(["sim", "survey", "--lab", str(bad)]) == 2
     assert "bad.toml: key name: must be a string" in capsys.readouterr().err
+
+
+def test_cli_collect_refuses_an_unwritable_output(tmp_path, capsys):
+    assert main(["sim", "collect", "--samples", "2", "-o", str(tmp_path), "--quiet"]) == 2
+    assert "cannot write" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []  # nothing half-written left behind
