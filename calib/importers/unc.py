@@ -21,6 +21,8 @@ from calib.readings_csv import QUAT_NORM_TOLERANCE, Readings
 
 FIELDS = ("x", "y", "z", "qx", "qy", "qz", "qw")
 DTYPE = np.dtype(">f8")
+# Neither tracker reaches beyond a few metres; larger values mean the file is not in metres.
+MAX_PLAUSIBLE_M = 20.0
 
 
 def record_bytes(n_tracker: int = 11, n_truth: int = 3) -> int:
@@ -75,6 +77,12 @@ def read_unc(path: str | os.PathLike, aux: AuxiliaryTransforms, n_tracker: int =
         offset = (s * values.shape[1] + r * 7 + 3) * DTYPE.itemsize
         raise InputError(path, f"byte {offset}, {_field_name(r * 7 + 3, n_tracker, values.shape[1])}",
                          f"quaternion norm {norms[s, r]:.6f} is not 1 (tolerance 1e-3)")
+    far = np.argwhere(np.abs(readings[..., :3]) > MAX_PLAUSIBLE_M)
+    if len(far):
+        s, r, c = far[0]
+        offset = (s * values.shape[1] + r * 7 + c) * DTYPE.itemsize
+        raise InputError(path, f"byte {offset}, {_field_name(r * 7 + c, n_tracker, values.shape[1])}",
+                         f"{readings[s, r, c]:g} is not a plausible position in metres (millimetres?)")
     fob, faro = readings[:, :n_tracker], readings[:, n_tracker:]
     truth_pos, truth_quat = aux.receiver2transmitter_pq(faro[..., :3], _wxyz(faro[..., 3:]))
     ids = np.arange(n_samples)

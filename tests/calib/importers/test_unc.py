@@ -94,6 +94,11 @@ def test_non_unit_quaternion_and_elapsed_inf_and_empty(tmp_path, rng):
     path.write_bytes(bad)
     with pytest.raises(InputError, match=rf"byte {record_bytes() - 8}, field elapsed seconds"):
         read_unc(path, aux)
+    bad = raw.copy()
+    bad[(11 * 7 + 2) * 8:(11 * 7 + 3) * 8] = np.array([812.5], ">f8").tobytes()
+    path.write_bytes(bad)
+    with pytest.raises(InputError, match=r"byte 632, Faro reading 0 field z: 812.5 is not a plausible position"):
+        read_unc(path, aux)
     path.write_bytes(b"")
     with pytest.raises(InputError, match="empty file"):
         read_unc(path, aux)
