@@ -80,6 +80,8 @@ class FobConfig:
     hemisphere: str = "lower"
     report_rate: int = 1
     quaternion: str = "conjugate"
+    addressing: str = "normal"  # FBB addressing mode set by the DIP switches
+    button: bool = False  # BUTTON MODE 1: a button byte after each record
     long_range_72in: bool = False  # POSITION SCALING 1; refused with the ERT
     baud: int = 115200
     rts_reset: bool = True
@@ -97,6 +99,9 @@ class FobConfig:
             raise ValueError("POSITION SCALING is not for an ERT system (fixed at 144 in)")
         cmd.hemisphere(self.hemisphere)
         cmd.report_rate(self.report_rate)
+        for a in self.addresses:
+            if a:
+                cmd.to_fbb(a, self.addressing)  # raises if the flock does not fit the mode
 
     @property
     def is_standalone(self) -> bool:
@@ -118,7 +123,7 @@ class FobConfig:
 
     @property
     def layout(self) -> Layout:
-        return Layout(self.format, group=not self.is_standalone)
+        return Layout(self.format, group=not self.is_standalone, button=self.button)
 
 
 @dataclass(frozen=True)
@@ -181,13 +186,17 @@ class FobDriver:
             raise FobError(f"{what}: expected {n} reply bytes, got {len(out)}")
         return bytes(out)
 
+    def _for(self, address: int | None, command: bytes) -> bytes:
+        return cmd.for_bird(address, command, self.config.addressing)
+
     def examine(self, param: int, address: int | None = None) -> bytes:
-        """Raw EXAMINE VALUE reply of the right length (flock status: normal addressing)."""
+        """Raw EXAMINE VALUE reply of the right length (flock status: per addressing mode)."""
         p = ex.PARAMETERS[param]
+        n = ex.FLOCK_STATUS_LEN[self.config.addressing] if param == 36 else p.examine_len
         self.port.reset_input_buffer()
-        self.send(cmd.for_bird(address, cmd.examine(param)))
+        self.send(self._for(address, cmd.examine(param)))
         where = f" of bird {address}" if address else ""
-        return self._read_exact(p.examine_len, f"EXAMINE {p.name} (param {param}){where}")
+        return self._read_exact(n, f"EXAMINE {p.name} (param {param}){where}")
 
     def error_code(self, address: int | None = None) -> int:
         return self.examine(10, address)[0]
@@ -228,10 +237,12 @@ class FobDriver:
             self.send(cmd.group_mode(True))
         setup = bytearray()
         for a in c.addresses:
-            setup += cmd.for_bird(a, cmd.set_format(c.format))
-            setup += cmd.for_bird(a, cmd.hemisphere(c.hemisphere))
+            setup += self._for(a, cmd.set_format(c.format))
+            setup += self._for(a, cmd.hemisphere(c.hemisphere))
+            if c.button:
+                setup += self._for(a, cmd.command("BUTTON MODE", b"\x01"))
             if c.long_range_72in:
-                setup += cmd.for_bird(a, cmd.change(3, ex.to_reply_word(1)))
+                setup += self._for(a, cmd.change(3, ex.to_reply_word(1)))
         setup += cmd.report_rate(c.report_rate)
         self.send(bytes(setup))
         if not c.is_standalone:
@@ -272,7 +283,8 @@ class FobDriver:
     def _to_readings(self, batch, t: float) -> list[FobReading]:
         pos, quat = decode_pose(batch.words, self.config.format, self.config.full_scale_in, self.config.quaternion)
         birds = batch.address if batch.address is not None else np.zeros(len(batch), dtype=int)
-        return [FobReading(t, int(birds[i]), None if pos is None else pos[i], None if quat is None else quat[i])
+        return [FobReading(t, int(birds[i]), None if pos is None else pos[i], None if quat is None else quat[i],
+                           None if batch.button is None else int(batch.button[i]))
                 for i in range(len(batch))]
 
     def point(self) -> list[FobReading]:

@@ -15,8 +15,8 @@ are skipped; a flock measures only after AUTO-CONFIG; RS232 TO FBB prefixes rout
 command to one bird; group mode makes POINT/STREAM on the master return one record per
 running bird, each followed by its address byte. The hemisphere resolves the dipole's
 sign ambiguity (a receiver on the wrong side is reported mirrored through the
-transmitter). ANGLE ALIGN, REFERENCE FRAME, OFFSET, BORESIGHT, METAL and SYNC are
-accepted and stored but do not change the output.
+transmitter). ANGLE ALIGN, REFERENCE FRAME, OFFSET, BORESIGHT and SYNC are
+accepted and stored but do not change the output; METAL adds its byte (always 0).
 """
 from __future__ import annotations
 
@@ -61,6 +61,7 @@ class FobEmulator:
         self.rate_count = ex.count_for_rate(self.source.measurement_rate_hz, self.config.crystal_mhz)
         self.error_code = 0
         self.xoff = False
+        self.button_state = 0  # what BUTTON READ and the button byte report (tests set it)
         self.streaming: int | None = None  # target address while streaming
         self._tick = 0  # index of the next measurement on the grid k / rate
         self._pending = bytearray()
@@ -103,7 +104,7 @@ class FobEmulator:
             self._target = p[1]
             del p[:2]
             return True
-        if 0xF1 <= b <= 0xFE or (0xE0 <= b <= 0xEE and mode != "normal"):
+        if 0xF1 <= b <= 0xFE or (mode != "normal" and (b == 0xFF or 0xE0 <= b <= 0xEE)):
             self._target = b - 0xF0 if b >= 0xF0 else b - 0xE0 + 16
             del p[:1]
             return True
@@ -188,8 +189,13 @@ class FobEmulator:
                 self._transmitter = (address, xmtr)
         elif name == "BUTTON MODE":
             unit.button_mode = data[0] & 1
-        elif name in ("BUTTON READ", "METAL ERROR"):
+        elif name == "BUTTON READ":
+            self._send(bytes([self.button_state]), t_s)
+        elif name == "METAL ERROR":
             self._send(b"\x00", t_s)
+        elif name == "METAL":
+            unit.metal = bool(data[0])
+            unit.stored[name] = data
         elif name == "XOFF":
             self.xoff = True
         elif name == "XON":
@@ -317,8 +323,9 @@ class FobEmulator:
             u = self.units[b]
             axis, sign = HEMISPHERE_AXIS[cmd.HEMISPHERE_OF_CODE[u.hemisphere]]
             p = -np.asarray(p) if sign * p[axis] < 0 else p
-            layout = Layout(u.format, group=group, button=bool(u.button_mode))
-            out += encode_record(encode_pose(p, q, u.format, self._full_scale_in(u)), layout, address=b, button=0)
+            layout = Layout(u.format, group=group, button=bool(u.button_mode), metal=u.metal)
+            out += encode_record(encode_pose(p, q, u.format, self._full_scale_in(u)), layout, address=b,
+                                 button=self.button_state, metal=0)
         return bytes(out)
 
     def _send(self, data: bytes, t_s: float) -> None:

@@ -26,11 +26,13 @@ class RecordBatch:
     words : (M, n_words) signed 16-bit values.
     address : (M,) group-mode address bytes, or None outside group mode.
     button : (M,) button bytes, or None without BUTTON MODE.
+    metal : (M,) metal bytes, or None without METAL.
     """
 
     words: np.ndarray
     address: np.ndarray | None
     button: np.ndarray | None
+    metal: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.words)
@@ -105,14 +107,16 @@ class StreamParser:
         nb = 2 * self.layout.format.n_words
         words = decode_words(rec[:, :nb])
         button = rec[:, nb] if self.layout.button else None
+        metal = rec[:, nb + int(self.layout.button)] if self.layout.metal else None
         address = rec[:, -1] if self.layout.group else None
-        return RecordBatch(words, address, button)
+        return RecordBatch(words, address, button, metal)
 
     def _empty(self) -> RecordBatch:
         nw = self.layout.format.n_words
         empty = np.zeros(0, dtype=np.uint8)
-        return RecordBatch(np.zeros((0, nw), dtype=np.int32),
-                           empty if self.layout.group else None, empty if self.layout.button else None)
+        lay = self.layout
+        return RecordBatch(np.zeros((0, nw), dtype=np.int32), empty if lay.group else None,
+                           empty if lay.button else None, empty if lay.metal else None)
 
 
 def naive_parse(data: bytes, layout: Layout) -> list[tuple[list[int], int | None]]:

@@ -3,9 +3,9 @@
 Wire format (manual p. 89 ff.): a record is ``2 * n_words`` bytes, each signed 16-bit
 word sent low byte first as ``P b8..b2`` then ``0 b15..b9``; the phasing bit ``P``
 (0x80) is set on the record's first byte only. In group mode one address byte follows
-the record; with BUTTON MODE 1 a button byte follows too. Their relative order is
-ambiguous in the manual: here the button byte comes first and the address byte is
-last (as VRPN reads it).
+the record; with BUTTON MODE 1 a button byte follows too, and with METAL on a metal
+byte. Their relative order is ambiguous in the manual: here it is button, metal, then
+the address byte last (as VRPN reads it).
 
 Frames and the orientation conventions (the part worth reading twice)
 -------------------------------------------------------------------
@@ -71,15 +71,16 @@ _N_WORDS = {Format.POSITION: 3, Format.ANGLES: 3, Format.MATRIX: 9, Format.POSIT
 
 @dataclass(frozen=True)
 class Layout:
-    """Byte layout of one record: format plus optional button and group-address bytes."""
+    """Byte layout of one record: format plus optional button, metal and group-address bytes."""
 
     format: Format = Format.POSITION_ANGLES
     group: bool = False
     button: bool = False
+    metal: bool = False
 
     @property
     def n_bytes(self) -> int:
-        return 2 * self.format.n_words + int(self.button) + int(self.group)
+        return 2 * self.format.n_words + int(self.button) + int(self.metal) + int(self.group)
 
 
 # --- words <-> bytes ------------------------------------------------------------------------
@@ -168,13 +169,15 @@ def decode_pose(words: ArrayLike, fmt: Format, position_full_scale_in: float,
 
 
 def encode_record(words: ArrayLike, layout: Layout, address: int | None = None,
-                  button: int | None = None) -> bytes:
-    """Complete record bytes: words, then the button byte, then the group address byte."""
+                  button: int | None = None, metal: int | None = None) -> bytes:
+    """Complete record bytes: words, then the button, metal and group address bytes."""
     if len(np.atleast_1d(words)) != layout.format.n_words:
         raise ValueError(f"{layout.format.name} needs {layout.format.n_words} words")
     out = bytearray(encode_words(words))
     if layout.button:
         out.append((button or 0) & 0x7F)
+    if layout.metal:
+        out.append((metal or 0) & 0x7F)
     if layout.group:
         if address is None or not 0 <= address <= 0x7F:
             raise ValueError(f"group mode needs an address byte 0..127, got {address!r}")

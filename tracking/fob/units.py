@@ -25,6 +25,7 @@ class Unit:
     format: Format = Format.POSITION_ANGLES
     hemisphere: bytes = b"\x00\x00"  # forward, the power-up default
     button_mode: int = 0
+    metal: bool = False  # METAL on: a metal byte after each record
     position_scaling: int = 0  # 0: 36 in, 1: 72 in (ignored with the ERT)
     stored: dict[str, bytes] = field(default_factory=dict)  # accepted but not modelled (ALIGN, OFFSET ...)
 
@@ -32,6 +33,7 @@ class Unit:
         self.format = Format.POSITION_ANGLES
         self.hemisphere = b"\x00\x00"
         self.button_mode = 0
+        self.metal = False
         self.position_scaling = 0
         self.stored.clear()
 

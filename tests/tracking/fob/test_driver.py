@@ -180,3 +180,15 @@ def test_repeated_sync_loss_triggers_reinitialisation(caplog):
             if fob.reinitialisations:
                 faults.corrupt_prob = 0.0
     assert len(readings) == 300 and fob.reinitialisations >= 1 and "sync losses" in caplog.text
+
+
+def test_driver_with_expanded_addressing_and_button_mode():
+    port = pushed_port(birds=17, addressing="expanded")
+    fob = FobDriver(port, fast_config(birds=17, addressing="expanded", button=True))
+    fob.initialize()
+    port.emulator.button_state = 1
+    readings = fob.point()
+    assert [r.bird for r in readings] == list(range(1, 18)) and {r.button for r in readings} == {1}
+    assert len(fob.info().flock) == 17
+    with pytest.raises(ValueError, match="out of range 1..14"):
+        fast_config(birds=15)

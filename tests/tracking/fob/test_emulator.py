@@ -199,3 +199,28 @@ def test_rts_pulse_power_cycles_the_device():
     port.rts = True
     port.rts = False
     assert ask(port, cmd.examine(10) + cmd.examine(35), 2) == b"\x00\x00"
+
+
+def test_expanded_and_super_expanded_addressing():
+    port = pushed_port(birds=20, ert=False, addressing="expanded")
+    port.write(cmd.auto_config(20))
+    assert ask(port, cmd.for_bird(17, cmd.examine(21), "expanded"), 1) == bytes([17])
+    assert ask(port, b"\xe1" + cmd.examine(21), 1) == bytes([17])  # 0xE0 + (17 - 16)
+    assert len(ask(port, cmd.examine(36), 40)) == 30
+    normal = configured_flock()
+    assert ask(normal, b"\xe1" + cmd.examine(10), 1) == b"\x06"  # E1 means nothing in normal mode
+    big = pushed_port(birds=40, ert=True, addressing="super-expanded")
+    big.write(cmd.auto_config(41))
+    assert ask(big, cmd.for_bird(40, cmd.examine(21), "super-expanded"), 1) == bytes([40])
+    assert len(ask(big, cmd.examine(36), 200)) == 126
+
+
+def test_button_and_metal_bytes_follow_the_record_before_the_address():
+    port = configured_flock(birds=1)
+    port.emulator.button_state = 0x10
+    port.write(cmd.for_bird(2, b"]" + b"\xf2M\x01" + b"\xf2s\x01\x00"))
+    data = ask(port, cmd.point(), 100)
+    assert len(data) == 14 + 3 and list(data[14:]) == [0x10, 0, 2]
+    batch = StreamParser(Layout(Format.POSITION_QUATERNION, group=True, button=True, metal=True)).feed(data)
+    assert list(batch.button) == [0x10] and list(batch.metal) == [0] and list(batch.address) == [2]
+    assert ask(port, cmd.command("BUTTON READ"), 1) == b"\x10"
