@@ -24,6 +24,7 @@ from calib import rotations as rot
 from calib.correction import build_model
 from calib.correction.evaluate import evaluate
 from calib.orientation_features import orientation_design
+from calib.readings_csv import Readings
 from calib.samples import SampleSet, summarize_samples
 from tracking.sim.operator import Session, human_orientations, session_readings
 
@@ -31,8 +32,9 @@ PAPER_SAMPLES = 12801  # the paper's table (§4.1)
 PAPER_6D_FACTOR = 26  # §4.7: samples every 45° at each point multiply the budget by 26
 
 
-def measure_samples(lab, position_m: np.ndarray, quat_wxyz: np.ndarray, seed: int) -> SampleSet:
-    """Still samples at true receiver2transmitter poses (S, 3), (S, 4): FOB + arm readings, averaged."""
+def still_readings(lab, position_m: np.ndarray, quat_wxyz: np.ndarray, seed: int) -> Readings:
+    """Interchange rows of still samples at true receiver2transmitter poses (S, 3), (S, 4): the
+    operator's number of FOB and arm readings per sample, each with the lab's noise."""
     cfg = lab.config["operator"]
     n_t, n_u = cfg["tracker_readings"], cfg["truth_readings"]
     s = len(position_m)
@@ -44,25 +46,36 @@ def measure_samples(lab, position_m: np.ndarray, quat_wxyz: np.ndarray, seed: in
         np.broadcast_to(np.arange(n_u) / lab.faro.reading_rate_hz, (s, n_u)),
         np.repeat(position_m[:, None], n_u, axis=1), np.repeat(quat_wxyz[:, None], n_u, axis=1),
         rng.standard_normal((s, n_t, 3, 3)), rng.standard_normal((s, n_u, 6)))
-    return summarize_samples(session_readings(lab, session))
+    return session_readings(lab, session)
+
+
+def measure_samples(lab, position_m: np.ndarray, quat_wxyz: np.ndarray, seed: int) -> SampleSet:
+    """:func:`still_readings`, averaged per sample."""
+    return summarize_samples(still_readings(lab, position_m, quat_wxyz, seed))
+
+
+def random_poses(lab, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` true poses uniform in the lab's ``[volume]`` box, held as the lab's operator holds the
+    receiver (azimuth uniform, elevation and roll normal)."""
+    rng = np.random.default_rng([seed, 0])
+    lo, hi = (np.asarray(lab.config["volume"][k], float) for k in ("min_m", "max_m"))
+    return lo + rng.random((n, 3)) * (hi - lo), human_orientations(rng.random((n, 3)), lab.config["operator"])
 
 
 def random_samples(lab, n: int, seed: int) -> SampleSet:
-    """``n`` still samples uniform in the lab's ``[volume]`` box, held as the lab's operator holds
-    the receiver (azimuth uniform, elevation and roll normal)."""
-    rng = np.random.default_rng([seed, 0])
-    lo, hi = (np.asarray(lab.config["volume"][k], float) for k in ("min_m", "max_m"))
-    position = lo + rng.random((n, 3)) * (hi - lo)
-    quat = human_orientations(rng.random((n, 3)), lab.config["operator"])
-    return measure_samples(lab, position, quat, seed)
+    """``n`` still samples at :func:`random_poses`."""
+    return measure_samples(lab, *random_poses(lab, n, seed), seed)
 
 
 # --- §4.7 at several positions --------------------------------------------------------------
 
 def study_positions(lab, per_axis: int = 2) -> np.ndarray:
-    """(per_axis³ + 1, 3) positions: the ``[volume]`` box's centre and a grid at its quartiles."""
+    """(per_axis³ + 1, 3) positions: the ``[volume]`` box's centre and a grid at its quartiles
+    (just the centre when ``per_axis`` is 1)."""
     lo, hi = (np.asarray(lab.config["volume"][k], float) for k in ("min_m", "max_m"))
-    fractions = np.linspace(0.25, 0.75, per_axis) if per_axis > 1 else np.array([0.5])
+    if per_axis < 2:
+        return ((lo + hi) / 2)[None]
+    fractions = np.linspace(0.25, 0.75, per_axis)
     grid = np.stack(np.meshgrid(*[lo[d] + fractions * (hi[d] - lo[d]) for d in range(3)], indexing="ij"), -1)
     return np.concatenate([((lo + hi) / 2)[None], grid.reshape(-1, 3)])
 

@@ -1,0 +1,135 @@
+"""The orientation study on the simulated lab, and the orientation-aware methods end to end."""
+import json
+import tomllib
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from app import orientation_study as st
+from app.cli import main
+from calib.readings_csv import write_readings
+from tracking.resources import lab_path
+from tracking.sim.config import load_lab_config
+from tracking.sim.lab import Lab
+from tracking.sim.receiver import Receiver
+
+ANGLES = st.orientation_grid(az_step_deg=30.0, el_step_deg=30.0, rolls_deg=(-30.0, 30.0))  # 120
+
+
+@pytest.fixture(scope="module")
+def lab():
+    return Lab.from_toml(lab_path("unc-lab"))
+
+
+def test_receiver_b_lab_differs_from_unc_lab_only_in_its_receiver():
+    a, b = (tomllib.loads(lab_path(n).read_text()) for n in ("unc-lab", "unc-lab-receiver-b"))
+    load_lab_config(lab_path("unc-lab-receiver-b"))  # and it is a valid lab
+    assert a["receiver"]["serial"] != b["receiver"]["serial"]
+    assert not np.allclose(a["receiver"]["coil_matrix"], b["receiver"]["coil_matrix"])
+    for key in set(a) | set(b):
+        if key not in ("receiver", "name", "description"):
+            assert a.get(key) == b.get(key), f"[{key}] differs: keep unc-lab-receiver-b.toml in step with unc-lab.toml"
+
+
+def test_study_positions_lie_in_the_volume(lab):
+    p = st.study_positions(lab, per_axis=2)
+    lo, hi = (np.asarray(lab.config["volume"][k]) for k in ("min_m", "max_m"))
+    assert p.shape == (9, 3) and np.all((p >= lo) & (p <= hi))
+    assert st.study_positions(lab, per_axis=1).shape == (1, 3)
+
+
+def test_explained_fraction_separates_signal_from_noise():
+    rng = np.random.default_rng(0)
+    x = np.concatenate([np.ones((400, 1)), rng.normal(size=(400, 5))], axis=1)
+    signal = x @ rng.normal(size=(6, 3))
+    r2, left = st.explained_fraction(x, signal + 0.01 * rng.normal(size=signal.shape), rng)
+    assert r2 > 0.999 and left < 0.03
+    r2_noise, _ = st.explained_fraction(x, rng.normal(size=(400, 3)), rng)
+    assert r2_noise < 0.05  # held-out folds: fitting noise explains nothing
+
+
+def test_coil_imperfection_makes_error_depend_on_orientation(lab):
+    """Imperfect receiver: most of the error at a fixed point varies with orientation and the
+    features explain it; perfect receiver (C = I): little varies, the same sweep is flat."""
+    p = st.study_positions(lab, per_axis=1)
+    imperfect = st.fixed_position_study(lab, p, ANGLES, seed=1)[0].stats
+    perfect_lab = lab.with_receiver(Receiver("PERFECT", np.eye(3), lab.receiver.field_noise))
+    perfect = st.fixed_position_study(perfect_lab, p, ANGLES, seed=1)[0].stats
+    assert imperfect["orientation_explained_by_orientation"] > 0.95
+    assert imperfect["position_explained_by_orientation"] > 0.9
+    assert imperfect["orientation_left_by_3d_deg"] > 1.0
+    assert perfect["orientation_left_by_3d_deg"] < 0.2 * imperfect["orientation_left_by_3d_deg"]
+    assert perfect["position_left_by_3d_mm"] < 0.2 * imperfect["position_left_by_3d_mm"]
+
+
+def _check_targets(rows, orientation_vs_lut, orientation_vs_raw, position_vs_lut):
+    rows = {r["method"]: r for r in rows}
+    for m in ("orientation-lut", "orientation-poly"):
+        assert rows[m]["orientation_vs_reference"] <= orientation_vs_lut
+        assert rows[m]["orientation_vs_uncorrected"] <= orientation_vs_raw
+        assert rows[m]["position_vs_reference"] <= position_vs_lut
+        assert rows[m]["worse_orientation"] <= rows["lut"]["worse_orientation"]
+        assert rows[m]["worse_position"] <= rows["lut"]["worse_position"]
+
+
+def test_compare_methods_small_budget(lab):
+    """2500 samples: already well ahead of the 3D table (the full targets need the paper's budget)."""
+    train, test = st.random_samples(lab, 2500, seed=11), st.random_samples(lab, 400, seed=12)
+    _check_targets(st.compare_methods(train, test, ["orientation-lut", "orientation-poly"]), 0.65, 0.3, 0.6)
+
+
+@pytest.mark.slow
+def test_issue_targets_with_the_papers_budget(lab):
+    """Issue 7 §3 on independent UNC-lab data with 12801 training samples."""
+    train, test = st.random_samples(lab, st.PAPER_SAMPLES, seed=13), st.random_samples(lab, 1500, seed=14)
+    _check_targets(st.compare_methods(train, test, ["orientation-lut", "orientation-poly"]), 0.5, 0.25, 0.6)
+
+
+def test_budget_curve_rows_and_matching(lab):
+    train, test = st.random_samples(lab, 1200, seed=21), st.random_samples(lab, 200, seed=22)
+    rows = st.budget_curve(train, test, [600, 1200], ["lut", "orientation-poly"])
+    assert [(r["samples"], r["method"]) for r in rows] == [(600, "lut"), (600, "orientation-poly"),
+                                                           (1200, "lut"), (1200, "orientation-poly")]
+    lut_1200 = rows[2]["orientation_deg"]
+    assert st.samples_to_match(rows, "orientation-poly", lut_1200) == 600
+    assert st.samples_to_match(rows, "lut", 0.0) is None
+    with pytest.raises(ValueError, match="exceeds"):
+        st.budget_curve(train, test, [5000], ["lut"])
+
+
+def test_cli_study_json_and_plots(tmp_path, capsys):
+    rc = main(["orientation", "study", "--per-axis", "1", "--az-step", "30", "--el-step", "30",
+               "--rolls", "-30,30", "--json", "--out", str(tmp_path)])
+    assert rc == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["receiver_serial"] == "UNC-RX-0417" and len(data["positions"]) == 1
+    assert data["positions"][0]["orientations"] == 120
+    assert json.loads((tmp_path / "study.json").read_text()) == data
+    for name in ("orientation_map_0.png", "error_vs_angles.png"):
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["orientation", "budget", "--budgets", "1k"], "comma-separated numbers"),
+    (["orientation", "compare", "--methods", "lut,nope"], "unknown method"),
+    (["orientation", "study", "--lab", "no-such-lab"], "no such lab"),
+])
+def test_cli_bad_input_is_one_line_error(argv, message, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("arreg: error:") and message in err and "\n" not in err
+
+
+def test_lut_commands_build_apply_and_warn_on_another_receiver(lab, tmp_path, capsys):
+    """The new methods through ``arreg lut build|apply``; applying to another receiver's data warns."""
+    other = Lab.from_toml(lab_path("unc-lab-receiver-b"))
+    for name, source, seed in (("train", lab, 31), ("other", other, 32)):
+        readings = st.still_readings(source, *st.random_poses(source, 600, seed), seed)
+        write_readings(tmp_path / f"{name}.csv", readings, [f"receiver_serial: {source.receiver_serial}"])
+    model = tmp_path / "m.npz"
+    assert main(["lut", "build", str(tmp_path / "train.csv"), "-o", str(model), "--method", "orientation-poly"]) == 0
+    assert main(["lut", "apply", str(model), str(tmp_path / "other.csv"), "-o", str(tmp_path / "out.csv")]) == 0
+    err = capsys.readouterr().err
+    assert "receiver_serial UNC-RX-0522" in err and "UNC-RX-0417" in err
+    assert (tmp_path / "out.csv").exists()
