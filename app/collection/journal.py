@@ -100,10 +100,17 @@ class Journal:
 
     @classmethod
     def create(cls, path: str | os.PathLike, meta: dict, planned_samples: int) -> "Journal":
-        """Start a new session; refuses an existing file (use :meth:`open` to resume)."""
+        """Start a new session; refuses an existing file (use :meth:`open` to resume).
+
+        The schema and meta are written to a temporary sibling that is renamed into place, so a
+        crash during creation leaves no half-made journal that ``--resume`` would trip over.
+        """
         path = Path(path)
         cls.check_new(path, planned_samples)
-        journal = cls(path, _connect(path, create=True))
+        tmp = path.with_name(f".{path.name}.creating")
+        for suffix in ("", "-wal", "-shm"):
+            Path(f"{tmp}{suffix}").unlink(missing_ok=True)
+        journal = cls(tmp, _connect(tmp, create=True))
         try:
             journal._probe_write()
             with journal._transaction():
@@ -113,12 +120,15 @@ class Journal:
                 doc = {"schema_version": SCHEMA_VERSION, "created_unix_s": time.time(), **meta}
                 journal._conn.executemany("INSERT INTO meta VALUES (?, ?)",
                                           [(k, json.dumps(v)) for k, v in doc.items()])
+            journal.close()  # checkpoints the WAL into the file before it is renamed
+            os.replace(tmp, path)
+            _fsync_folder(path.parent)
         except BaseException:
             journal.close()
             for suffix in ("", "-wal", "-shm"):
-                Path(f"{path}{suffix}").unlink(missing_ok=True)
+                Path(f"{tmp}{suffix}").unlink(missing_ok=True)
             raise
-        return journal
+        return cls.open(path, planned_samples)
 
     @classmethod
     def open(cls, path: str | os.PathLike, planned_samples: int = 0, writable: bool = True) -> "Journal":
@@ -259,6 +269,14 @@ def _connect(path: Path, create: bool, writable: bool = True) -> sqlite3.Connect
     except sqlite3.DatabaseError as exc:
         raise InputError(path, None, f"not an arreg journal ({exc})") from None
     return conn
+
+
+def _fsync_folder(folder: Path) -> None:
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def _check_free_space(path: Path, planned_samples: int) -> None:
