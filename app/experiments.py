@@ -114,9 +114,28 @@ def independent(ctx: Context) -> dict:
     for method in BASELINES:
         methods[method] = evaluate(ctx.model(method), test.subset(inside), include_outside=True)
     out["methods"] = methods
+    out["orientation_dependent_position_mm"] = orientation_dependent_position_mm(ctx, test.subset(inside))
     out["targets"] = {"position_reduction_ok": out["reduction_percent"]["position"] >= TARGETS["position_reduction_percent"],
                       "orientation_reduction_ok": out["reduction_percent"]["orientation"] >= TARGETS["orientation_reduction_percent"]}
     return out
+
+
+def orientation_dependent_position_mm(ctx: Context, test: SampleSet, n_positions: int = 100, k: int = 16) -> float:
+    """How much of the position error no position-indexed correction can remove (estimate).
+
+    At each of ``n_positions`` test positions the simulated receiver is turned through
+    ``k`` orientations drawn like the operator's and measured without noise; the mean
+    distance of those measurements from their own mean is the part of the position error
+    that changes with orientation alone.
+    """
+    from tracking.sim.operator import human_orientations
+    lab = ctx.lab_model(ctx.lab)
+    rng = np.random.default_rng(ctx.seed + 4000)
+    pos = test.truth_position_m[:n_positions]
+    true_q = human_orientations(rng.uniform(size=(len(pos), k, 3)), lab.config["operator"]).reshape(-1, 4)
+    measured, _ = lab.measure_from_normals(np.repeat(pos, k, axis=0), true_q, None, quantize=False)
+    measured = measured.reshape(len(pos), k, 3)
+    return float(1000 * np.linalg.norm(measured - measured.mean(axis=1, keepdims=True), axis=2).mean())
 
 
 def outdoor(ctx: Context, n: int = 87) -> dict:

@@ -52,6 +52,8 @@ def _report(name: str, r: dict) -> list[str]:
                      f"{TARGETS['position_reduction_percent']:.0f}: {'ok' if r['targets']['position_reduction_ok'] else 'MISSED'}), "
                      f"orientation {_f(red['orientation'])} % (paper 40, target >= "
                      f"{TARGETS['orientation_reduction_percent']:.0f}: {'ok' if r['targets']['orientation_reduction_ok'] else 'MISSED'})")
+        lines.append(f"position error that changes with orientation alone (no position-indexed table can remove it): "
+                     f"{_f(r['orientation_dependent_position_mm'])} mm mean")
         fr = r["error_frames"]
         lines.append("error frame: " + ", ".join(f"{k} {_f(v['orientation_deg_after_mean'], 2)} deg after" for k, v in fr.items())
                      + f" -> {r['better_error_frame']} corrects better")
