@@ -26,6 +26,7 @@ from typing import IO, Iterable
 import numpy as np
 
 from calib.errors import InputError
+from tracking.fob.numeric_csv import read_numeric_csv
 
 FORMAT_ID = "arreg-fob-log-1"
 HEADER = ("t_host_s", "bird", "x", "y", "z", "qw", "qx", "qy", "qz")
@@ -66,42 +67,10 @@ class LogWriter:
 
 def read_log(path: str | Path) -> TrackerLog:
     """Parse a tracker log; any malformed line is an :class:`InputError` naming it."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(path, None, f"cannot read tracker log ({exc.__class__.__name__})") from None
-    meta: dict[str, str] = {}
-    rows = []
-    header_seen = False
-    for lineno, line in enumerate(text.splitlines(), 1):
-        if line.startswith("#"):
-            key, sep, value = line[1:].strip().partition("=")
-            if sep:
-                meta[key.strip()] = value.strip()
-            continue
-        if not line.strip():
-            continue
-        fields = line.split(",")
-        if not header_seen:
-            if tuple(fields) != HEADER:
-                raise InputError(path, f"line {lineno}", f"header must be {','.join(HEADER)}")
-            header_seen = True
-            continue
-        if len(fields) != len(HEADER):
-            raise InputError(path, f"line {lineno}", f"expected {len(HEADER)} fields, got {len(fields)}")
-        try:
-            values = [float(f) for f in fields]
-        except ValueError:
-            raise InputError(path, f"line {lineno}", "non-numeric field") from None
-        if not np.all(np.isfinite(values)):
-            raise InputError(path, f"line {lineno}", "NaN or inf")
-        if rows and values[0] < rows[-1][0]:
-            raise InputError(path, f"line {lineno}", "time goes backwards")
-        rows.append(values)
+    a, linenos, meta = read_numeric_csv(path, HEADER, "tracker log")
     if meta.get("format") != FORMAT_ID:
         raise InputError(path, None, f"not an arreg tracker log (no '# format={FORMAT_ID}' line)")
-    if not header_seen:
-        raise InputError(path, None, "missing header line")
-    a = np.array(rows, dtype=float).reshape(-1, len(HEADER))
+    bad = np.flatnonzero(np.diff(a[:, 0]) < 0)
+    if bad.size:
+        raise InputError(path, f"line {linenos[bad[0] + 1]}", "time goes backwards")
     return TrackerLog(a[:, 0], a[:, 1].astype(int), a[:, 2:5], a[:, 5:9], meta)

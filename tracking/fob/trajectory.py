@@ -12,7 +12,6 @@ the trajectory repeats with period ``t[-1] - t[0]``.
 """
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,6 +19,7 @@ import numpy as np
 
 from calib import rotations as rot
 from calib.errors import InputError
+from tracking.fob.numeric_csv import read_numeric_csv
 
 HEADER = ("t", "x", "y", "z", "qw", "qx", "qy", "qz")
 NAMES = ("head", "still")
@@ -74,34 +74,13 @@ def load_trajectory(name_or_path: str) -> Trajectory:
 
 
 def read_trajectory(path: str | Path) -> Trajectory:
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(path, None, f"cannot read trajectory ({exc.__class__.__name__}: {exc})") from None
-    lines = [(i, line) for i, line in enumerate(text.splitlines(), 1) if line.strip() and not line.startswith("#")]
-    if not lines:
-        raise InputError(path, None, "empty trajectory file")
-    header = [h.strip() for h in next(csv.reader([lines[0][1]]))]
-    if tuple(header) != HEADER:
-        raise InputError(path, f"line {lines[0][0]}", f"header must be {','.join(HEADER)}, got {','.join(header)}")
-    rows = []
-    for lineno, line in lines[1:]:
-        fields = line.split(",")
-        if len(fields) != len(HEADER):
-            raise InputError(path, f"line {lineno}", f"expected {len(HEADER)} fields, got {len(fields)}")
-        try:
-            values = [float(f) for f in fields]
-        except ValueError:
-            raise InputError(path, f"line {lineno}", "non-numeric field") from None
-        if not np.all(np.isfinite(values)):
-            raise InputError(path, f"line {lineno}", "NaN or inf")
-        if abs(np.linalg.norm(values[4:]) - 1.0) > 1e-3:
-            raise InputError(path, f"line {lineno}", "quaternion is not unit length")
-        if rows and values[0] <= rows[-1][0]:
-            raise InputError(path, f"line {lineno}", "time must increase strictly")
-        rows.append(values)
-    if not rows:
+    a, linenos, _ = read_numeric_csv(path, HEADER, "trajectory")
+    if len(a) == 0:
         raise InputError(path, None, "no trajectory rows")
-    a = np.array(rows)
+    bad = np.flatnonzero(np.abs(np.linalg.norm(a[:, 4:], axis=1) - 1.0) > 1e-3)
+    if bad.size:
+        raise InputError(path, f"line {linenos[bad[0]]}", "quaternion is not unit length")
+    bad = np.flatnonzero(np.diff(a[:, 0]) <= 0)
+    if bad.size:
+        raise InputError(path, f"line {linenos[bad[0] + 1]}", "time must increase strictly")
     return Trajectory(a[:, 0], a[:, 1:4], rot.normalize(a[:, 4:]))

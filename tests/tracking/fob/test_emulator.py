@@ -1,6 +1,5 @@
 """The emulator driven with raw bytes through the in-process transport."""
 import numpy as np
-import pytest
 from numpy.testing import assert_allclose
 
 from calib import rotations as rot
