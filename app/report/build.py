@@ -1,0 +1,113 @@
+"""``build_report(run_dir)``: read a run directory, write ``report.html`` and ``metrics.json``.
+
+The run directory layout is :mod:`app.demo`'s (and :class:`app.report.layout.RunLayout`'s).
+A step whose files are absent gives a section saying so (and an entry in
+``metrics["missing"]``); a file that exists but is malformed raises InputError and
+nothing is written.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+
+from calib.atomic_write import atomic_write
+from calib.errors import InputError
+from app.progress import progress
+from app.report import html as h
+from app.report.calibration import calibration_metrics, load_calibration
+from app.report.calibration_sections import correction_results, data_views, methods_table
+from app.report.layout import RunLayout
+from app.report.metrics import write_metrics
+from app.report.other_sections import (camera_section, loop_section, provenance_section, registration_section,
+                                       targets_section)
+from app.report.provenance import provenance
+from app.report.registration import load_frames, load_json, load_summary, pipeline_metrics, registration_metrics
+from app.report.targets import check_targets
+
+
+@dataclass(frozen=True)
+class Report:
+    html_path: Path
+    metrics_path: Path
+    metrics: dict
+
+
+def _optional_json(path: Path, inputs: list[Path]) -> dict | None:
+    if not path.is_file():
+        return None
+    inputs.append(path)
+    return load_json(path)
+
+
+def build_report(run_dir: str | os.PathLike, show_progress: bool = False) -> Report:
+    """Compute every metric from the run's files, draw the figures, write the report."""
+    layout = RunLayout.at(run_dir)
+    if not layout.root.is_dir():
+        raise InputError(run_dir, None, "not a run directory (no such folder)")
+    with progress(disable=not show_progress) as bar:
+        task = bar.add_task("report", total=6, status="loading calibration data")
+        data = load_calibration(layout)
+        inputs = list(data.inputs)
+        config = _optional_json(layout.demo_json, inputs)
+        loop = _optional_json(layout.loop_json, inputs)
+        intrinsics = _optional_json(layout.intrinsics_json, inputs)
+        head_camera = _optional_json(layout.head_camera_json, inputs)
+        summary = load_summary(layout.registration_json) if layout.registration_json.is_file() else None
+        frames = load_frames(layout.registration_frames_csv) if layout.registration_frames_csv.is_file() else None
+        stills = sorted(layout.stills.glob("*.png")) if layout.stills.is_dir() else []
+        inputs += [p for p in (layout.registration_json, layout.registration_frames_csv) if p.is_file()] + stills
+
+        bar.update(task, advance=1, status="scoring corrections")
+        metrics = calibration_metrics(data)
+        for key, value in (("loop", loop), ("intrinsics", intrinsics), ("head_camera", head_camera)):
+            if value is not None:
+                metrics[key] = value
+        if summary is not None:
+            metrics["registration"] = registration_metrics(summary)
+            metrics["pipeline"] = pipeline_metrics(summary)
+        metrics["targets"] = check_targets(metrics)
+        metrics["missing"] = _missing(layout, metrics, summary)
+
+        fig_dir = layout.figures
+        bar.update(task, advance=1, status="calibration figures")
+        views = data_views(data, metrics, fig_dir)
+        bar.update(task, advance=1, status="correction figures")
+        results = correction_results(data, metrics, fig_dir)
+        bar.update(task, advance=1, status="registration figures")
+        registration = registration_section(summary, frames, stills, fig_dir)
+        bar.update(task, advance=1, status="provenance (hashing inputs)")
+        prov = provenance(inputs, layout.root, config)
+        metrics["provenance"] = prov
+        sections = [
+            ("targets", "Targets", targets_section(metrics["targets"])),
+            ("data", "Calibration data", views),
+            ("correction", "Correction results and the paper's numbers", results),
+            ("methods", "Methods on the same held-out data", methods_table(metrics)),
+            ("loop", "Transformation loop", loop_section(loop)),
+            ("camera", "Camera and head-to-camera", camera_section(intrinsics, head_camera)),
+            ("registration", "Misregistration by variant", registration),
+            ("provenance", "Provenance", provenance_section(prov)),
+        ]
+        stamp = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+        page = h.page("arreg registration report", f"{layout.root.resolve()} — generated {stamp}", sections)
+        write_metrics(layout.metrics_json, metrics)
+        with atomic_write(layout.report_html, "w", encoding="utf-8") as handle:
+            handle.write(page)
+        bar.update(task, advance=1, status="done")
+    return Report(layout.report_html, layout.metrics_json, metrics)
+
+
+def _missing(layout: RunLayout, metrics: dict, summary: dict | None) -> dict[str, str]:
+    wanted = {
+        "collection": (layout.samples_csv, "collection"),
+        "correction": (layout.model("lut"), "table_resolution"),
+        "calibration": (layout.test_set("test-1"), "calibration"),
+        "outdoors": (layout.test_set("outdoors"), "outdoors"),
+        "loop": (layout.loop_json, "loop"),
+        "intrinsics": (layout.intrinsics_json, "intrinsics"),
+        "head_camera": (layout.head_camera_json, "head_camera"),
+        "registration": (layout.registration_json, "registration"),
+    }
+    return {name: f"no {path.relative_to(layout.root)}" for name, (path, key) in wanted.items() if key not in metrics}

@@ -1,0 +1,108 @@
+"""Where each step of a run writes its files (documented in :mod:`app.demo`).
+
+One folder per step; the report's files at the top. Every path is a property so the demo
+(which writes) and the report (which reads) cannot disagree.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+TEST_SETS = ("test-1", "test-2", "test-3")
+OUTDOORS = "outdoors"
+
+
+@dataclass(frozen=True)
+class RunLayout:
+    root: Path
+
+    @classmethod
+    def at(cls, root: str | os.PathLike) -> "RunLayout":
+        return cls(Path(root))
+
+    # collection/: the crash-safe journal and its interchange CSV
+    @property
+    def collection(self) -> Path:
+        return self.root / "collection"
+
+    @property
+    def journal(self) -> Path:
+        return self.collection / "journal.sqlite"
+
+    @property
+    def samples_csv(self) -> Path:
+        return self.collection / "samples.csv"
+
+    # loop/: estimated auxiliary transforms
+    @property
+    def loop_json(self) -> Path:
+        return self.root / "loop" / "loop.json"
+
+    @property
+    def aux_json(self) -> Path:
+        return self.root / "loop" / "aux.json"
+
+    # correction/: one model file per method
+    @property
+    def correction(self) -> Path:
+        return self.root / "correction"
+
+    def model(self, method: str) -> Path:
+        return self.correction / f"{method}.npz"
+
+    def models(self) -> dict[str, Path]:
+        """Model files present, by method name (file stem), sorted with ``lut`` first."""
+        found = sorted(self.correction.glob("*.npz")) if self.correction.is_dir() else []
+        return dict(sorted(((p.stem, p) for p in found), key=lambda kv: (kv[0] != "lut", kv[0])))
+
+    # evaluation/: independent test sets and outdoors, interchange CSVs
+    @property
+    def evaluation(self) -> Path:
+        return self.root / "evaluation"
+
+    def test_set(self, name: str) -> Path:
+        return self.evaluation / f"{name}.csv"
+
+    # camera/: intrinsics and head-to-camera results (JSON)
+    @property
+    def intrinsics_json(self) -> Path:
+        return self.root / "camera" / "intrinsics.json"
+
+    @property
+    def head_camera_json(self) -> Path:
+        return self.root / "camera" / "head_camera.json"
+
+    # pipeline/: the see-through run (app.pipeline.run.run_pipeline's out_dir)
+    @property
+    def pipeline(self) -> Path:
+        return self.root / "pipeline"
+
+    @property
+    def registration_json(self) -> Path:
+        return self.pipeline / "registration.json"
+
+    @property
+    def registration_frames_csv(self) -> Path:
+        return self.pipeline / "registration_frames.csv"
+
+    @property
+    def stills(self) -> Path:
+        return self.pipeline / "stills"
+
+    # top level: the report
+    @property
+    def figures(self) -> Path:
+        return self.root / "figures"
+
+    @property
+    def report_html(self) -> Path:
+        return self.root / "report.html"
+
+    @property
+    def metrics_json(self) -> Path:
+        return self.root / "metrics.json"
+
+    @property
+    def demo_json(self) -> Path:
+        return self.root / "demo.json"

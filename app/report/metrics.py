@@ -1,0 +1,80 @@
+"""``metrics.json``: the report's numbers under stable keys (schema ``arreg.metrics/1``).
+
+Top-level keys (each present only when its input exists; ``missing`` lists the others):
+
+``schema``
+    ``"arreg.metrics/1"``; a key is never renamed or removed within a schema version.
+``calibration``
+    The paper's LUT (``method``) on the pooled independent test sets (``test_sets``), the
+    quiet samples inside the table: ``position_mm`` and ``orientation_deg``, each
+    ``{before, after}`` -> ``{mean, median, p95, max}``; ``worse.{position,orientation,both}``
+    (samples made worse); ``reduction_percent.{position,orientation}`` (of the mean);
+    ``inside``/``outside``/``evaluated`` counts; ``paper`` (the paper's Figure 8 numbers).
+``dependent``
+    The same for the table's own quiet samples (paper §4.3, Figure 7).
+``outdoors``
+    Uncorrected outdoor error within ``range_m`` of the transmitter (paper §4.5):
+    ``position_mm.before``, ``orientation_deg.before``, ``samples``,
+    ``corrected_lab_better_than_outdoors`` (the paper's headline comparison).
+``methods``
+    ``<method>`` -> the ``calibration`` layout, every model on the same held-out samples.
+``table_resolution``
+    ``position_mm_mean``, ``position_mm_max``, ``orientation_deg_mean``, ``orientation_deg_max``, ``points``
+    (paper §4.2).
+``collection``
+    ``samples``, ``kept``, ``rejected`` (paper's noise cut-offs).
+``loop``, ``intrinsics``, ``head_camera``
+    The step's own JSON result, as written to ``loop/loop.json``, ``camera/intrinsics.json``,
+    ``camera/head_camera.json``.
+``registration``
+    ``<variant>`` (``raw``, ``lut``, ``lut+vision``, ``vision``, ``truth``, …) ->
+    ``pixels.{mean,median,max}``, ``mm.{…}``, ``pose.{…}``, ``frames.{…}`` as the pipeline reports.
+``pipeline``
+    ``fps``, ``realtime_ratio``, ``latency_ms``, ``timing_ms``.
+``targets``
+    ``<name>`` -> ``{value, target, met}``: the issues' targets checked on this run.
+``provenance``
+    ``versions``, ``config`` (settings and seeds), ``inputs`` (``path``, ``bytes``, ``sha256``).
+``missing``
+    ``{section: reason}`` for every section whose input is absent.
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from calib.atomic_write import atomic_write
+
+SCHEMA = "arreg.metrics/1"
+
+
+def _clean(value):
+    """JSON has no NaN/inf: they become null (a missing number, not a fake one)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {str(k): _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if hasattr(value, "item") and callable(value.item):  # numpy scalar
+        return _clean(value.item())
+    return value
+
+
+def write_metrics(path: Path, metrics: dict) -> Path:
+    """Write ``{"schema": SCHEMA, **metrics}`` atomically, strict JSON."""
+    with atomic_write(path, "w", encoding="utf-8") as handle:
+        json.dump(_clean({"schema": SCHEMA, **metrics}), handle, indent=2, allow_nan=False)
+        handle.write("\n")
+    return path
+
+
+def get(metrics: dict, dotted: str):
+    """``get(m, "registration.lut+vision.pixels.median")``; None when any key is absent."""
+    node = metrics
+    for key in dotted.split("."):
+        if not isinstance(node, dict) or key not in node:
+            return None
+        node = node[key]
+    return node

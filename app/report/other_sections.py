@@ -1,0 +1,113 @@
+"""HTML sections about the loop, the camera, the see-through pipeline and provenance."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from app.report import figures
+from app.report import html as h
+from app.report.registration import FrameTable
+
+SHORT_LIST = 6  # lists up to this long are shown inline; longer ones (matrices of stations) are elided
+
+
+def flatten(value, prefix: str = "") -> list[tuple[str, object]]:
+    """Scalar leaves of a JSON value as ``(dotted.key, value)``; short lists as text."""
+    if isinstance(value, dict):
+        return [kv for k, v in value.items() for kv in flatten(v, f"{prefix}.{k}" if prefix else str(k))]
+    if isinstance(value, list):
+        if len(value) <= SHORT_LIST and all(isinstance(v, (int, float)) for v in value):
+            return [(prefix, "[" + ", ".join(f"{v:.4g}" for v in value) + "]")]
+        if all(isinstance(v, (int, float, list)) for v in value):
+            return [(prefix, f"({len(value)} values)")]
+        return [kv for i, v in enumerate(value) for kv in flatten(v, f"{prefix}[{i}]")]
+    return [(prefix, value)]
+
+
+def key_values(result: dict, digits: int = 4) -> str:
+    return h.table(["quantity", "value"], [[k, v] for k, v in flatten(result)], digits=digits)
+
+
+def loop_section(loop: dict | None) -> str:
+    if loop is None:
+        return h.missing("no loop/loop.json (transformation-loop calibration)")
+    return (h.note("Auxiliary transforms of the transformation loop (paper §3.5), estimated from the collection's "
+                   "poses nearest the transmitter, and their errors against the simulator's truth.")
+            + key_values(loop))
+
+
+def camera_section(intrinsics: dict | None, head_camera: dict | None) -> str:
+    parts = []
+    if intrinsics is None:
+        parts.append(h.missing("no camera/intrinsics.json"))
+    else:
+        parts.append("<h3>Camera intrinsics</h3>" + key_values(intrinsics))
+    if head_camera is None:
+        parts.append(h.missing("no camera/head_camera.json (head-to-camera calibration and its consistency check)"))
+    else:
+        parts.append("<h3>Head-to-camera (cam2receiver) and its consistency check</h3>"
+                     + h.note("With the board fixed, transmitter -> receiver -> camera -> board must be constant; "
+                              "its spread and the leave-one-out reprojection error are the check.")
+                     + key_values(head_camera))
+    return "".join(parts)
+
+
+def _stat(v: dict, group: str, key: str):
+    node = v.get(group, {})
+    return node.get(key) if isinstance(node, dict) else None
+
+
+def registration_section(summary: dict | None, frames: dict[str, FrameTable] | None, stills: list[Path],
+                         fig_dir: Path) -> str:
+    if summary is None:
+        return h.missing("no pipeline/registration.json: the see-through pipeline has not run in this directory")
+    variants = summary["variants"]
+    rows = [[name, *(_stat(v, "pixels", k) for k in ("mean", "median", "max")), _stat(v, "mm", "mean"),
+             _stat(v, "mm", "median")] for name, v in variants.items()]
+    parts = [h.note("Misregistration (Bajura & Neumann): displacement between drawn virtual features and their real "
+                    "counterparts in the frame, at grid intersections and tag corners not used for the correction. "
+                    "Targets: lut+vision median <= 2 px at 640x480, raw an order of magnitude worse, lut between."),
+             h.table(["variant", "px mean", "px median", "px max", "mm mean", "mm median"], rows)]
+    pose = {name: dict(flatten(v["pose"])) for name, v in variants.items() if isinstance(v.get("pose"), dict)}
+    keys = list(dict.fromkeys(k for p in pose.values() for k in p))
+    if keys:
+        parts.append(h.note("Camera pose error against the simulator's truth:"))
+        parts.append(h.table(["variant", *keys], [[name, *(p.get(k) for k in keys)] for name, p in pose.items()]))
+    perf = [[k, summary[k]] for k in ("fps", "realtime_ratio", "latency_ms") if k in summary]
+    if perf:
+        parts.append(h.table(["throughput", "value"], perf))
+    if "timing_ms" in summary:
+        parts.append(h.table(["stage (ms per frame)", "value"], [[k, v] for k, v in flatten(summary["timing_ms"])]))
+    if frames:
+        statuses = {v: {s: int(n) for s, n in zip(*np.unique(t.status, return_counts=True))} for v, t in frames.items()}
+        parts.append(h.note("Frame status counts: " + json.dumps(statuses)))
+        parts.append(h.image(figures.misregistration_histogram(frames, fig_dir / "misregistration_hist.png"),
+                             "Per-frame median misregistration by variant"))
+        parts.append(h.image(figures.misregistration_over_time(frames, fig_dir / "misregistration_time.png"),
+                             "Median misregistration over the head trajectory"))
+    else:
+        parts.append(h.missing("no pipeline/registration_frames.csv (per-frame errors)"))
+    for still in stills:
+        parts.append(h.image(still, f"example frame: {still.name}"))
+    if not stills:
+        parts.append(h.missing("no pipeline/stills/*.png"))
+    return "".join(parts)
+
+
+def targets_section(targets: dict) -> str:
+    if not targets:
+        return h.missing("no targets could be checked (no calibration or pipeline results)")
+    return h.table(["target", "ours", "wanted", ""],
+                   [[k, t["value"], t["target"], h.verdict(t["met"])] for k, t in targets.items()])
+
+
+def provenance_section(prov: dict) -> str:
+    parts = ["<h3>Software</h3>", h.table(["package", "version"], [[k, v] for k, v in prov["versions"].items()])]
+    parts.append("<h3>Configuration and seeds</h3>")
+    parts.append(h.preformatted(json.dumps(prov["config"], indent=2)) if prov["config"]
+                 else h.missing("no demo.json (the run's settings)"))
+    parts.append("<h3>Input files</h3>")
+    parts.append(h.table(["file", "bytes", "sha256"], [[f["path"], f["bytes"], f["sha256"]] for f in prov["inputs"]]))
+    return "".join(parts)

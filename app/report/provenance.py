@@ -1,0 +1,46 @@
+"""Provenance of a report: software versions, the run's configuration and seeds, input hashes."""
+from __future__ import annotations
+
+import platform
+import subprocess
+from importlib import metadata
+from pathlib import Path
+
+from calib.correction.provenance import file_sha256
+from tracking.resources import REPO_ROOT
+
+PACKAGES = ("arreg", "numpy", "scipy", "opencv-python-headless", "moderngl", "matplotlib", "pyapriltags")
+
+
+def versions() -> dict[str, str]:
+    """Python, the packages the numbers depend on, and the source tree's git commit."""
+    out = {"python": platform.python_version(), "platform": platform.platform()}
+    for name in PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    try:
+        commit = subprocess.run(["git", "-C", str(REPO_ROOT), "rev-parse", "HEAD"], capture_output=True,
+                                text=True, timeout=10)
+        dirty = subprocess.run(["git", "-C", str(REPO_ROOT), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=10)
+        if commit.returncode == 0:
+            out["git_commit"] = commit.stdout.strip() + (" (modified)" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return out
+
+
+def input_files(paths: list[Path], root: Path) -> list[dict]:
+    """Each input as ``{"path" (relative to the run), "bytes", "sha256"}``, in the given order."""
+    out = []
+    for p in dict.fromkeys(paths):  # keep order, drop repeats
+        rel = p.relative_to(root) if p.is_relative_to(root) else p
+        out.append({"path": str(rel), "bytes": p.stat().st_size, "sha256": file_sha256(p)})
+    return out
+
+
+def provenance(inputs: list[Path], root: Path, config: dict | None) -> dict:
+    """``{"versions", "config" (the run's demo.json settings, seeds included), "inputs"}``."""
+    return {"versions": versions(), "config": config or {}, "inputs": input_files(inputs, root)}

@@ -1,0 +1,33 @@
+"""The issues' targets, checked against a run's metrics (issues 4 and 6)."""
+from __future__ import annotations
+
+from app.report.metrics import get
+
+MEDIAN_PX = "pixels.median"
+
+
+def _ratio(a, b):
+    return None if a is None or b is None or b == 0 else a / b
+
+
+def check_targets(metrics: dict) -> dict[str, dict]:
+    """``{name: {"value", "target", "met"}}`` for every target whose inputs exist."""
+    reg = metrics.get("registration", {})
+    hybrid = get(reg, f"lut+vision.{MEDIAN_PX}")
+    raw = get(reg, f"raw.{MEDIAN_PX}")
+    lut = get(reg, f"lut.{MEDIAN_PX}")
+    rows = {
+        "position_reduction_percent": (get(metrics, "calibration.reduction_percent.position"), ">= 75 (paper 78.6)",
+                                       lambda v: v >= 75),
+        "orientation_reduction_percent": (get(metrics, "calibration.reduction_percent.orientation"),
+                                          ">= 40 (paper 40.1)", lambda v: v >= 40),
+        "corrected_lab_better_than_outdoors": (get(metrics, "outdoors.corrected_lab_better_than_outdoors"),
+                                               "true (paper: true)", lambda v: v is True),
+        "lut+vision_median_px": (hybrid, "<= 2 px at 640x480", lambda v: v <= 2.0),
+        "raw_over_lut+vision_median": (_ratio(raw, hybrid), ">= 10 (an order of magnitude)", lambda v: v >= 10),
+        "lut_between_raw_and_lut+vision": (None if None in (raw, lut, hybrid) else bool(hybrid < lut < raw),
+                                           "raw > lut > lut+vision", lambda v: v is True),
+        "pipeline_realtime_ratio": (get(metrics, "pipeline.realtime_ratio"), ">= 2 x 30 fps", lambda v: v >= 2),
+    }
+    return {name: {"value": value, "target": target, "met": bool(test(value))}
+            for name, (value, target, test) in rows.items() if value is not None}
