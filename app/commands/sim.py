@@ -26,12 +26,15 @@ def _version() -> str:
         return "unknown"
 
 
+_ROWS = (("mean_position_mm", "mean position (mm)"), ("max_position_mm", "max position (mm)"),
+         ("mean_orientation_deg", "mean orientation (deg)"), ("max_orientation_deg", "max orientation (deg)"))
+
+
 def _print_survey(r: dict) -> None:
     o, p = r["ours"], r["paper"]
     print(f"lab {r['lab']}  receiver {r['receiver_serial']}  region {r['region']}  {o['n']} poses  seed {r['seed']}")
     print(f"{'':22s}{'simulated':>12s}  {p['label']}")
-    for key, label in (("mean_position_mm", "mean position (mm)"), ("max_position_mm", "max position (mm)"),
-                       ("mean_orientation_deg", "mean orientation (deg)"), ("max_orientation_deg", "max orientation (deg)")):
+    for key, label in _ROWS:
         print(f"{label:22s}{o[key]:12.1f}  {p[key]:.1f}")
     print("\nby distance from the transmitter (single readings; noise = 11-reading bounding-box diagonal, still receiver)")
     print(f"{'range m':>9s} {'pos mm':>7s} {'max':>6s} {'ori deg':>7s} {'max':>5s} {'noise mm':>8s} {'p90':>5s} "
@@ -47,11 +50,20 @@ def _print_survey(r: dict) -> None:
     print("elev\\azim " + "".join(f"{a:7.0f}" for a in s["azimuths_deg"]))
     for el, row in zip(s["elevations_deg"], s["error_deg"]):
         print(f"{el:9.0f} " + "".join(f"{v:7.2f}" for v in row))
+    if "session" in r:
+        so, sp = r["session"]["ours"], r["session"]["paper"]
+        print(f"\ncollection session: {so['samples']} samples, {so['rejected']} rejected by the noise cut-offs "
+              f"({100 * so['rejected'] / so['samples']:.1f} %; paper 1787 of 12801 = 14.0 %), "
+              f"{so['n']} kept, readings averaged")
+        ref = sp or {}
+        print(f"{'':22s}{'simulated':>12s}  {ref.get('label', '(no paper reference)')}")
+        for key, label in _ROWS:
+            print(f"{label:22s}{so[key]:12.1f}  {ref[key]:.1f}" if sp else f"{label:22s}{so[key]:12.1f}")
 
 
 def sim_survey(args) -> int:
     lab = Lab.from_toml(lab_path(args.lab))
-    result = run_survey(lab, args.poses, args.seed)
+    result = run_survey(lab, args.poses, args.seed, args.session)
     if args.json:
         print(json.dumps(result, indent=2))
     else:
@@ -114,6 +126,8 @@ def register(subparsers) -> None:
     survey.add_argument("--lab", default="unc-lab", help="lab TOML path or name under assets/labs (default unc-lab)")
     survey.add_argument("--poses", type=_positive, default=720, help="random poses (default 720, the paper's test set size)")
     survey.add_argument("--seed", type=_non_negative, default=0, help="random seed (default 0)")
+    survey.add_argument("--session", type=_non_negative, default=2000, metavar="N",
+                        help="also simulate an N-sample collection session (default 2000; 0 skips it)")
     survey.add_argument("--json", action="store_true", help="print the results as JSON on stdout")
     survey.set_defaults(func=sim_survey)
     collect = sub.add_parser("collect", help="simulate a collection session into an interchange CSV",

@@ -44,6 +44,13 @@ def _V(lo=-100.0, hi=100.0, default=None) -> Spec:
 
 _EYE = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
 
+# The paper's reference numbers a survey prints beside the simulated ones.
+_PAPER = {
+    "label": Spec("str"),
+    "mean_position_mm": _F(0.0), "max_position_mm": _F(0.0),
+    "mean_orientation_deg": _F(0.0), "max_orientation_deg": _F(0.0),
+}
+
 SCHEMA: dict = {
     "name": Spec("str"),
     "description": Spec("str", default=""),
@@ -86,15 +93,13 @@ SCHEMA: dict = {
         "region": Spec("str", choices=("volume", "shell")),
         "min_range_m": _F(0.05, 10.0, default=0.2), "max_range_m": _F(0.1, 10.0, default=2.0),
         "sweep_position_m": _V(),
-        "paper": {
-            "label": Spec("str"),
-            "mean_position_mm": _F(0.0), "max_position_mm": _F(0.0),
-            "mean_orientation_deg": _F(0.0), "max_orientation_deg": _F(0.0),
-        },
+        "paper": _PAPER,
+        "paper_session": _PAPER,
     },
 }
 
-OPTIONAL_TABLES = {"floor", "conduit", "crt", "transmitter"}
+# Tables that may be left out (they become None): no metal, perfect transmitter, no reference.
+OPTIONAL_TABLES = {"floor", "transmitter", "survey.paper_session"}
 
 
 def _fail(path, key: str, reason: str):
@@ -154,7 +159,7 @@ def validate(data: dict, schema: dict, path, prefix: str = "") -> dict:
             out[key] = [validate(item, spec[0], path, f"{dotted}[{i}].") for i, item in enumerate(items)]
         else:
             if key not in data:
-                if not prefix and key in OPTIONAL_TABLES:
+                if dotted in OPTIONAL_TABLES:
                     out[key] = None
                     continue
                 _fail(path, dotted, "missing table")

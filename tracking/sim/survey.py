@@ -3,7 +3,9 @@
 * errors of single readings at random poses in the lab's survey region (the calibrated volume
   for the UNC lab, a shell < 1 m for outdoors) against the paper's numbers;
 * position error and the §3.2 noise metrics of still 11-reading samples by distance;
-* the §4.7 experiment: at one fixed position, orientation error over receiver azimuth × elevation.
+* the §4.7 experiment: at one fixed position, orientation error over receiver azimuth × elevation;
+* optionally a collection session as the operator takes it (11 + 3 readings per sample, the
+  noise cut-offs applied, readings averaged): the paper's training-set numbers.
 """
 from __future__ import annotations
 
@@ -11,8 +13,8 @@ import numpy as np
 
 from calib import rotations as rot
 from calib.metrics import orientation_noise, position_noise_m
-from calib.samples import MAX_NOISE_ORI, MAX_NOISE_POS_M
-from tracking.sim.operator import human_orientations
+from calib.samples import MAX_NOISE_ORI, MAX_NOISE_POS_M, summarize_samples
+from tracking.sim.operator import collect_readings, human_orientations
 
 DISTANCE_BINS_M = (0.2, 0.5, 0.8, 1.1, 1.4, 1.7, 2.0)
 NOISE_POSES_PER_BIN = 60
@@ -57,7 +59,17 @@ def _stats(pos_err_m: np.ndarray, ori_err_deg: np.ndarray) -> dict:
             "mean_orientation_deg": float(ori_err_deg.mean()), "max_orientation_deg": float(ori_err_deg.max())}
 
 
-def run_survey(lab, n_poses: int = 720, seed: int = 0) -> dict:
+def session_stats(lab, n_samples: int, seed: int) -> dict:
+    """Errors of a session's quiet, averaged samples (tracker vs truth through the loop) and its rejections."""
+    samples = summarize_samples(collect_readings(lab, n_samples, seed))
+    quiet = samples.quiet_mask()
+    kept = samples.subset(quiet)
+    pe = np.linalg.norm(kept.tracker_position_m - kept.truth_position_m, axis=1)
+    oe = rot.angle_between_deg(kept.tracker_quat_wxyz, kept.truth_quat_wxyz)
+    return {**_stats(pe, oe), "samples": int(n_samples), "rejected": int((~quiet).sum())}
+
+
+def run_survey(lab, n_poses: int = 720, seed: int = 0, session_samples: int = 0) -> dict:
     """All survey figures as a JSON-ready dict (see the module docstring)."""
     rng = np.random.default_rng(seed)
     p = survey_positions(lab, n_poses, rng)
@@ -90,6 +102,10 @@ def run_survey(lab, n_poses: int = 720, seed: int = 0) -> dict:
     result["orientation_sweep"] = {"position_m": list(map(float, pos)), "azimuths_deg": azimuths.tolist(),
                                    "elevations_deg": elevations.tolist(), "error_deg": grid.round(3).tolist(),
                                    "range_deg": float(grid.max() - grid.min())}
+    if session_samples:
+        paper = lab.config["survey"]["paper_session"]
+        result["session"] = {"ours": session_stats(lab, session_samples, seed),
+                             "paper": None if paper is None else dict(paper)}
     return result
 
 

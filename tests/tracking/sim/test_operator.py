@@ -69,8 +69,9 @@ def test_cli_collect_writes_a_valid_interchange_csv(tmp_path, capsys):
 
 
 def test_cli_survey_json_and_bad_lab(tmp_path, capsys):
-    assert main(["sim", "survey", "--lab", "outdoors", "--poses", "50", "--json"]) == 0
+    assert main(["sim", "survey", "--lab", "outdoors", "--poses", "50", "--session", "0", "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
+    assert "session" not in result
     assert result["ours"]["n"] == 50 and result["paper"]["mean_position_mm"] == 9.1
     assert len(result["orientation_sweep"]["error_deg"]) == len(result["orientation_sweep"]["elevations_deg"])
     bad = tmp_path / "bad.toml"
@@ -83,3 +84,20 @@ def test_cli_collect_refuses_an_unwritable_output(tmp_path, capsys):
     assert main(["sim", "collect", "--samples", "2", "-o", str(tmp_path), "--quiet"]) == 2
     assert "cannot write" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []  # nothing half-written left behind
+
+
+def test_cli_survey_table_with_a_session(capsys):
+    assert main(["sim", "survey", "--lab", "unc-lab", "--poses", "40", "--session", "150"]) == 0
+    out = capsys.readouterr().out
+    assert "paper test set" in out and "paper training set" in out and "collection session: 150 samples" in out
+    assert main(["sim", "survey", "--lab", "outdoors", "--poses", "40", "--session", "60"]) == 0
+    assert "(no paper reference)" in capsys.readouterr().out
+
+
+def test_survey_session_is_the_averaged_quiet_samples(unc_lab):
+    from tracking.sim.survey import run_survey
+
+    s = run_survey(unc_lab, 30, seed=1, session_samples=300)["session"]
+    assert s["paper"]["mean_position_mm"] == 38.1
+    assert s["ours"]["samples"] == 300 and s["ours"]["n"] == 300 - s["ours"]["rejected"]
+    assert 15 < s["ours"]["mean_position_mm"] < 60
