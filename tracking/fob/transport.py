@@ -10,7 +10,8 @@ long collection runs far faster than real time.
 
     sim://LAB?birds=N&ert=0|1&trajectory=NAME|FILE&seed=S&baud=B
 
-``LAB`` is ``ideal`` (no distortion, no noise) or a lab name/TOML for ``tracking.sim``
+(defaults: 1 bird, no ERT, ``head``, seed 0, 115200 baud, whose byte time the simulated
+clock honours; ``baud=0`` turns it off). ``LAB`` is ``ideal`` (no distortion, no noise) or a lab name/TOML for ``tracking.sim``
 (``unc-lab``); ``trajectory`` defaults to ``head`` (``still`` for a fixed pose, or
 ``pushed`` for a :class:`~tracking.fob.sources.PushedPoseSource` the caller drives
 through ``port.emulator.source.push``).
@@ -142,8 +143,8 @@ def open_sim_url(url: str, timeout: float | None = 1.0) -> InProcessSerial:
         birds = int(query.get("birds", 1))
         ert = query.get("ert", "0") in ("1", "true", "yes")
         seed = int(query.get("seed", 0))
-        baud = int(query["baud"]) if "baud" in query else None
-        config = EmulatorConfig(birds=birds, ert=ert, baud=baud)
+        baud = int(query.get("baud", 115200))  # byte time on the simulated wire; 0: none
+        config = EmulatorConfig(birds=birds, ert=ert, baud=baud or None)
     except ValueError as exc:
         raise InputError(url, None, f"bad sim:// option: {exc}") from None
     lab = load_lab(parsed.netloc + parsed.path or "ideal")
