@@ -71,12 +71,29 @@ def test_full_disk_fails_before_any_sample(tmp_path, monkeypatch, capsys):
     assert not any(tmp_path.iterdir())
 
 
-def _kill_run(journal, delay, samples, seed):
+def _committed(journal):
+    """Committed sample ids, or None while the journal does not exist yet."""
+    if not journal.exists():
+        return None
+    with Journal.open(journal, writable=False) as j:
+        return j.committed()
+
+
+def _kill_run(journal, extra_delay, samples, seed, timeout_s=60.0):
+    """Start a (resumed) collection, wait until it commits a new sample, wait ``extra_delay``, SIGKILL."""
+    before = _committed(journal)
+    before = 0 if before is None else len(before)
     proc = subprocess.Popen(ARRREG + ["collect", "--lab", "unc-lab", "--samples", str(samples), "--journal",
                                       str(journal), "--seed", str(seed), "--no-progress"]
                             + (["--resume"] if journal.exists() else []),
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=Path(__file__).parents[3])
-    time.sleep(delay)
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and proc.poll() is None:
+        now = _committed(journal)
+        if now is not None and len(now) > before:
+            break
+        time.sleep(0.05)
+    time.sleep(extra_delay)  # a random moment: mid-sample, mid-commit, between samples
     proc.send_signal(signal.SIGKILL)
     return proc.wait()
 
@@ -84,18 +101,17 @@ def _kill_run(journal, delay, samples, seed):
 @pytest.mark.slow
 def test_sigkill_at_random_moments_loses_only_the_sample_in_progress(tmp_path):
     rng = np.random.default_rng(4)
-    journal, samples, seed = tmp_path / "k.sqlite", 400, 3
+    journal, samples, seed = tmp_path / "k.sqlite", 300, 3
     counts = []
-    for delay in rng.uniform(1.0, 4.0, size=4):
-        _kill_run(journal, delay, samples, seed)
-        if journal.exists():
-            with Journal.open(journal, writable=False) as j:
-                committed = j.committed()
-                j.samples()  # every committed sample reads back, CRC-checked
-            assert len(np.unique(committed)) == len(committed)
-            counts.append(len(committed))
-    assert counts == sorted(counts)
-    assert 0 < counts[-1] < samples, "the kills must land mid-session for the test to mean anything"
+    for delay in rng.uniform(0.0, 0.7, size=4):
+        assert _kill_run(journal, delay, samples, seed) == -signal.SIGKILL, "the run ended before the kill"
+        committed = _committed(journal)
+        with Journal.open(journal, writable=False) as j:
+            j.samples()  # every committed sample reads back, CRC-checked
+        assert len(np.unique(committed)) == len(committed)
+        assert committed.tolist() == list(range(len(committed)))  # nothing lost in between
+        counts.append(len(committed))
+    assert counts == sorted(counts) and 0 < counts[-1] < samples
     assert _collect(journal, "--resume", samples=samples, seed=seed) == 0
     assert _collect(tmp_path / "ref.sqlite", samples=samples, seed=seed) == 0
     assert _export(journal, tmp_path / "k.csv") == _export(tmp_path / "ref.sqlite", tmp_path / "r.csv")
