@@ -7,8 +7,6 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
-import numpy as np
-
 from calib.errors import InputError
 from calib.readings_csv import write_readings
 from calib.samples import summarize_samples
