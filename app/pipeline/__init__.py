@@ -1,0 +1,1 @@
+"""The video see-through pipeline: sources, variants, hybrid correction, overlay, measurement, recordings."""

@@ -1,0 +1,225 @@
+"""What one pipeline run does: :class:`PipelineConfig`, its TOML/JSON file, the calib folder.
+
+A configuration names the source (simulated lab, recording, live devices), the camera
+intrinsics, ``cam2receiver`` (from head-camera calibration), ``board2world`` (where the
+fixture is in the transmitter frame), correction models by name, the variants to compare
+and the frame count/size/rate. Paths stay paths until :mod:`app.pipeline.run` loads them,
+so a configuration is cheap to build, print and store with the results.
+
+Variant names (see :mod:`app.pipeline.variants`): ``raw``, ``truth`` (simulation only),
+``vision`` (pose from the landmarks alone), ``<model>`` for any key of ``models``, and
+``<base>+vision`` (the paper's hybrid: orientation from landmarks, position from the base)
+or ``<base>+pnp`` (full pose refined by PnP seeded by the base), with base ``raw`` or a model.
+"""
+from __future__ import annotations
+
+import json
+import os
+import tomllib
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
+
+import numpy as np
+
+from calib.errors import InputError
+from tracking.camera.model import CameraModel
+
+SOURCES = ("sim", "recording", "live")
+DEFAULT_VARIANTS = ("raw", "lut", "lut+vision", "truth")
+# Tags whose corners the hybrid never uses: measured instead (the centre column of board.toml,
+# so measurement sits between correcting tags, and grid intersections everywhere else).
+DEFAULT_HOLDOUT_TAGS = (1, 4)
+
+
+@dataclass
+class PipelineConfig:
+    """One run. Lengths metres, times seconds, angles radians unless named otherwise.
+
+    Parameters
+    ----------
+    source : "sim" | "recording" | "live".
+    lab : simulated lab name or TOML path (sim).
+    camera : CameraModel, or a camera JSON path; None in sim = the simulator's own camera.
+    cam2receiver : (4, 4) or a head-camera JSON path; None in sim = the rig's truth.
+    board2world : (4, 4) fixture pose in the transmitter frame, or a JSON path; None in sim = truth.
+    models : correction model files by name, e.g. ``{"lut": "lut.npz", "orient": "o.npz"}``;
+        in sim, a name without a file gets a quick model of that method (:mod:`app.pipeline.sim_models`).
+    variants : what to compare, in display order.
+    n_frames, size, fps : frames to process, (width, height) pixels, frame rate.
+    tracker_latency_s : how much later the tracker's clock stamps a pose than the video's
+        (the pose for frame time t is read at t + latency); ``None`` = estimate from the data.
+    sim_latency_s : the simulator's TRUE tracker latency (sim only).
+    trajectory : "fixture" (the rig's head motion looking at the board) or a receiver trajectory CSV.
+    holdout_tags : tag ids never used for correction, only measured.
+    dropouts : (start_s, duration_s) windows with no tracker records (sim fault injection).
+    motion_blur_samples : renders averaged per frame over the exposure (1 = none; sim).
+    exposure_s : exposure time for motion blur (sim).
+    record : write comparison videos and stills; stills : frame indices to save as PNG.
+    video, tracker_log : recording source; camera_index, port : live source.
+    """
+
+    source: str = "sim"
+    lab: str = "unc-lab"
+    camera: CameraModel | str | None = None
+    cam2receiver: np.ndarray | str | None = None
+    board2world: np.ndarray | str | None = None
+    models: dict[str, str | None] = field(default_factory=lambda: {"lut": None})
+    variants: list[str] = field(default_factory=lambda: list(DEFAULT_VARIANTS))
+    n_frames: int = 300
+    size: tuple[int, int] = (640, 480)
+    fps: float = 30.0
+    seed: int = 0
+    tracker_latency_s: float | None = 0.0
+    sim_latency_s: float = 0.0
+    trajectory: str = "fixture"
+    holdout_tags: tuple[int, ...] = DEFAULT_HOLDOUT_TAGS
+    dropouts: list[tuple[float, float]] = field(default_factory=list)
+    max_tracker_gap_s: float = 0.1
+    motion_blur_samples: int = 1
+    exposure_s: float = 1 / 60
+    hfov_deg: float = 60.0
+    record: bool = True
+    stills: list[int] = field(default_factory=list)
+    video: str | None = None
+    tracker_log: str | None = None
+    camera_index: int | None = None
+    port: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.source not in SOURCES:
+            raise ValueError(f"source must be one of {SOURCES}, got {self.source!r}")
+        if self.n_frames < 1:
+            raise ValueError(f"n_frames must be >= 1, got {self.n_frames}")
+        w, h = self.size
+        if w < 64 or h < 48:
+            raise ValueError(f"size too small: {w}x{h}")
+        if not self.variants:
+            raise ValueError("no variants to run")
+        if self.fps <= 0:
+            raise ValueError(f"fps must be positive, got {self.fps}")
+        self.size = (int(w), int(h))
+        self.holdout_tags = tuple(int(t) for t in self.holdout_tags)
+        self.dropouts = [(float(a), float(b)) for a, b in self.dropouts]
+
+    @classmethod
+    def simulated(cls, lab: str = "unc-lab", camera=None, cam2receiver=None, models=None, **kwargs) -> "PipelineConfig":
+        """The simulated-lab configuration (rendered frames + the FOB emulator on ``lab``)."""
+        return cls(source="sim", lab=str(lab), camera=camera, cam2receiver=cam2receiver,
+                   models=dict(models) if models is not None else {"lut": None}, **kwargs)
+
+    def with_(self, **changes) -> "PipelineConfig":
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        """JSON-able (arrays as lists, a CameraModel as its dict)."""
+        out = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, CameraModel):
+                v = v.to_dict()
+            elif isinstance(v, np.ndarray):
+                v = v.tolist()
+            elif isinstance(v, tuple):
+                v = list(v)
+            out[f.name] = v
+        return out
+
+
+def _from_mapping(d: dict, path) -> PipelineConfig:
+    if not isinstance(d, dict):
+        raise InputError(path, None, "pipeline configuration must be a table/object")
+    known = {f.name for f in fields(PipelineConfig)}
+    unknown = sorted(set(d) - known)
+    if unknown:
+        raise InputError(path, f"key {unknown[0]!r}", f"unknown pipeline setting (known: {', '.join(sorted(known))})")
+    d = dict(d)
+    if isinstance(d.get("camera"), dict):
+        d["camera"] = CameraModel.from_dict(d["camera"], path)
+    for key in ("cam2receiver", "board2world"):
+        if isinstance(d.get(key), list):
+            d[key] = _matrix(d[key], path, key)
+    if "size" in d:
+        d["size"] = parse_size(d["size"], path)
+    try:
+        return PipelineConfig(**d)
+    except (TypeError, ValueError) as exc:
+        raise InputError(path, None, str(exc)) from None
+
+
+def load_config(path: str | os.PathLike) -> PipelineConfig:
+    """A configuration from a ``.toml`` or ``.json`` file (keys as :class:`PipelineConfig`)."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise InputError(path, None, f"cannot read: {exc.strerror}") from None
+    try:
+        d = tomllib.loads(raw.decode("utf-8")) if path.suffix == ".toml" else json.loads(raw)
+    except UnicodeDecodeError as exc:
+        raise InputError(path, f"byte {exc.start}", "not UTF-8 text") from None
+    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(path, None, f"not {'TOML' if path.suffix == '.toml' else 'JSON'}: {exc}") from None
+    return _from_mapping(d, path)
+
+
+def parse_size(value, path=None) -> tuple[int, int]:
+    """``"640x480"`` or ``[640, 480]`` -> ``(640, 480)``."""
+    try:
+        if isinstance(value, str):
+            w, h = value.lower().split("x")
+            return int(w), int(h)
+        w, h = value
+        return int(w), int(h)
+    except (ValueError, TypeError):
+        raise InputError(path, "size", f"expected WIDTHxHEIGHT, got {value!r}") from None
+
+
+def _matrix(value, path, where: str) -> np.ndarray:
+    try:
+        m = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(path, where, "not a numeric 4x4 matrix") from None
+    if m.shape != (4, 4) or not np.all(np.isfinite(m)):
+        raise InputError(path, where, f"expected a finite 4x4 matrix, got shape {m.shape}")
+    r = m[:3, :3]
+    if not np.allclose(r @ r.T, np.eye(3), atol=1e-4) or np.linalg.det(r) < 0 or not np.allclose(m[3], [0, 0, 0, 1]):
+        raise InputError(path, where, "not a rigid transform (rotation part not orthonormal)")
+    return m
+
+
+def load_transform(path: str | os.PathLike, key: str) -> np.ndarray:
+    """A 4x4 transform named ``key`` from a JSON file: ``{key: [[...]]}``, ``{key: {"matrix": [[...]]}}``,
+    or the same under a ``"result"`` object (head-camera calibration output)."""
+    try:
+        d = json.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(path, None, "no such file") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(path, None, f"not a readable JSON file: {exc}") from None
+    for holder in (d, d.get("result") if isinstance(d, dict) else None):
+        if isinstance(holder, dict) and key in holder:
+            v = holder[key]
+            return _matrix(v["matrix"] if isinstance(v, dict) and "matrix" in v else v, path, key)
+    raise InputError(path, key, "missing")
+
+
+def resolve_calib_dir(config: PipelineConfig, calib_dir: str | os.PathLike) -> PipelineConfig:
+    """Fill camera / cam2receiver / board2world / models from a calibration folder:
+    ``camera.json`` (intrinsics), ``head_camera.json`` (``cam2receiver`` and
+    ``board2transmitter``), and every ``*.npz`` correction model (named by file stem)."""
+    d = Path(calib_dir)
+    if not d.is_dir():
+        raise InputError(d, None, "no such calibration folder")
+    head = d / "head_camera.json"
+    if not (d / "camera.json").is_file():
+        raise InputError(d / "camera.json", None, "missing (camera intrinsics from 'arreg calibrate camera')")
+    if not head.is_file():
+        raise InputError(head, None, "missing (result of 'arreg calibrate head-camera')")
+    models = {p.stem: str(p) for p in sorted(d.glob("*.npz"))}
+    return replace(config, camera=str(d / "camera.json"), cam2receiver=load_transform(head, "cam2receiver"),
+                   board2world=load_transform(head, "board2transmitter"), models=models or config.models)
+
+
+def config_summary(config: PipelineConfig) -> dict:
+    """The configuration as stored in ``registration.json`` (arrays as lists)."""
+    return json.loads(json.dumps(config.to_dict(), default=lambda o: asdict(o) if hasattr(o, "__dataclass_fields__") else str(o)))

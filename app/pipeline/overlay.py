@@ -1,0 +1,75 @@
+"""The registered overlay: the fixture's grid lines and a virtual object, drawn with
+``app.render`` into the offscreen framebuffer and composited over the video frame.
+
+The virtual grid is the printed grid's own lines (same 3D positions in the board frame), so
+a perfectly registered overlay lies exactly on the real lines: every offset seen is
+misregistration. The virtual object is a wireframe cube standing on the board (a
+registration error shows as the cube floating or sinking).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from app.render.renderer import Renderer
+from app.render.scene import Lines, Scene, grid_segments
+from calib.transforms import invert_transform, transform_points
+from tracking.camera.model import CameraModel
+from tracking.landmarks.layout import Fixture
+
+GRID_RGBA = (0.1, 1.0, 0.2, 0.9)
+OBJECT_RGBA = (1.0, 0.2, 0.9, 0.95)
+LINE_WIDTH_M = 0.0012
+CUBE_EDGE_M = 0.05
+
+
+def _cube_lines(board2world: np.ndarray, centre_xy, edge_m: float) -> list[Lines]:
+    """A cube standing on the board, as three ribbon groups (one per face orientation)."""
+    h = edge_m / 2
+    cx, cy = centre_xy
+    c = np.array([[cx + sx * h, cy + sy * h, sz * edge_m] for sz in (0, 1) for sy in (-1, 1) for sx in (-1, 1)])
+    rings = [(0, 1), (1, 3), (3, 2), (2, 0)]
+    horizontal = [(a + o, b + o) for o in (0, 4) for a, b in rings]
+    vertical = [(i, i + 4) for i in range(4)]
+    world = transform_points(board2world, c)
+    r = board2world[:3, :3]
+    seg = lambda pairs: np.array([[world[a], world[b]] for a, b in pairs])  # noqa: E731
+    return [Lines("cube_h", seg(horizontal), r[:, 2], LINE_WIDTH_M * 1.5, OBJECT_RGBA),
+            Lines("cube_v_x", seg(vertical[:2]), r[:, 1], LINE_WIDTH_M * 1.5, OBJECT_RGBA),
+            Lines("cube_v_y", seg(vertical[2:]), r[:, 0], LINE_WIDTH_M * 1.5, OBJECT_RGBA)]
+
+
+def overlay_scene(fixture: Fixture, board2world: np.ndarray, cube_xy=(0.075, 0.0)) -> Scene:
+    """Virtual grid on the board plane plus the cube, over a transparent background."""
+    grid = Lines("virtual_grid", grid_segments(fixture.grid_xs(), fixture.grid_ys(), board2world),
+                 board2world[:3, 2], LINE_WIDTH_M, GRID_RGBA)
+    return Scene([], [grid, *_cube_lines(board2world, cube_xy, CUBE_EDGE_M)], (0.0, 0.0, 0.0, 0.0))
+
+
+class Overlay:
+    """Draws the overlay for a camera pose; ``draw`` and ``read`` are split so the pipeline can
+    time GL work and read-back separately."""
+
+    def __init__(self, ctx, camera: CameraModel, fixture: Fixture, board2world: np.ndarray, samples: int = 4):
+        self.ctx = ctx
+        self.renderer = Renderer(ctx, camera, samples=samples)
+        self.scene = overlay_scene(fixture, board2world)
+
+    def draw(self, cam2world: np.ndarray) -> None:
+        # Renderer has no public draw-only call; render_rgba = _draw + read + warp (same code path).
+        self.renderer._draw(self.scene, invert_transform(cam2world))
+        self.ctx.finish()
+
+    def read(self) -> np.ndarray:
+        """RGBA (H, W, 4) of the last :meth:`draw`."""
+        r = self.renderer
+        w, h = r.render_size
+        img = np.frombuffer(r._resolved.read(components=4), dtype=np.uint8).reshape(h, w, 4)
+        return r.warp.apply(img) if r.warp else img.copy()
+
+    def render(self, cam2world: np.ndarray) -> np.ndarray:
+        self.draw(cam2world)
+        return self.read()
+
+    def release(self) -> None:
+        self.renderer.release()
+

@@ -1,0 +1,246 @@
+"""The frame loop: tracker reading -> correction -> camera pose -> landmarks -> orientation
+correction -> overlay render + composite -> misregistration, for every variant on the
+same frames, with progress and per-stage timing.
+
+Outputs in ``out_dir`` (see :func:`run_pipeline`): ``registration_frames.csv``,
+``registration.json``, ``comparison.mkv`` (FFV1) / ``comparison.mp4`` and ``stills/*.png``.
+
+Timing (milliseconds per frame, medians): ``detect`` (tags + grid features), ``correct``
+(interpolation, table, hybrid/PnP for all variants), ``render`` (GL draw of every
+variant's overlay), ``readback``, ``composite``, ``measure``; ``total`` is their sum
+measured as one interval (the source's own rendering of the simulated "video" and the
+video encoding are reported apart as ``source`` and ``record``: a camera delivers frames
+for free and recording is optional). ``fps`` = 1000 / mean total; ``latency_ms`` = median
+time from a frame's arrival to its composited output for the first variant with vision
+(or the first variant).
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import time
+from collections import Counter, defaultdict
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from app.pipeline.config import PipelineConfig, config_summary
+from app.pipeline.hybrid import correction_landmarks
+from app.pipeline.measure import FeatureFinder, measure
+from app.pipeline.overlay import Overlay
+from app.pipeline.recording import ComparisonRecorder, label_tile
+from app.pipeline.sim_models import quick_model
+from app.pipeline.sources import open_source
+from app.pipeline.tracker_stream import estimate_latency
+from app.pipeline.variants import Variants
+from app.progress import progress
+from app.render.context import create_context
+from app.render.renderer import composite
+from calib import rotations as rot
+from calib.atomic_write import atomic_write
+from calib.correction import load_model, method_names
+from calib.errors import InputError
+from calib.registration_error import ErrorStats
+from tracking.landmarks.apriltags import TagDetector
+from tracking.landmarks.board_pose import board_pose
+
+CSV_FIELDS = ("frame", "t_s", "variant", "status", "n_landmarks_used", "n_features_measured", "px_mean",
+              "px_median", "px_max", "mm_mean", "pos_err_mm", "ori_err_deg", "holloway_pos_px", "holloway_ori_px")
+STAGES = ("detect", "correct", "render", "readback", "composite", "measure")
+LATENCY_PREPASS_FRAMES = 150
+REALTIME_FPS = 30.0
+
+
+def _load_models(config: PipelineConfig, source) -> dict:
+    models = {}
+    for name, path in config.models.items():
+        if path:
+            models[name] = load_model(path)
+        elif config.source == "sim":
+            # No file: fit one on the simulated lab around where the head goes.
+            p = source.tracker.position_m
+            centre, half = (p.min(0) + p.max(0)) / 2, (p.max(0) - p.min(0)) / 2 + 0.12
+            method = name if name in method_names() else "lut"
+            models[name] = quick_model(source.lab, method, centre, half, seed=config.seed)
+        else:
+            raise InputError(None, f"model {name!r}", "no model file given (put NAME.npz in --calib or use --model)")
+    return models
+
+
+def _stats(values) -> dict:
+    s = ErrorStats.of(values)
+    return {"mean": s.mean, "median": s.median, "max": s.max, "count": s.count}
+
+
+def _prepass_latency(config: PipelineConfig, source, detector: TagDetector) -> dict:
+    """Estimate the tracker latency from the first frames' landmark poses (no rendering of overlays)."""
+    t, quats = [], []
+    for k, (frame, _) in enumerate(source.frames()):
+        if k >= LATENCY_PREPASS_FRAMES:
+            break
+        bp = board_pose(detector.detect(frame.image, source.camera), source.fixture, source.camera)
+        t.append(frame.t_s)
+        quats.append(rot.quat_from_matrix(bp.board2cam[:3, :3]) if bp is not None else np.full(4, np.nan))
+    return estimate_latency(source.tracker, np.array(t), np.array(quats))
+
+
+def _fmt(v: float, unit: str) -> str:
+    return "-" if not np.isfinite(v) else f"{v:.1f} {unit}"
+
+
+def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = True) -> dict:
+    """Runs all configured variants over the same frames; writes into out_dir:
+    registration_frames.csv  one row per (frame, variant): frame, t_s, variant, status (ok | no_landmarks |
+                             dropout | outside_table | ...), n_landmarks_used, n_features_measured, px_mean,
+                             px_median, px_max, mm_mean, pos_err_mm, ori_err_deg, holloway_pos_px, holloway_ori_px
+    registration.json        {"variants": {name: {"pixels": {"mean","median","max"}, "mm": {"mean","median","max"},
+                              "pose": {"position_mm": {...}, "orientation_deg": {...}}, "frames": {"ok": n,
+                              "no_landmarks": n, ...}}}, "timing_ms": {"detect","correct","render","readback",
+                              "measure","total"}, "fps", "realtime_ratio" (fps / 30), "latency_ms", "config": {...}}
+    comparison.mkv (FFV1), comparison.mp4, stills/*.png
+    and returns the registration.json content as a dict."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    ctx = create_context()
+    source = open_source(config, ctx)
+    overlay = recorder = None
+    try:
+        if "truth" in config.variants and config.source != "sim":
+            raise InputError(None, "variants", "'truth' exists only in simulation")
+        models = _load_models(config, source)
+        try:
+            variants = Variants(config.variants, models, source.cam2receiver, source.board2world,
+                                source.camera, source.fixture)
+        except ValueError as exc:
+            raise InputError(None, "variants", str(exc)) from None
+        detector = TagDetector()
+        finder = FeatureFinder(source.fixture, source.camera, config.holdout_tags)
+        latency_info = None
+        if config.tracker_latency_s is None:
+            latency_info = _prepass_latency(config, source, detector)
+            est = latency_info["latency_s"]
+            source.tracker = source.tracker.with_latency(est if np.isfinite(est) else 0.0)
+        overlay = Overlay(ctx, source.camera, source.fixture, source.board2world)
+        n_total = config.n_frames
+        stills = set(config.stills) if config.stills else {0, n_total // 3, (2 * n_total) // 3}
+        recorder = ComparisonRecorder(out_dir, config.fps, stills) if config.record else None
+        first = next((n for n in variants.names if "+" in n or n == "vision"), variants.names[0])
+
+        rows: list[dict] = []
+        acc = defaultdict(lambda: defaultdict(list))
+        counts = defaultdict(Counter)
+        timing = defaultdict(list)
+        latencies = []
+        with progress(disable=not show_progress) as bar:
+            task = bar.add_task("see-through pipeline", total=n_total, status="")
+            t_src = time.perf_counter()
+            for frame, truth in source.frames():
+                t_in = time.perf_counter()
+                timing["source"].append(t_in - t_src)
+                gray = cv2.cvtColor(frame.image, cv2.COLOR_RGB2GRAY)
+                dets = detector.detect(gray, source.camera) if variants.uses_landmarks or True else []
+                observed = finder.observe(gray, dets)
+                t1 = time.perf_counter()
+                pos, quat, status = source.tracker.poses_at(frame.t_s)
+                landmarks = correction_landmarks(dets, source.fixture, source.camera, config.holdout_tags)
+                poses = variants.poses(pos[0], quat[0], status[0], landmarks, truth)
+                t2 = time.perf_counter()
+                stage = dict.fromkeys(STAGES, 0.0)
+                stage["detect"], stage["correct"] = t1 - t_in, t2 - t1
+                tiles = {}
+                for name in variants.names:
+                    vp = poses[name]
+                    ta = time.perf_counter()
+                    if vp.cam2world is not None:
+                        overlay.draw(vp.cam2world)
+                        tb = time.perf_counter()
+                        rgba = overlay.read()
+                        tc = time.perf_counter()
+                        out = composite(frame.image, rgba)
+                        td = time.perf_counter()
+                        stage["render"] += tb - ta
+                        stage["readback"] += tc - tb
+                        stage["composite"] += td - tc
+                    else:
+                        out, td = frame.image, ta
+                    if name == first:
+                        latencies.append(td - t_in)
+                    te = time.perf_counter()
+                    row, px, mm = measure(observed, vp.cam2world, source.camera, source.board2world, truth)
+                    stage["measure"] += time.perf_counter() - te
+                    row = {"frame": frame.index, "t_s": frame.t_s, "variant": name, "status": vp.status,
+                           "n_landmarks_used": vp.n_landmarks_used, **row}
+                    rows.append(row)
+                    counts[name][vp.status] += 1
+                    a = acc[name]
+                    a["px"].append(px), a["mm"].append(mm)
+                    a["pos"].append(row["pos_err_mm"]), a["ori"].append(row["ori_err_deg"])
+                    if recorder is not None:
+                        tiles[name] = label_tile(out, name, [
+                            f"{vp.status}  landmarks {vp.n_landmarks_used}  features {row['n_features_measured']}",
+                            f"median {_fmt(row['px_median'], 'px')}  max {_fmt(row['px_max'], 'px')}  "
+                            f"{_fmt(row['mm_mean'], 'mm')}"])
+                t_out = time.perf_counter()
+                for k, v in stage.items():
+                    timing[k].append(v)
+                timing["total"].append(t_out - t_in)
+                if recorder is not None:
+                    recorder.add(frame.index, tiles)
+                t_src = time.perf_counter()
+                timing["record"].append(t_src - t_out)
+                med = rows[-len(variants.names):]
+                bar.update(task, advance=1, status="  ".join(
+                    f"{r['variant']} {_fmt(r['px_median'], 'px')}" for r in med))
+        if not rows:
+            raise InputError(config.video, None, "no frames")
+        files = recorder.close() if recorder is not None else {}
+        recorder = None
+        result = _summary(config, variants.names, acc, counts, timing, latencies, latency_info, source, files)
+        _write_csv(out_dir / "registration_frames.csv", rows)
+        with atomic_write(out_dir / "registration.json") as f:
+            json.dump(result, f, indent=2, allow_nan=True)
+            f.write("\n")
+        return result
+    finally:
+        if recorder is not None:
+            recorder.close(keep=False)
+        if overlay is not None:
+            overlay.release()
+        source.close()
+        ctx.release()
+
+
+def _summary(config, names, acc, counts, timing, latencies, latency_info, source, files) -> dict:
+    variants = {}
+    for name in names:
+        a = acc[name]
+        px = np.concatenate(a["px"]) if a["px"] else np.zeros(0)
+        mm = np.concatenate(a["mm"]) if a["mm"] else np.zeros(0)
+        variants[name] = {"pixels": _stats(px), "mm": _stats(mm),
+                          "pose": {"position_mm": _stats(a["pos"]), "orientation_deg": _stats(a["ori"])},
+                          "frames": dict(counts[name])}
+    ms = {k: 1000 * float(np.median(v)) for k, v in timing.items()}
+    mean_total = 1000 * float(np.mean(timing["total"]))
+    fps = 1000.0 / mean_total if mean_total > 0 else math.inf
+    return {"variants": variants,
+            "timing_ms": {**ms, "total_mean": mean_total},
+            "fps": fps, "realtime_ratio": fps / REALTIME_FPS,
+            "latency_ms": 1000 * float(np.median(latencies)) if latencies else float("nan"),
+            "tracker_latency": {"used_s": float(source.tracker.latency_s),
+                                "estimate": latency_info,
+                                "true_s": config.sim_latency_s if config.source == "sim" else None},
+            "n_frames": len(timing["total"]), "size": list(config.size), "files": files,
+            "config": config_summary(config)}
+
+
+def _write_csv(path: Path, rows: list[dict]) -> None:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=CSV_FIELDS, lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: (f"{v:.4f}" if isinstance(v, float) else v) for k, v in r.items()})
+    with atomic_write(path) as f:
+        f.write(buf.getvalue())

@@ -1,0 +1,173 @@
+"""Where frames and tracker records come from: the simulated lab, a recording, live devices.
+
+Every source gives the pipeline the same things: ``camera`` (intrinsics), ``fixture``,
+``board2world`` (fixture in the transmitter frame), ``cam2receiver``, ``tracker``
+(a :class:`TrackerStream`) and ``frames()`` yielding ``(Frame, truth_cam2world or None)``.
+
+The simulated source runs the real chain: the receiver follows a head trajectory through
+the simulated lab (distortion, coil errors, noise) into the FOB emulator, whose bytes the
+FOB driver reads over the in-process transport, stamping each record with the (simulated)
+host clock; the camera rigidly mounted on the receiver renders the lab at the same clock.
+"""
+from __future__ import annotations
+
+from typing import Iterator
+
+import numpy as np
+
+from app.pipeline.config import PipelineConfig, load_transform
+from app.pipeline.rig import Rig
+from app.pipeline.tracker_stream import TrackerStream
+from app.render.sensor import SensorModel
+from app.render.sim_camera import SimulatedCamera
+from calib import rotations as rot
+from calib.errors import InputError
+from calib.transforms import invert_transform, transform_from_pq
+from tracking.camera.model import CameraModel, load_camera
+from tracking.camera.sources import Frame, VideoFileSource
+from tracking.fob.driver import FobConfig, FobDriver
+from tracking.fob.emulator import FobEmulator
+from tracking.fob.log import read_log
+from tracking.fob.sources import TrajectorySource, load_lab
+from tracking.fob.trajectory import read_trajectory
+from tracking.fob.transport import InProcessSerial
+from tracking.landmarks.layout import load_fixture
+
+DEFAULT_SENSOR = SensorModel(blur_sigma_px=0.6, read_noise=2.0, shot_noise=0.3)
+LEAD_IN_S = 0.5  # tracker records before the first frame (interpolation needs a record on each side)
+
+
+def _camera(value, size) -> CameraModel:
+    cam = load_camera(value) if isinstance(value, (str, bytes)) or hasattr(value, "__fspath__") else value
+    if cam.size != tuple(size):
+        raise InputError(str(value) if not isinstance(value, CameraModel) else None, "size",
+                         f"camera intrinsics are for {cam.width}x{cam.height}, frames are {size[0]}x{size[1]}")
+    return cam
+
+
+def _transform(value, key: str) -> np.ndarray:
+    return load_transform(value, key) if isinstance(value, str) else np.asarray(value, float)
+
+
+class SimSource:
+    """Rendered lab frames + FOB emulator records (see module docstring)."""
+
+    def __init__(self, config: PipelineConfig, ctx=None):
+        self.config = config
+        self.rig = Rig.default()
+        self.fixture = load_fixture()
+        w, h = config.size
+        # Same field of view at every size: 1280x720 sees the same board, with more pixels.
+        self.camera = CameraModel.from_fov(w, h, config.hfov_deg)
+        if config.camera is not None:
+            self.camera = _camera(config.camera, config.size)
+        self.true_cam2receiver = self.rig.cam2receiver
+        self.cam2receiver = self.true_cam2receiver if config.cam2receiver is None else _transform(
+            config.cam2receiver, "cam2receiver")
+        self.board2world = self.rig.board2world if config.board2world is None else _transform(
+            config.board2world, "board2transmitter")
+        self.sim_camera = SimulatedCamera(self.camera, self.fixture, DEFAULT_SENSOR, self.rig.room2world,
+                                          self.rig.board2room, ctx=ctx, seed=config.seed)
+        self.lab = load_lab(config.lab)
+        duration = config.n_frames / config.fps + 2 * LEAD_IN_S + abs(config.sim_latency_s) + 1.0
+        self.trajectory = (read_trajectory(config.trajectory) if config.trajectory != "fixture"
+                           else self.rig.receiver_trajectory(max(duration, 10.0)))
+        self.tracker, self.t0_s = self._record_tracker(duration)
+
+    def _record_tracker(self, duration_s: float) -> tuple[TrackerStream, float]:
+        rng = np.random.default_rng(self.config.seed)
+        emulator = FobEmulator(TrajectorySource(self.trajectory, self.lab, rng))
+        driver = FobDriver(InProcessSerial(emulator), FobConfig())
+        driver.initialize()
+        n = int(np.ceil(duration_s * emulator.measurement_rate_hz))
+        readings = list(driver.readings(n))
+        driver.close()
+        t = np.array([r.t_host_s for r in readings])
+        pos = np.array([r.position_m for r in readings])
+        quat = np.array([r.quat_wxyz for r in readings])
+        t0 = t[0] + LEAD_IN_S + max(0.0, self.config.sim_latency_s)
+        t = t + self.config.sim_latency_s  # the records' stamps arrive late by the true latency
+        keep = np.ones(len(t), bool)
+        for start, length in self.config.dropouts:
+            keep &= ~((t >= t0 + start) & (t < t0 + start + length))
+        c = self.config
+        latency = 0.0 if c.tracker_latency_s is None else c.tracker_latency_s
+        return TrackerStream(t[keep], pos[keep], quat[keep], latency, c.max_tracker_gap_s), t0
+
+    def true_cam2world(self, t_s) -> np.ndarray:
+        """TRUE camera pose(s) (..., 4, 4) at host time(s) ``t_s``."""
+        p, q = self.trajectory.at(t_s)
+        return transform_from_pq(p, q) @ self.true_cam2receiver
+
+    def _image(self, t_s: float, rng: np.random.Generator) -> np.ndarray:
+        c = self.config
+        if c.motion_blur_samples <= 1:
+            return self.sim_camera.capture(invert_transform(self.true_cam2world(t_s)), rng)
+        times = t_s + np.linspace(-c.exposure_s / 2, c.exposure_s / 2, c.motion_blur_samples)
+        acc = sum(self.sim_camera.render_ideal(invert_transform(self.true_cam2world(t))).astype(np.float32)
+                  for t in times)
+        ideal = np.clip(acc / len(times) + 0.5, 0, 255).astype(np.uint8)
+        return self.sim_camera.sensor.apply(ideal, rng)
+
+    def frames(self) -> Iterator[tuple[Frame, np.ndarray]]:
+        rng = np.random.default_rng(self.config.seed + 1)
+        for i in range(self.config.n_frames):
+            t = self.t0_s + i / self.config.fps
+            yield Frame(i, t, self._image(t, rng)), self.true_cam2world(t)
+
+    def close(self) -> None:
+        self.sim_camera.renderer.release()
+
+
+class RecordingSource:
+    """A recorded video + tracker log (``arreg fob record``), with a calibration folder already
+    resolved into the configuration (:func:`app.pipeline.config.resolve_calib_dir`).
+
+    Frame ``i`` is at host time ``video_t0_s + i / fps``: the log's ``video_t0_s`` metadata
+    if present (written by the live source), else the log's first record time.
+    """
+
+    def __init__(self, config: PipelineConfig, ctx=None):
+        if not (config.video and config.tracker_log):
+            raise InputError(None, "recording", "needs --video FILE and --tracker-log FILE")
+        self.config = config
+        self.fixture = load_fixture()
+        self.video = VideoFileSource(config.video)
+        log = read_log(config.tracker_log)
+        if len(log) < 2:
+            raise InputError(config.tracker_log, None, "fewer than two tracker records")
+        latency = 0.0 if config.tracker_latency_s is None else config.tracker_latency_s
+        self.tracker = TrackerStream.from_log(log, latency_s=latency, max_gap_s=config.max_tracker_gap_s)
+        self.t0_s = float(log.meta.get("video_t0_s", log.t_host_s[0]))
+        self.fps = self.video.fps
+        if config.camera is None or config.cam2receiver is None or config.board2world is None:
+            raise InputError(None, "--calib", "a recording needs camera.json and head_camera.json")
+        self.camera = _camera(config.camera, config.size)
+        self.cam2receiver = _transform(config.cam2receiver, "cam2receiver")
+        self.board2world = _transform(config.board2world, "board2transmitter")
+
+    def frames(self) -> Iterator[tuple[Frame, None]]:
+        for frame in self.video:
+            if frame.index >= self.config.n_frames:
+                return
+            if frame.image.shape[1::-1] != self.camera.size:
+                raise InputError(self.config.video, f"frame {frame.index}",
+                                 f"is {frame.image.shape[1]}x{frame.image.shape[0]}, camera is "
+                                 f"{self.camera.width}x{self.camera.height}")
+            yield Frame(frame.index, self.t0_s + frame.index / self.fps, frame.image), None
+
+    def close(self) -> None:
+        pass
+
+
+def open_source(config: PipelineConfig, ctx=None):
+    if config.source == "sim":
+        return SimSource(config, ctx)
+    if config.source == "recording":
+        return RecordingSource(config, ctx)
+    from app.pipeline.live import LiveSource  # opens devices: only when asked for
+    return LiveSource(config, ctx)
+
+
+def quat_of(m: np.ndarray) -> np.ndarray:
+    return rot.quat_from_matrix(np.asarray(m, float)[..., :3, :3])
