@@ -1,9 +1,9 @@
 """Flock of Birds stream decoding: the vectorised parser vs a byte-by-byte decoder.
 
-Both decode the same 20000 group-mode POSITION/QUATERNION records (15 bytes each, two
-birds) fed in 4 KiB chunks (a typical serial read); the baseline is
+Both turn the same 20000 group-mode POSITION/QUATERNION records (15 bytes each, two
+birds, fed in 4 KiB chunks, a typical serial read) into signed words; the baseline is
 :func:`tracking.fob.parser.naive_parse`, a per-byte state machine with the same framing
-rules. Also: latency from the last byte of a record to a :class:`FobReading`-ready pose
+rules. The parser is also timed through to metres and quaternions. Also: latency from the last byte of a record to a :class:`FobReading`-ready pose
 (parser feed of one record + decode to metres/quaternion), and in-process emulator
 throughput (driver POINT and STREAM through the protocol bytes on the UNC lab).
 """
@@ -30,12 +30,13 @@ def _stream(rng) -> bytes:
     return b"".join(encode_record(w, LAYOUT, address=2 + i % 2) for i, w in enumerate(words))
 
 
-def _parse_vectorised(data: bytes) -> int:
+def _parse_vectorised(data: bytes, to_pose: bool = False) -> int:
     parser = StreamParser(LAYOUT)
     n = 0
     for i in range(0, len(data), CHUNK):
         batch = parser.feed(data[i:i + CHUNK])
-        decode_pose(batch.words, LAYOUT.format, 144.0)
+        if to_pose:
+            decode_pose(batch.words, LAYOUT.format, 144.0)
         n += len(batch)
     return n
 
@@ -74,17 +75,20 @@ def main() -> dict:
     data = _stream(np.random.default_rng(0))
     assert _parse_vectorised(data) == _parse_naive(data) == N_RECORDS
     t_vec = median_seconds(lambda: _parse_vectorised(data), repeats=REPEATS)
+    t_pose = median_seconds(lambda: _parse_vectorised(data, to_pose=True), repeats=REPEATS)
     t_naive = median_seconds(lambda: _parse_naive(data), repeats=REPEATS)
     results = {
         "parser_records_per_s": N_RECORDS / t_vec,
         "naive_records_per_s": N_RECORDS / t_naive,
         "speedup_vs_naive": t_naive / t_vec,
+        "parser_to_pose_records_per_s": N_RECORDS / t_pose,
         "last_byte_to_pose_us": _latency_us(data),
         **_emulator_rates(),
     }
-    print(f"{'stream parser + decode (4 KiB chunks)':<44} {results['parser_records_per_s']:>12,.0f} records/s")
-    print(f"{'naive byte-by-byte decoder (baseline)':<44} {results['naive_records_per_s']:>12,.0f} records/s")
+    print(f"{'stream parser to words (4 KiB chunks)':<44} {results['parser_records_per_s']:>12,.0f} records/s")
+    print(f"{'naive byte-by-byte decoder to words (baseline)':<44} {results['naive_records_per_s']:>12,.0f} records/s")
     print(f"{'speed-up':<44} {results['speedup_vs_naive']:>12.1f} x")
+    print(f"{'stream parser to metres + quaternions':<44} {results['parser_to_pose_records_per_s']:>12,.0f} records/s")
     print(f"{'last byte -> pose (median, one record)':<44} {results['last_byte_to_pose_us']:>12.1f} us")
     print(f"{'in-process POINT on unc-lab':<44} {results['point_per_s']:>12,.0f} readings/s")
     print(f"{'in-process STREAM on unc-lab':<44} {results['stream_per_s']:>12,.0f} readings/s "

@@ -69,6 +69,13 @@ class StreamParser:
     def feed(self, data: bytes) -> RecordBatch:
         self._buf += data
         n_rec = self.layout.n_bytes
+        buf = self._buf
+        if len(buf) == n_rec and buf[0] & PHASING_BIT and not any(b & PHASING_BIT for b in buf[1:]):
+            # exactly one clean record (POINT, or a stream read record by record): skip the scan
+            rec = np.frombuffer(bytes(buf), dtype=np.uint8)[None]
+            buf.clear()
+            self.records += 1
+            return self._split(rec)
         arr = np.frombuffer(bytes(self._buf), dtype=np.uint8)
         n = arr.size
         starts = np.flatnonzero(arr & PHASING_BIT)
