@@ -192,3 +192,11 @@ def test_driver_with_expanded_addressing_and_button_mode():
     assert len(fob.info().flock) == 17
     with pytest.raises(ValueError, match="out of range 1..14"):
         fast_config(birds=15)
+
+
+def test_report_rate_slows_the_stream():
+    emu = head_emulator()
+    fob = FobDriver(InProcessSerial(emu, timeout=0.1), fast_config(report_rate=8))
+    fob.initialize()
+    t = np.array([r.t_host_s for r in fob.readings(20)])
+    assert_allclose(np.median(np.diff(t)), 8 / emu.measurement_rate_hz, rtol=0.02)
