@@ -77,7 +77,8 @@ def recalibration_study(samples: PairedSamples, faro, build, count: int | None, 
 
     Even samples train, odd samples test. Pass 1: table from the first auxiliary transforms.
     Pass 2: re-run the hand-eye calibration on pass-1-corrected readings, rebuild the table.
-    Both tables are judged on the test samples against the simulator's TRUE loop.
+    Both tables (and one built with the true loop, the bound) are judged on the test samples
+    against the simulator's TRUE loop.
     ``build(sample_set) -> CorrectionModel`` builds a table (e.g. ``calib.correction.build_model``).
     """
     train, test = samples.subset(samples.sample_id % 2 == 0), samples.subset(samples.sample_id % 2 == 1)
@@ -91,7 +92,10 @@ def recalibration_study(samples: PairedSamples, faro, build, count: int | None, 
     truth = test.sample_set(true_aux)
     truth = truth.subset(truth.quiet_mask())
     out = {}
-    for name, aux, table in (("first_pass", first.aux, table1), ("recalibrated", second.aux, table2)):
+    # The simulator's true loop gives the bound: the table error that no loop calibration removes.
+    table0 = build(train.sample_set(true_aux))
+    for name, aux, table in (("first_pass", first.aux, table1), ("recalibrated", second.aux, table2),
+                             ("true_loop", true_aux, table0)):
         inside = table.inside(truth.tracker_position_m)
         s = truth.subset(inside)
         cp, cq = table.correct(s.tracker_position_m, s.tracker_quat_wxyz)
@@ -99,6 +103,10 @@ def recalibration_study(samples: PairedSamples, faro, build, count: int | None, 
             "aux_errors": {"receiver2tip": pose_error(aux.receiver2tip, faro.receiver2tip),
                            "base2transmitter": pose_error(aux.base2transmitter, faro.base2transmitter)},
             "test_samples": int(inside.sum()),
+            "uncorrected_position_mm_mean": float(1000 * np.mean(np.linalg.norm(s.tracker_position_m
+                                                                              - s.truth_position_m, axis=1))),
+            "uncorrected_orientation_deg_mean": float(np.mean(rot.angle_between_deg(s.tracker_quat_wxyz,
+                                                                                     s.truth_quat_wxyz))),
             "corrected_position_mm_mean": float(1000 * np.mean(np.linalg.norm(cp - s.truth_position_m, axis=1))),
             "corrected_orientation_deg_mean": float(np.mean(rot.angle_between_deg(cq, s.truth_quat_wxyz)))}
     out["aux_recalibrated"] = second.aux

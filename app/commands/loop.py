@@ -129,7 +129,8 @@ def _print(report: dict, cal) -> None:
             print(f"    {name:13s} receiver2tip err {a['receiver2tip']['position_mm']:.2f} mm "
                   f"{a['receiver2tip']['angle_deg']:.2f} deg, base2transmitter err "
                   f"{a['base2transmitter']['position_mm']:.2f} mm {a['base2transmitter']['angle_deg']:.2f} deg; "
-                  f"held-out corrected error {v['corrected_position_mm_mean']:.2f} mm "
+                  f"held-out error {v['uncorrected_position_mm_mean']:.2f} mm {v['uncorrected_orientation_deg_mean']:.2f} "
+                  f"deg -> corrected {v['corrected_position_mm_mean']:.2f} mm "
                   f"{v['corrected_orientation_deg_mean']:.2f} deg ({v['test_samples']} samples)")
 
 
