@@ -3,9 +3,9 @@ RegularGridInterpolator on the same table, and the table build against a per-gri
 
     python -m benchmarks.run lut
 
-Data: 12801 synthetic samples (calib.correction.synthetic) in a 1.5 m ball, so the 5 cm
-grid has the size of the paper's table (~60³ points). Ratios are medians measured in the
-same run.
+Data: 12801 samples collected in the simulated UNC lab (the paper's table size), or, if
+the simulator is not importable, 12801 synthetic samples (calib.correction.synthetic) in a
+1.5 m ball. Ratios are medians measured in the same run.
 """
 from __future__ import annotations
 
@@ -26,13 +26,24 @@ N_SINGLE = 2000
 N_LOOP_POINTS = 4000  # the per-point loop is timed on this many grid points and scaled up
 
 
+def _samples():
+    try:
+        from tracking.resources import lab_path
+        from tracking.sim.lab import Lab
+        from tracking.sim.operator import collect_readings
+    except ImportError:
+        return "synthetic", make_samples(12801, seed=1, radius_m=1.5)
+    from calib.samples import summarize_samples
+    return "unc-lab", summarize_samples(collect_readings(Lab.from_toml(lab_path("unc-lab")), 12801, 1))
+
+
 def main() -> dict:
-    samples = make_samples(12801, seed=1, radius_m=1.5)
+    source, samples = _samples()
     t0 = time.perf_counter()
     model = build_model("lut", samples)
     build_s = time.perf_counter() - t0
 
-    data = TrainingData.from_samples(samples, model.error_frame)
+    data = TrainingData.from_samples(samples.subset(samples.quiet_mask()), model.error_frame)
     grid = Grid.covering(data.measured_position_m, 0.05)
     pts = grid.points()
     args = (data.measured_position_m, data.position_delta_m, data.error_quat_wxyz, 0.05, 0.15, 2, 0.01)
@@ -54,14 +65,14 @@ def main() -> dict:
     ours_one = median_seconds(lambda: [model.correct_one(x, y) for x, y in zip(one_p, one_q)], repeats=3) / N_SINGLE
 
     res = {
-        "grid_shape": list(g.shape), "grid_points": int(np.prod(g.shape)),
+        "data": source, "grid_shape": list(g.shape), "grid_points": int(np.prod(g.shape)),
         "build_total_s": build_s, "resample_vectorised_s": resample_s, "resample_loop_s_extrapolated": loop_s,
         "build_speedup_vs_loop": loop_s / resample_s,
         "batch_1e6_ours_pos_ori_s": ours_batch, "batch_1e6_rgi_pos_only_s": rgi_batch,
         "batch_speedup_vs_rgi": rgi_batch / ours_batch,
         "single_ours_us": ours_one * 1e6, "single_rgi_us": rgi_one * 1e6, "single_speedup_vs_rgi": rgi_one / ours_one,
     }
-    print(f"table {g.shape} ({res['grid_points']} points) from 12801 samples")
+    print(f"table {g.shape} ({res['grid_points']} points) from 12801 {source} samples")
     print(f"{'measure':44}{'ours':>12}{'baseline':>12}{'ratio':>8}")
     print(f"{'build: resampling, s (loop extrapolated)':44}{resample_s:12.3f}{loop_s:12.1f}{res['build_speedup_vs_loop']:8.1f}")
     print(f"{'build: whole lut incl. fill, s':44}{build_s:12.3f}")

@@ -26,7 +26,7 @@ def register(subparsers) -> None:
                        description="Average each sample, reject noisy ones (paper §3.2) and fit the correction.")
     b.add_argument("samples", help="interchange CSV of calibration readings")
     b.add_argument("-o", "--output", required=True, help="model file to write (.npz)")
-    b.add_argument("--method", default="lut", help=f"one of: {', '.join(method_names())} (default lut)")
+    b.add_argument("--method", default="lut", choices=method_names(), help="correction method (default lut, the paper's table)")
     b.add_argument("--resolution", type=float, default=0.05, help="lut grid spacing, m (default 0.05)")
     b.add_argument("--sigma", type=float, default=0.05, help="lut Gaussian sigma, m (default 0.05)")
     b.add_argument("--cutoff", type=float, default=0.15, help="lut kernel cut-off radius, m (default 0.15)")
