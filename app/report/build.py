@@ -50,7 +50,7 @@ def build_report(run_dir: str | os.PathLike, show_progress: bool = False) -> Rep
         task = bar.add_task("report", total=6, status="loading calibration data")
         data = load_calibration(layout)
         inputs = list(data.inputs)
-        config = _optional_json(layout.demo_json, inputs)
+        config = load_json(layout.demo_json) if layout.demo_json.is_file() else None  # settings, not data: not hashed
         loop = _optional_json(layout.loop_json, inputs)
         intrinsics = _optional_json(layout.intrinsics_json, inputs)
         head_camera = _optional_json(layout.head_camera_json, inputs)

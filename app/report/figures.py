@@ -81,12 +81,16 @@ def lut_slices(model, path: Path) -> Path:
         mag = np.linalg.norm(delta, axis=-1)
         lo_u = g.origin_m[u]
         extent = (lo_u, lo_u + (g.shape[u] - 1) * g.resolution_m, g.origin_m[2], g.origin_m[2] + (g.shape[2] - 1) * g.resolution_m)
-        im = ax.imshow(mag.T, origin="lower", extent=extent, cmap="magma", aspect="equal")
+        # Colour by the computed points' range: filled points far outside the data can be
+        # much larger and would wash out the picture (their maximum goes in the title).
+        vmax = float(mag[valid].max()) if valid.any() else float(mag.max())
+        im = ax.imshow(mag.T, origin="lower", extent=extent, cmap="magma", aspect="equal", vmin=0, vmax=vmax)
         ax.contour(np.linspace(*extent[:2], g.shape[u]), np.linspace(*extent[2:], g.shape[2]), valid.T.astype(float),
                    levels=[0.5], colors="cyan", linewidths=0.8)
         plane = g.origin_m[axis] + i * g.resolution_m
         other = "y" if axis == 1 else "x"
-        ax.set(xlabel=f"{name} (m)", ylabel="z (m)", title=f"{other} = {plane:+.2f} m (cyan: computed from samples)")
+        ax.set(xlabel=f"{name} (m)", ylabel="z (m)",
+               title=f"{other} = {plane:+.2f} m (cyan: computed from samples)\nfilled max {mag.max():.3g} mm")
         fig.colorbar(im, ax=ax, label="|correction| (mm)")
     fig.suptitle(f"LUT position correction, {g.resolution_m * 100:.0f} cm grid {tuple(g.shape)}")
     fig.tight_layout()

@@ -1,0 +1,79 @@
+"""``arreg demo``: collect, calibrate, correct, evaluate, run the see-through pipeline, report."""
+from __future__ import annotations
+
+import json
+import sys
+
+
+def _row(label: str, ours, paper, unit: str = "") -> str:
+    def f(v):
+        return "—" if v is None else (f"{v:.2f}" if isinstance(v, float) else str(v))
+    return f"  {label:<46}{f(ours):>10} {unit:<4}{f(paper):>10}"
+
+
+def print_summary(result, out=sys.stdout) -> None:
+    """The demo's own summary table: our numbers beside the paper's, targets, per-step times."""
+    from app.report.metrics import get
+
+    m = result.metrics
+    print(f"\n{'':48}{'ours':>10}      {'paper':>10}", file=out)
+    for label, key, paper, unit in (
+            ("position error before (mean, independent)", "calibration.position_mm.before.mean", 28.7, "mm"),
+            ("position error after LUT", "calibration.position_mm.after.mean", 6.1, "mm"),
+            ("orientation error before", "calibration.orientation_deg.before.mean", 3.5, "deg"),
+            ("orientation error after LUT", "calibration.orientation_deg.after.mean", 2.1, "deg"),
+            ("position error removed", "calibration.reduction_percent.position", 78.6, "%"),
+            ("orientation error removed", "calibration.reduction_percent.orientation", 40.1, "%"),
+            ("outdoors, uncorrected, < 1 m", "outdoors.position_mm.before.mean", 9.1, "mm")):
+        print(_row(label, get(m, key), paper, unit), file=out)
+    for name, v in m.get("methods", {}).items():
+        print(_row(f"method {name}: position / orientation after", get(v, "position_mm.after.mean"), None, "mm")
+              + f"  {get(v, 'orientation_deg.after.mean') or float('nan'):.2f} deg", file=out)
+    for name, v in m.get("registration", {}).items():
+        print(_row(f"misregistration {name} (median)", get(v, "pixels.median"), None, "px"), file=out)
+    print("\ntargets:", file=out)
+    for name, t in m.get("targets", {}).items():
+        value = f"{t['value']:.2f}" if isinstance(t["value"], float) else str(t["value"])
+        print(f"  {name:<40}{value:>10}  wanted {t['target']:<32}{'met' if t['met'] else 'NOT MET'}", file=out)
+    print("\nstep times (s): " + ", ".join(f"{k} {v:.1f}" for k, v in result.times_s.items()), file=out)
+    for name, why in result.skipped.items():
+        print(f"skipped {name}: {why}", file=out)
+    for name, why in m.get("missing", {}).items():
+        print(f"missing from the report: {name} ({why})", file=out)
+    print(f"\nreport: {result.layout.report_html}", file=out)
+
+
+def run_demo_command(args) -> int:
+    from app.demo import DemoConfig, run_demo
+
+    changes = {k: v for k, v in (("out", args.out), ("samples", args.samples), ("frames", args.frames),
+                                 ("seed", args.seed), ("workers", args.workers)) if v is not None}
+    cfg = DemoConfig.quick_config(**changes) if args.quick else DemoConfig(**changes)
+    log = (lambda msg: print(msg, file=sys.stderr))
+    result = run_demo(cfg, show_progress=not args.no_progress, log=log)
+    if args.json:
+        print(json.dumps({"report": str(result.layout.report_html), "metrics": str(result.layout.metrics_json),
+                          "times_s": result.times_s, "skipped": result.skipped,
+                          "targets": result.metrics.get("targets", {})}, indent=2, default=str))
+    else:
+        print_summary(result)
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "demo", help="the whole story on the simulated lab, ending in a report",
+        description="Collect samples through the FOB protocol with the simulated Faro arm, calibrate the "
+                    "transformation loop, build the LUT and the baselines, evaluate on independent test sets and "
+                    "outdoors, calibrate the camera, run the see-through pipeline, and write the report and "
+                    "recordings into --out (layout: see app/demo.py). Re-running on the same --out resumes the "
+                    "collection journal.")
+    p.add_argument("--out", help="run directory (default runs/demo)")
+    p.add_argument("--samples", type=int, help="collection samples (12801; quick 1500)")
+    p.add_argument("--frames", type=int, help="pipeline frames (300; quick 12)")
+    p.add_argument("--seed", type=int, help="base seed of every step (1)")
+    p.add_argument("--workers", type=int, help="processes for independent steps (2)")
+    p.add_argument("--quick", action="store_true", help="small numbers everywhere, for a first look or a test")
+    p.add_argument("--json", action="store_true", help="print paths, times and targets as JSON")
+    p.add_argument("--no-progress", dest="no_progress", action="store_true", help="no progress bars")
+    p.set_defaults(func=run_demo_command)
