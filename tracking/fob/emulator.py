@@ -26,6 +26,7 @@ from collections import deque
 import numpy as np
 
 from tracking.fob import commands as cmd
+from tracking.fob import emulator_params as params
 from tracking.fob import examine as ex
 from tracking.fob.faults import Faults
 from tracking.fob.records import Layout, encode_pose, encode_record
@@ -75,11 +76,12 @@ class FobEmulator:
     def measurement_rate_hz(self) -> float:
         return ex.measurement_rate_hz(self.rate_count, self.config.crystal_mhz)
 
-    def _running(self, address: int) -> bool:
+    def running(self, address: int) -> bool:
+        """Whether the unit at ``address`` is configured and awake."""
         return address in self.configured and not self.asleep
 
     def _sensors(self) -> list[int]:
-        return [a for a in sorted(self.units) if self.units[a].has_sensor and self._running(a)]
+        return [a for a in sorted(self.units) if self.units[a].has_sensor and self.running(a)]
 
     def set_error(self, code: int) -> None:
         self.error_code = code
@@ -164,11 +166,11 @@ class FobEmulator:
                 self.asleep = name == "SLEEP"
                 self.streaming = None if self.asleep else self.streaming
         elif name == "EXAMINE VALUE":
-            reply = self._examine(unit, data[0])
+            reply = params.examine_reply(self, unit, data[0])
             if reply is not None:
                 self._send(reply, t_s)
         elif name == "CHANGE VALUE":
-            self._change(unit, data[0], data[1:])
+            params.apply_change(self, unit, data[0], data[1:])
         elif name == "HEMISPHERE":
             if data in cmd.HEMISPHERE_OF_CODE:
                 unit.hemisphere = data
@@ -203,92 +205,6 @@ class FobEmulator:
         else:  # alignment, reference frame, offset, boresight, metal, sync: stored only
             unit.stored[name] = data
 
-    # --- EXAMINE / CHANGE ------------------------------------------------------------------
-
-    def _examine(self, unit: Unit, number: int) -> bytes | None:
-        if number not in ex.PARAMETERS:
-            self.error_code = 6
-            return None
-        master = unit.address == self.master
-        if number == 0:
-            return ex.BirdStatus(master, unit.address in self.configured, self.error_code != 0,
-                                 self._running(unit.address), self.asleep, unit.format,
-                                 self.streaming == unit.address).to_reply()
-        if number == 1:
-            return bytes(self.config.revision)
-        if number == 2:
-            return ex.to_reply_word(self.config.crystal_mhz)
-        if number == 3:
-            return ex.to_reply_word(0 if self.config.ert else unit.position_scaling)  # ERT: answers 36 in
-        if number == 6:
-            return ex.to_reply_word(self.rate_count)
-        if number == 7:
-            return ex.to_reply_word(int(round(self.measurement_rate_hz * 256)))
-        if number == 10:
-            code, self.error_code = self.error_code, 0
-            return bytes([code])
-        if number == 15:
-            return unit.model_id.ljust(10).encode("ascii")
-        if number == 16:
-            return bytes([self.error_code, 0])
-        if number == 19:
-            return bytes([cmd.ADDRESSING_MODES[self.config.addressing]])
-        if number == 21:
-            return bytes([unit.address])
-        if number == 22:
-            return unit.hemisphere
-        if number == 29:
-            return bytes([self.report_every])
-        if number == 35:
-            return bytes([int(self.group)])
-        if number == 36:
-            return self._flock_status()
-        # 50: configuration mode, then bit masks of configured devices and dependents
-        mask = sum(1 << a for a in self.configured)
-        return bytes([0]) + ex.to_reply_word(mask) + ex.to_reply_word(0)
-
-    def _flock_status(self) -> bytes:
-        out = bytearray(ex.FLOCK_STATUS_LEN[self.config.addressing])
-        for a, u in self.units.items():
-            if a == 0:
-                continue
-            s = ex.UnitStatus(a, True, self._running(a), u.has_sensor, u.ert, int(u.transmitter))
-            out[a - 1] = s.to_byte()
-        return bytes(out)
-
-    def _change(self, unit: Unit, number: int, data: bytes) -> None:
-        if number == 3:
-            if not self.config.ert:  # an ERT system ignores position scaling
-                unit.position_scaling = ex.word(data) & 1
-        elif number == 6:
-            count = ex.word(data)
-            if not 20 <= ex.measurement_rate_hz(max(count, 1), self.config.crystal_mhz) <= 144:
-                self.error_code = 6
-            else:
-                self.rate_count = count
-        elif number == 7:
-            rate = ex.word(data) / 256.0
-            if not 20 <= rate <= 144:
-                self.error_code = 6
-            else:
-                self.rate_count = ex.count_for_rate(rate, self.config.crystal_mhz)
-        elif number == 22:
-            self._execute("HEMISPHERE", 0x4C, data, unit.address or None, 0.0)
-        elif number == 29:
-            self.report_every = max(1, data[0])
-        elif number == 35:
-            self.group = bool(data[0])
-        elif number == 50:
-            self._auto_config(data[0])
-
-    def _auto_config(self, n_units: int) -> None:
-        addresses = sorted(a for a in self.units if a)
-        if self.config.is_standalone or n_units < 1 or n_units > len(addresses):
-            self.error_code = 13 if n_units > len(addresses) else 6
-            return
-        self.configured = set(addresses[:n_units])
-        self.asleep = False
-
     # --- device -> host ----------------------------------------------------------------
 
     def _full_scale_in(self, unit: Unit) -> float:
@@ -314,7 +230,7 @@ class FobEmulator:
         address = self.master if target is None else target
         group = self.group and address == self.master
         birds = self._sensors() if group else [address]
-        if not birds or not all(self.units[b].has_sensor and self._running(b) for b in birds):
+        if not birds or not all(self.units[b].has_sensor and self.running(b) for b in birds):
             self.error_code = 9 if not self.configured else 6
             return b""
         poses = self._poses(t_meas, birds, tick)
