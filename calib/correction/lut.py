@@ -107,8 +107,8 @@ class LutModel(CorrectionModel):
     def correct_one(self, position_m, quat_wxyz) -> tuple[np.ndarray, np.ndarray]:
         if self.corners != "slerp":
             return super().correct_one(position_m, quat_wxyz)
-        x, y, z = (float(v) for v in position_m)
-        w1, x1, y1, z1 = (float(v) for v in quat_wxyz)
+        x, y, z = position_m.tolist() if isinstance(position_m, np.ndarray) else map(float, position_m)
+        w1, x1, y1, z1 = quat_wxyz.tolist() if isinstance(quat_wxyz, np.ndarray) else map(float, quat_wxyz)
         dx, dy, dz, w2, x2, y2, z2 = self.table.interpolate_one(x, y, z)
         if not self._local:  # error * measured
             w1, x1, y1, z1, w2, x2, y2, z2 = w2, x2, y2, z2, w1, x1, y1, z1

@@ -58,6 +58,7 @@ class CellTable:
         self._offsets_list = self.offsets.tolist()
         self._origin = self.origin_m.tolist()
         self._inv = 1.0 / self.resolution_m
+        self._flat = memoryview(self.values.reshape(-1))  # slices -> lists without numpy indexing
         self._hi = np.array(self.shape, dtype=float) - 1.0
         self._hi_cell = np.array(self.shape, dtype=np.intp) - 2
         # Each grid point's row holds the 8 corners of the cell it is the (0,0,0) corner of,
@@ -157,7 +158,8 @@ class CellTable:
             idx.append(i)
             frac.append(f - i)
         base = idx[0] * self.strides[0] + idx[1] * self.strides[1] + idx[2]
-        c = self.values[[base + off for off in self._offsets_list]].tolist()
+        flat = self._flat
+        c = [flat[7 * (base + off):7 * (base + off) + 7].tolist() for off in self._offsets_list]
         tx, ty, tz = frac
         cx = [_blend_one(c[k], c[k + 4], tx) for k in (0, 1, 2, 3)]
         cy = [_blend_one(cx[k], cx[k + 2], ty) for k in (0, 1)]
