@@ -69,7 +69,7 @@ class FobEmulator:
         self._target: int | None = None
         self._out: deque[tuple[float, bytes]] = deque()
         self._line_free_s = t_s
-        self._transmitter = (self.master, 0)
+        self.transmitter = (self.master, 0)  # (address, number) selected by NEXT TRANSMITTER
         self._pose_cache: dict = {}
 
     @property
@@ -188,7 +188,7 @@ class FobEmulator:
             if u is None or not u.transmitter or xmtr != 0:
                 self.error_code = 29  # Transmitter Not Accessible
             else:
-                self._transmitter = (address, xmtr)
+                self.transmitter = (address, xmtr)
         elif name == "BUTTON MODE":
             unit.button_mode = data[0] & 1
         elif name == "BUTTON READ":

@@ -46,10 +46,6 @@ class Faults:
         self.errors = [(t, c) for t, c in self.errors if t > t_s]
         return due
 
-    @property
-    def active(self) -> bool:
-        return bool(self.drop_prob or self.corrupt_prob or self.delay_s or self.stalls)
-
     def apply(self, data: bytes, t_s: float) -> tuple[bytes, float]:
         """``(bytes actually sent, time they are sent)`` for ``data`` ready at ``t_s``."""
         if self.stalled(t_s):

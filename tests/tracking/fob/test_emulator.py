@@ -168,6 +168,7 @@ def test_remaining_commands_are_accepted():
     assert len(ask(port, cmd.point(), 100)) == 2 * (12 + 2)  # POSITION/ANGLES after FBB RESET... + button + address
     port.write(cmd.command("XOFF"))
     assert ask(port, cmd.point(), 100) == b""
+    assert port.emulator.transmitter == (1, 0)
     port.write(cmd.command("XON") + cmd.next_transmitter(2, 0))
     assert ask(port, cmd.examine(10), 1) == bytes([29])
 
