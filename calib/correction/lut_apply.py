@@ -11,9 +11,10 @@ are offered: ``svd`` (SVD average of the corners' rotations with trilinear weigh
 ``gaussian`` (positions and rotations averaged with Gaussian weights of the distance to
 each corner; note this one is *not* C0 across cell faces).
 
-The batch path works on structure-of-arrays chunks that stay in cache; the single-
-reading path is plain Python ``math`` on the 8 corners (numpy's per-call overhead would
-dominate on one point).
+The batch path works on structure-of-arrays chunks that stay in cache, in float32 (the
+gather of 8 corners dominates its cost; results agree with float64 to < 1 µm and
+< 1e-5°); the single-reading path is plain Python ``math`` in float64 on the 8 corners
+(numpy's per-call overhead would dominate on one point).
 """
 from __future__ import annotations
 

@@ -42,8 +42,8 @@ def test_batch_matches_single_and_generic_slerp(lut, rng):
     cp, cq = lut.correct(p, q)
     for i in range(0, 300, 37):
         p1, q1 = lut.correct_one(p[i], q[i])
-        assert_allclose(p1, cp[i], atol=1e-12)
-        assert_allclose(rot.angle_between_deg(q1, cq[i]), 0, atol=1e-6)
+        assert_allclose(p1, cp[i], rtol=0, atol=1e-6)  # batch path is float32 inside
+        assert_allclose(rot.angle_between_deg(q1, cq[i]), 0, atol=1e-5)
     # the paper's slerp sequence, written with the generic slerp
     vals, t = lut.table.corners(p)
     qs = vals[:, :, 3:]
@@ -60,7 +60,7 @@ def test_wide_angle_corners_use_exact_slerp():
     q[1] = rot.quat_from_rotvec([0.0, 0.0, 1.2])  # 69 degrees between x neighbours
     table = CellTable(np.zeros(3), 1.0, d, q)
     _, got = table.interpolate(np.array([[0.25, 0.5, 0.5]]))
-    assert_allclose(rot.rotvec_from_quat(got), [[0, 0, 0.3]], atol=1e-12)
+    assert_allclose(rot.rotvec_from_quat(got), [[0, 0, 0.3]], rtol=0, atol=1e-6)
 
 
 def test_correction_is_continuous_across_cells_and_outside(lut):
