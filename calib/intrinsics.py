@@ -1,0 +1,98 @@
+"""Camera intrinsics from views of a planar target: ``cv2.calibrateCameraExtended`` (Zhang 2000)
+with each parameter's standard deviation.
+
+Input is correspondences only (board points in metres, pixels in OpenCV's convention), so
+it works the same for tag corners from rendered frames, real images or video.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from calib.transforms import transform_from
+
+# Order of OpenCV's stdDeviationsIntrinsics.
+_STD_NAMES = ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6",
+              "s1", "s2", "s3", "s4", "tau_x", "tau_y")
+DIST_MODELS = {
+    # name: (flags, number of coefficients reported)
+    "k1k2": (cv2.CALIB_FIX_K3 | cv2.CALIB_ZERO_TANGENT_DIST, 5),
+    "k1k2p1p2": (cv2.CALIB_FIX_K3, 5),
+    "k1k2p1p2k3": (0, 5),
+    "rational": (cv2.CALIB_RATIONAL_MODEL, 8),
+}
+
+
+@dataclass(frozen=True)
+class IntrinsicsResult:
+    """Output of :func:`calibrate_intrinsics`.
+
+    Attributes
+    ----------
+    K : (3, 3) pixels. dist : (5,) or (8,) OpenCV coefficients.
+    image_size : (width, height).
+    rms_px : overall reprojection RMS, pixels.
+    std : standard deviation of each free parameter (``fx``, ``fy``, ``cx``, ``cy``, ``k1``, ...),
+        from OpenCV's Jacobian at the solution; fixed parameters are omitted.
+    per_view_rms_px : (V,) reprojection RMS of each view.
+    board2cam : (V, 4, 4) the board's pose in each view, metres.
+    """
+
+    K: np.ndarray
+    dist: np.ndarray
+    image_size: tuple[int, int]
+    rms_px: float
+    std: dict[str, float]
+    per_view_rms_px: np.ndarray
+    board2cam: np.ndarray
+    n_points: int
+
+    def summary(self) -> dict:
+        return {"rms_px": self.rms_px, "std": self.std, "n_views": int(len(self.per_view_rms_px)),
+                "n_points": self.n_points, "per_view_rms_px": self.per_view_rms_px.tolist()}
+
+
+def calibrate_intrinsics(object_points: list[np.ndarray], image_points: list[np.ndarray],
+                         image_size: tuple[int, int], dist_model: str = "k1k2p1p2k3",
+                         min_views: int = 3, min_points: int = 8) -> IntrinsicsResult:
+    """Calibrate from V views.
+
+    Parameters
+    ----------
+    object_points : V arrays (M_v, 3), board points, metres (planar, z = 0).
+    image_points : V arrays (M_v, 2), their pixels.
+    image_size : (width, height).
+    dist_model : one of ``DIST_MODELS`` (``k1k2p1p2k3`` is OpenCV's default five).
+    min_views, min_points : views with fewer points are dropped first; then at least
+        ``min_views`` must remain.
+    """
+    if dist_model not in DIST_MODELS:
+        raise ValueError(f"unknown distortion model {dist_model!r}; choose from {', '.join(DIST_MODELS)}")
+    if len(object_points) != len(image_points):
+        raise ValueError(f"{len(object_points)} object point sets but {len(image_points)} image point sets")
+    views = [(np.asarray(o, np.float32).reshape(-1, 3), np.asarray(i, np.float32).reshape(-1, 2))
+             for o, i in zip(object_points, image_points)]
+    for o, i in views:
+        if len(o) != len(i):
+            raise ValueError(f"a view has {len(o)} object points but {len(i)} image points")
+    views = [v for v in views if len(v[0]) >= min_points]
+    if len(views) < min_views:
+        raise ValueError(f"need at least {min_views} views with >= {min_points} points each, got {len(views)}")
+    flags, n_dist = DIST_MODELS[dist_model]
+    obj, img = [v[0] for v in views], [v[1] for v in views]
+    criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)
+    rms, k, dist, rvecs, tvecs, std_in, _, per_view = cv2.calibrateCameraExtended(
+        obj, img, tuple(int(s) for s in image_size), None, None, flags=flags, criteria=criteria)
+    std_in = std_in.ravel()
+    fixed = set()
+    if flags & cv2.CALIB_FIX_K3:
+        fixed.add("k3")
+    if flags & cv2.CALIB_ZERO_TANGENT_DIST:
+        fixed |= {"p1", "p2"}
+    n_std = 4 + n_dist
+    std = {name: float(s) for name, s in zip(_STD_NAMES[:n_std], std_in[:n_std]) if name not in fixed}
+    poses = np.array([transform_from(cv2.Rodrigues(r)[0], t.reshape(3)) for r, t in zip(rvecs, tvecs)])
+    return IntrinsicsResult(k, dist.ravel()[:n_dist].copy(), tuple(image_size), float(rms), std,
+                            per_view.ravel().copy(), poses, int(sum(len(o) for o in obj)))
