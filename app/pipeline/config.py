@@ -55,6 +55,8 @@ class PipelineConfig:
     motion_blur_samples : renders averaged per frame over the exposure (1 = none; sim).
     exposure_s : exposure time for motion blur (sim).
     record : write comparison videos and stills; stills : frame indices to save as PNG.
+    save_source : also save the frames, tracker log and calibration under ``source/`` in the
+        output folder, replayable with ``arreg run --video`` (always on for live devices).
     video, tracker_log : recording source; camera_index, port : live source.
     """
 
@@ -79,6 +81,7 @@ class PipelineConfig:
     exposure_s: float = 1 / 60
     hfov_deg: float = 60.0
     record: bool = True
+    save_source: bool = False
     stills: list[int] = field(default_factory=list)
     video: str | None = None
     tracker_log: str | None = None

@@ -73,3 +73,20 @@ class Overlay:
     def release(self) -> None:
         self.renderer.release()
 
+
+
+def composite_sparse(frame_rgb: np.ndarray, overlay_rgba: np.ndarray) -> np.ndarray:
+    """:func:`app.render.renderer.composite`, computed only where the overlay has coverage.
+
+    The overlay is a few thin lines (a few % of the pixels); blending the whole frame in
+    float32 cost more than drawing it. Same formula, bit-identical result (a test checks).
+    """
+    out = frame_rgb.copy()
+    flat = out.reshape(-1, 3)
+    ov = overlay_rgba.reshape(-1, 4)
+    idx = np.flatnonzero(ov[:, 3])
+    o = ov[idx]
+    a = o[:, 3:4].astype(np.float32) / 255.0
+    blended = flat[idx].astype(np.float32) * (1 - a) + o[:, :3].astype(np.float32) * a
+    flat[idx] = np.clip(blended + 0.5, 0, 255).astype(np.uint8)
+    return out

@@ -1,8 +1,9 @@
 """Comparison recordings: the variants tiled in a grid, labelled, with the live error.
 
 Written at once as a lossless FFV1 ``comparison.mkv`` (frames read back bit-exact, for
-measuring) and a shareable ``comparison.mp4`` (H.264 through imageio-ffmpeg's bundled
-ffmpeg; OpenCV's ``mp4v`` if that is missing), plus still PNGs of chosen frames like the
+measuring) and a shareable ``comparison.mp4`` (H.264, at most 1280 px wide), both through
+imageio-ffmpeg's bundled ffmpeg in their own processes (OpenCV's FFV1 / ``mp4v`` writers if
+imageio-ffmpeg is missing), plus still PNGs of chosen frames like the
 paper's Figure 2 (the grid and each variant's tile). Files appear complete or not at all:
 videos are encoded to a temporary name in the output folder and renamed on close.
 """
@@ -46,79 +47,108 @@ def tile(images: list[np.ndarray]) -> np.ndarray:
     return grid
 
 
-class ComparisonRecorder:
-    """Writes ``comparison.mkv`` + ``comparison.mp4`` + ``stills/`` in ``out_dir``."""
+class VideoWriter:
+    """Frames (RGB uint8, one size) to a video file written under a temporary name and renamed
+    on :meth:`close` (``keep=False`` deletes it).
 
-    def __init__(self, out_dir: Path, fps: float, stills: set[int], max_mp4_width: int = 1920):
-        self.out_dir = Path(out_dir)
-        self.fps, self.stills = fps, set(stills)
-        self.max_mp4_width = max_mp4_width
-        self._ffv1 = self._mp4 = None
-        self._tmp: list[tuple[Path, Path]] = []
-        self.mp4_codec = ""
-        self.frames = 0
+    ``codec`` "ffv1" (lossless, bit-exact read-back) or "h264"; both run ffmpeg from
+    imageio-ffmpeg in its own process, so encoding overlaps the frame loop. Without
+    imageio-ffmpeg, OpenCV's FFV1 / ``mp4v`` writers are used (``self.codec`` says which).
+    """
 
-    def _open(self, size: tuple[int, int]) -> None:
-        w, h = size
-        mkv = self.out_dir / "comparison.mkv"
-        tmp = self.out_dir / ".comparison.partial.mkv"
-        self._ffv1 = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"FFV1"), self.fps, (w, h))
-        if not self._ffv1.isOpened():
-            raise RuntimeError("OpenCV cannot write FFV1 video (FFmpeg backend missing)")
-        self._tmp.append((tmp, mkv))
-        scale = min(1.0, self.max_mp4_width / w)
-        self._mp4_size = (int(w * scale) // 16 * 16, int(h * scale) // 16 * 16)
-        mp4, tmp4 = self.out_dir / "comparison.mp4", self.out_dir / ".comparison.partial.mp4"
+    def __init__(self, path: Path, size: tuple[int, int], fps: float, codec: str):
+        self.path = Path(path)
+        self.tmp = self.path.with_name(f".{self.path.stem}.partial{self.path.suffix}")
+        self.size = size
         try:
             import imageio_ffmpeg
-            self._mp4 = imageio_ffmpeg.write_frames(str(tmp4), self._mp4_size, fps=self.fps, codec="libx264",
-                                                    quality=7, macro_block_size=16, output_params=["-f", "mp4"])
-            self._mp4.send(None)
-            self.mp4_codec = "h264"
-        except Exception:  # noqa: BLE001 - no bundled ffmpeg: fall back to OpenCV's MPEG-4 part 2
-            self._mp4 = cv2.VideoWriter(str(tmp4), cv2.VideoWriter_fourcc(*"mp4v"), self.fps, self._mp4_size)
-            self.mp4_codec = "mp4v"
-        self._tmp.append((tmp4, mp4))
+        except ImportError:
+            imageio_ffmpeg = None
+        if imageio_ffmpeg is not None:
+            if codec == "ffv1":
+                params = dict(codec="ffv1", pix_fmt_out="bgr0", macro_block_size=1,
+                              output_params=["-level", "3", "-slices", "4", "-threads", "2", "-f", "matroska"])
+            else:
+                params = dict(codec="libx264", quality=None, macro_block_size=16,
+                              output_params=["-preset", "veryfast", "-crf", "23", "-f", "mp4"])
+            self._gen = imageio_ffmpeg.write_frames(str(self.tmp), size, fps=fps, **params)
+            self._gen.send(None)
+            self._cv = None
+            self.codec = codec
+        else:
+            self._gen = None
+            self.codec = "ffv1" if codec == "ffv1" else "mp4v"
+            self._cv = cv2.VideoWriter(str(self.tmp), cv2.VideoWriter_fourcc(*self.codec.upper()), fps, size)
+            if not self._cv.isOpened():
+                raise RuntimeError(f"cannot write {self.codec} video to {self.tmp}")
+
+    def write(self, rgb: np.ndarray) -> None:
+        if rgb.shape[1::-1] != tuple(self.size):
+            rgb = cv2.resize(rgb, self.size, interpolation=cv2.INTER_AREA)
+        if self._gen is not None:
+            self._gen.send(np.ascontiguousarray(rgb))
+        else:
+            self._cv.write(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+
+    def close(self, keep: bool = True) -> str | None:
+        if self._gen is not None:
+            self._gen.close()
+        elif self._cv is not None:
+            self._cv.release()
+        self._gen = self._cv = None
+        if keep and self.tmp.exists() and self.tmp.stat().st_size > 0:
+            os.replace(self.tmp, self.path)
+            return str(self.path)
+        self.tmp.unlink(missing_ok=True)
+        return None
+
+
+def write_png(path: Path, rgb: np.ndarray) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ok, png = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+    if not ok:
+        raise RuntimeError(f"PNG encoding failed for {path}")
+    with atomic_write(path, "wb") as f:
+        f.write(png.tobytes())
+
+
+class ComparisonRecorder:
+    """Writes ``comparison.mkv`` (FFV1) + ``comparison.mp4`` (H.264, <= ``max_mp4_width``) +
+    ``stills/`` in ``out_dir``."""
+
+    def __init__(self, out_dir: Path, fps: float, stills: set[int], max_mp4_width: int = 1280):
+        self.out_dir = Path(out_dir)
+        self.fps, self.stills, self.max_mp4_width = fps, set(stills), max_mp4_width
+        self._writers: list[VideoWriter] = []
+        self.frames = 0
 
     def add(self, index: int, tiles: dict[str, np.ndarray]) -> None:
         """One frame: labelled tiles (RGB) by variant name, display order."""
         grid = tile(list(tiles.values()))
-        if self._ffv1 is None:
-            self._open((grid.shape[1], grid.shape[0]))
-        self._ffv1.write(cv2.cvtColor(grid, cv2.COLOR_RGB2BGR))
-        small = cv2.resize(grid, self._mp4_size, interpolation=cv2.INTER_AREA) \
-            if (grid.shape[1], grid.shape[0]) != self._mp4_size else grid
-        if self.mp4_codec == "h264":
-            self._mp4.send(np.ascontiguousarray(small))
-        else:
-            self._mp4.write(cv2.cvtColor(small, cv2.COLOR_RGB2BGR))
+        if not self._writers:
+            w, h = grid.shape[1], grid.shape[0]
+            scale = min(1.0, self.max_mp4_width / w)
+            small = (int(w * scale) // 16 * 16, int(h * scale) // 16 * 16)
+            self._writers = [VideoWriter(self.out_dir / "comparison.mkv", (w, h), self.fps, "ffv1"),
+                             VideoWriter(self.out_dir / "comparison.mp4", small, self.fps, "h264")]
+        for writer in self._writers:
+            writer.write(grid)
         if index in self.stills:
-            self._still(f"frame{index:05d}_grid.png", grid)
+            write_png(self.out_dir / "stills" / f"frame{index:05d}_grid.png", grid)
             for name, img in tiles.items():
-                self._still(f"frame{index:05d}_{name.replace('+', '_')}.png", img)
+                write_png(self.out_dir / "stills" / f"frame{index:05d}_{name.replace('+', '_')}.png", img)
         self.frames += 1
 
-    def _still(self, name: str, rgb: np.ndarray) -> None:
-        (self.out_dir / "stills").mkdir(parents=True, exist_ok=True)
-        ok, png = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
-        if not ok:
-            raise RuntimeError(f"PNG encoding failed for {name}")
-        with atomic_write(self.out_dir / "stills" / name, "wb") as f:
-            f.write(png.tobytes())
+    @property
+    def mp4_codec(self) -> str:
+        return self._writers[1].codec if self._writers else ""
 
     def close(self, keep: bool = True) -> dict:
         """Finish the files (``keep=False`` after a failure: delete the partial ones)."""
-        if self._ffv1 is not None:
-            self._ffv1.release()
-        if self._mp4 is not None:
-            self._mp4.close() if self.mp4_codec == "h264" else self._mp4.release()
-        self._ffv1 = self._mp4 = None
         out = {}
-        for tmp, final in self._tmp:
-            if keep and tmp.exists() and tmp.stat().st_size > 0:
-                os.replace(tmp, final)
-                out[final.name] = str(final)
-            elif tmp.exists():
-                tmp.unlink()
-        self._tmp.clear()
+        for w in self._writers:
+            path = w.close(keep)
+            if path:
+                out[Path(path).name] = path
+        self._writers = []
         return out

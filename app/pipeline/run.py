@@ -28,9 +28,10 @@ import cv2
 import numpy as np
 
 from app.pipeline.config import PipelineConfig, config_summary
+from app.pipeline.export import SourceExporter
 from app.pipeline.hybrid import correction_landmarks
 from app.pipeline.measure import FeatureFinder, measure
-from app.pipeline.overlay import Overlay
+from app.pipeline.overlay import Overlay, composite_sparse
 from app.pipeline.recording import ComparisonRecorder, label_tile
 from app.pipeline.sim_models import quick_model
 from app.pipeline.sources import open_source
@@ -38,7 +39,7 @@ from app.pipeline.tracker_stream import estimate_latency
 from app.pipeline.variants import Variants
 from app.progress import progress
 from app.render.context import create_context
-from app.render.renderer import composite
+
 from calib import rotations as rot
 from calib.atomic_write import atomic_write
 from calib.correction import load_model, method_names
@@ -64,7 +65,7 @@ def _load_models(config: PipelineConfig, source) -> dict:
             p = source.tracker.position_m
             centre, half = (p.min(0) + p.max(0)) / 2, (p.max(0) - p.min(0)) / 2 + 0.12
             method = name if name in method_names() else "lut"
-            models[name] = quick_model(source.lab, method, centre, half, seed=config.seed)
+            models[name] = quick_model(source.lab, method, centre, half, source.tracker.quat_wxyz, seed=config.seed)
         else:
             raise InputError(None, f"model {name!r}", "no model file given (put NAME.npz in --calib or use --model)")
     return models
@@ -106,7 +107,7 @@ def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = Tr
     out_dir.mkdir(parents=True, exist_ok=True)
     ctx = create_context()
     source = open_source(config, ctx)
-    overlay = recorder = None
+    overlay = recorder = exporter = None
     try:
         if "truth" in config.variants and config.source != "sim":
             raise InputError(None, "variants", "'truth' exists only in simulation")
@@ -127,6 +128,8 @@ def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = Tr
         n_total = config.n_frames
         stills = set(config.stills) if config.stills else {0, n_total // 3, (2 * n_total) // 3}
         recorder = ComparisonRecorder(out_dir, config.fps, stills) if config.record else None
+        if config.save_source or config.source == "live":
+            exporter = SourceExporter(out_dir / "source", source.camera.size, config.fps)
         first = next((n for n in variants.names if "+" in n or n == "vision"), variants.names[0])
 
         rows: list[dict] = []
@@ -141,7 +144,7 @@ def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = Tr
                 t_in = time.perf_counter()
                 timing["source"].append(t_in - t_src)
                 gray = cv2.cvtColor(frame.image, cv2.COLOR_RGB2GRAY)
-                dets = detector.detect(gray, source.camera) if variants.uses_landmarks or True else []
+                dets = detector.detect(gray, source.camera)
                 observed = finder.observe(gray, dets)
                 t1 = time.perf_counter()
                 pos, quat, status = source.tracker.poses_at(frame.t_s)
@@ -159,7 +162,7 @@ def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = Tr
                         tb = time.perf_counter()
                         rgba = overlay.read()
                         tc = time.perf_counter()
-                        out = composite(frame.image, rgba)
+                        out = composite_sparse(frame.image, rgba)
                         td = time.perf_counter()
                         stage["render"] += tb - ta
                         stage["readback"] += tc - tb
@@ -189,6 +192,8 @@ def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = Tr
                 timing["total"].append(t_out - t_in)
                 if recorder is not None:
                     recorder.add(frame.index, tiles)
+                if exporter is not None:
+                    exporter.add(frame.image)
                 t_src = time.perf_counter()
                 timing["record"].append(t_src - t_out)
                 med = rows[-len(variants.names):]
@@ -198,6 +203,10 @@ def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = Tr
             raise InputError(config.video, None, "no frames")
         files = recorder.close() if recorder is not None else {}
         recorder = None
+        if exporter is not None:
+            exporter.close(source.tracker, source.t0_s, source.camera, source.cam2receiver, source.board2world, models)
+            exporter = None
+            files["source"] = str(out_dir / "source")
         result = _summary(config, variants.names, acc, counts, timing, latencies, latency_info, source, files)
         _write_csv(out_dir / "registration_frames.csv", rows)
         with atomic_write(out_dir / "registration.json") as f:
@@ -207,6 +216,8 @@ def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = Tr
     finally:
         if recorder is not None:
             recorder.close(keep=False)
+        if exporter is not None:
+            exporter.video.close(keep=False)
         if overlay is not None:
             overlay.release()
         source.close()

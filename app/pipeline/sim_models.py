@@ -19,14 +19,20 @@ from calib.samples import summarize_samples
 READINGS_PER_SAMPLE = 11
 
 
-def quick_model(lab, method: str, centre_m, half_size_m, n_samples: int = 1500, seed: int = 0,
-                max_tilt_deg: float = 60.0, **params) -> CorrectionModel:
+def quick_model(lab, method: str, centre_m, half_size_m, ref_quat_wxyz=None, n_samples: int = 3000,
+                seed: int = 0, spread_deg: float = 20.0, **params) -> CorrectionModel:
     """Fit ``method`` on ``n_samples`` poses uniform in the box ``centre +- half_size`` (m,
-    transmitter frame) with orientations within ``max_tilt_deg`` of identity (a head's range)."""
+    transmitter frame); orientations are reference orientations (M, 4) (default identity)
+    turned by up to ``spread_deg`` about a random axis: the range a head covers, since the
+    tracker's orientation error depends on orientation as well as position."""
     rng = np.random.default_rng(seed)
     centre, half = np.asarray(centre_m, float), np.asarray(half_size_m, float)
     pos = centre + rng.uniform(-1, 1, (n_samples, 3)) * half
-    quat = rot.quat_from_rotvec(rng.uniform(-1, 1, (n_samples, 3)) * np.radians(max_tilt_deg) / np.sqrt(3))
+    ref = rot.IDENTITY_WXYZ[None] if ref_quat_wxyz is None else np.asarray(ref_quat_wxyz, float).reshape(-1, 4)
+    axis = rng.normal(size=(n_samples, 3))
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    turn = rot.quat_from_rotvec(axis * np.radians(spread_deg) * rng.uniform(0, 1, (n_samples, 1)))
+    quat = rot.quat_multiply(turn, ref[rng.integers(0, len(ref), n_samples)])
     rep_p, rep_q = np.repeat(pos, READINGS_PER_SAMPLE, 0), np.repeat(quat, READINGS_PER_SAMPLE, 0)
     meas_p, meas_q = lab.measure(rep_p, rep_q, rng)
     ids = np.arange(n_samples)

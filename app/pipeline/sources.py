@@ -20,7 +20,6 @@ from app.pipeline.rig import Rig
 from app.pipeline.tracker_stream import TrackerStream
 from app.render.sensor import SensorModel
 from app.render.sim_camera import SimulatedCamera
-from calib import rotations as rot
 from calib.errors import InputError
 from calib.transforms import invert_transform, transform_from_pq
 from tracking.camera.model import CameraModel, load_camera
@@ -139,7 +138,8 @@ class RecordingSource:
         latency = 0.0 if config.tracker_latency_s is None else config.tracker_latency_s
         self.tracker = TrackerStream.from_log(log, latency_s=latency, max_gap_s=config.max_tracker_gap_s)
         self.t0_s = float(log.meta.get("video_t0_s", log.t_host_s[0]))
-        self.fps = self.video.fps
+        # The container's rate is rounded (30000/1001 etc.); the log's own value is exact.
+        self.fps = float(log.meta.get("video_fps", self.video.fps))
         if config.camera is None or config.cam2receiver is None or config.board2world is None:
             raise InputError(None, "--calib", "a recording needs camera.json and head_camera.json")
         self.camera = _camera(config.camera, config.size)
@@ -168,6 +168,3 @@ def open_source(config: PipelineConfig, ctx=None):
     from app.pipeline.live import LiveSource  # opens devices: only when asked for
     return LiveSource(config, ctx)
 
-
-def quat_of(m: np.ndarray) -> np.ndarray:
-    return rot.quat_from_matrix(np.asarray(m, float)[..., :3, :3])

@@ -1,0 +1,152 @@
+"""``arreg run``: the video see-through pipeline, its misregistration and comparison recordings."""
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+from app.pipeline.config import PipelineConfig, load_config, parse_size, resolve_calib_dir
+from app.pipeline.run import run_pipeline
+from calib.errors import InputError
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "run", help="run the see-through pipeline and measure misregistration",
+        description="Per frame: tracker reading -> correction -> camera pose -> landmarks -> orientation "
+                    "correction -> overlay, for every variant side by side; misregistration measured from the "
+                    "frames (pixels, mm on the fixture), comparison video (FFV1 + MP4) and stills. Sources: "
+                    "--sim (simulated lab + FOB emulator), --video/--tracker-log/--calib (a recording), or "
+                    "--camera/--port/--calib (live devices, recorded to files).")
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--sim", nargs="?", const="unc-lab", metavar="LAB",
+                     help="simulated lab (default unc-lab when no other source is given)")
+    src.add_argument("--video", metavar="FILE", help="recorded video (needs --tracker-log and --calib)")
+    src.add_argument("--camera", type=int, metavar="INDEX", help="live camera index (needs --port and --calib)")
+    p.add_argument("--tracker-log", metavar="FILE", help="tracker log of the recording ('arreg fob record')")
+    p.add_argument("--port", help="live tracker serial port (or sim:// URL)")
+    p.add_argument("--calib", metavar="DIR", help="folder with camera.json, head_camera.json and *.npz models")
+    p.add_argument("--config", metavar="FILE", help="pipeline configuration (.toml/.json); options override it")
+    p.add_argument("--model", action="append", default=[], metavar="NAME=FILE",
+                   help="correction model for variant base NAME (repeatable); in --sim, NAME without a file "
+                        "fits a quick one of method NAME (or lut)")
+    p.add_argument("--variants", help="comma-separated, e.g. raw,lut,lut+vision,lut+pnp,vision,truth")
+    p.add_argument("--frames", type=int, help="frames to process (default 300)")
+    p.add_argument("--size", help="640x480 (default) or 1280x720")
+    p.add_argument("--fps", type=float, help="frame rate (default 30)")
+    p.add_argument("--seed", type=int, help="simulation seed (default 0)")
+    p.add_argument("--latency", metavar="SECONDS",
+                   help="tracker-to-video latency, s, or 'auto' to estimate it from the frames (default 0)")
+    p.add_argument("--sim-latency", type=float, metavar="SECONDS", help="simulator's true tracker latency, s")
+    p.add_argument("--dropout", action="append", default=[], metavar="START:DURATION",
+                   help="simulated tracker dropout window, s after the first frame (repeatable)")
+    p.add_argument("--motion-blur", type=int, metavar="N", help="simulated motion blur: renders per exposure")
+    p.add_argument("--no-record", action="store_true", help="skip the videos and stills")
+    p.add_argument("--save-source", action="store_true",
+                   help="also save frames + tracker log + calibration under OUT/source (replay with --video)")
+    p.add_argument("--stills", help="comma-separated frame indices saved as PNG")
+    p.add_argument("--out", default="runs/pipeline", help="output folder (default runs/pipeline)")
+    p.add_argument("--json", action="store_true", help="print registration.json on stdout (table on stderr)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_run)
+
+
+def _models(items: list[str]) -> dict:
+    out = {}
+    for item in items:
+        name, sep, path = item.partition("=")
+        if not name:
+            raise InputError(None, "--model", f"expected NAME=FILE or NAME, got {item!r}")
+        out[name] = path if sep else None
+    return out
+
+
+def _overrides(args) -> dict:
+    o = {}
+    if args.variants:
+        o["variants"] = [v.strip() for v in args.variants.split(",") if v.strip()]
+    if args.frames is not None:
+        o["n_frames"] = args.frames
+    if args.size:
+        o["size"] = parse_size(args.size, "--size")
+    for key, attr in (("fps", "fps"), ("seed", "seed"), ("sim_latency_s", "sim_latency"),
+                      ("motion_blur_samples", "motion_blur")):
+        if getattr(args, attr) is not None:
+            o[key] = getattr(args, attr)
+    if args.latency is not None:
+        try:
+            o["tracker_latency_s"] = None if args.latency == "auto" else float(args.latency)
+        except ValueError:
+            raise InputError(None, "--latency", f"expected seconds or 'auto', got {args.latency!r}") from None
+    if args.dropout:
+        try:
+            o["dropouts"] = [tuple(float(x) for x in d.split(":")) for d in args.dropout]
+        except ValueError:
+            raise InputError(None, "--dropout", "expected START:DURATION in seconds") from None
+    if args.stills:
+        o["stills"] = [int(x) for x in args.stills.split(",")]
+    if args.save_source:
+        o["save_source"] = True
+    if args.no_record:
+        o["record"] = False
+    if args.model:
+        o["models"] = _models(args.model)
+    return o
+
+
+def build_config(args) -> PipelineConfig:
+    base = load_config(args.config) if args.config else PipelineConfig()
+    o = _overrides(args)
+    if args.video:
+        if not (args.tracker_log and args.calib):
+            raise InputError(None, "--video", "needs --tracker-log FILE and --calib DIR")
+        base = resolve_calib_dir(base.with_(source="recording", video=args.video, tracker_log=args.tracker_log),
+                                 args.calib)
+        o.setdefault("variants", [v for v in base.variants if v != "truth"])
+    elif args.camera is not None:
+        if not (args.port and args.calib):
+            raise InputError(None, "--camera", "needs --port P and --calib DIR")
+        base = resolve_calib_dir(base.with_(source="live", camera_index=args.camera, port=args.port), args.calib)
+        o.setdefault("variants", [v for v in base.variants if v != "truth"])
+    elif args.sim or not args.config:
+        base = base.with_(source="sim", lab=args.sim or base.lab)
+    try:
+        return base.with_(**o)
+    except (ValueError, TypeError) as exc:
+        raise InputError(args.config, None, str(exc)) from None
+
+
+def _fmt(v) -> str:
+    return "-" if v is None or not math.isfinite(v) else f"{v:.2f}"
+
+
+def print_table(result: dict, file) -> None:
+    print(f"{'variant':14s} {'px mean':>8s} {'median':>7s} {'max':>7s} {'mm mean':>8s} {'pos mm':>7s} "
+          f"{'ori deg':>7s}  frames", file=file)
+    for name, v in result["variants"].items():
+        frames = " ".join(f"{k}={n}" for k, n in sorted(v["frames"].items()))
+        print(f"{name:14s} {_fmt(v['pixels']['mean']):>8s} {_fmt(v['pixels']['median']):>7s} "
+              f"{_fmt(v['pixels']['max']):>7s} {_fmt(v['mm']['mean']):>8s} "
+              f"{_fmt(v['pose']['position_mm']['median']):>7s} {_fmt(v['pose']['orientation_deg']['median']):>7s}"
+              f"  {frames}", file=file)
+    t = result["timing_ms"]
+    stages = "  ".join(f"{k} {t[k]:.1f}" for k in ("detect", "correct", "render", "readback", "composite", "measure"))
+    print(f"\nper frame (median ms): {stages}  total {t['total']:.1f}", file=file)
+    print(f"throughput {result['fps']:.1f} fps = {result['realtime_ratio']:.2f}x real time (30 fps); "
+          f"frame-in to composited-out {result['latency_ms']:.1f} ms; tracker latency used "
+          f"{result['tracker_latency']['used_s'] * 1000:.1f} ms", file=file)
+
+
+def _run(args) -> int:
+    config = build_config(args)
+    out = Path(args.out)
+    result = run_pipeline(config, out, show_progress=not args.quiet)
+    print_table(result, sys.stderr if args.json else sys.stdout)
+    if args.json:
+        json.dump(result, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    else:
+        print(f"\nwrote {out}/registration.json, registration_frames.csv"
+              + (", comparison.mkv/.mp4, stills/" if config.record else ""))
+    return 0

@@ -1,0 +1,66 @@
+"""Save what a source showed the pipeline as a recording ``arreg run --video`` can replay.
+
+Layout of ``DIR``::
+
+    video.mkv         the frames as captured (FFV1, lossless)
+    tracker_log.csv   the tracker records (``arreg fob record`` format; ``# video_t0_s=`` and
+                      ``# video_fps=`` give frame i's host time: t0 + i / fps)
+    calib/camera.json, calib/head_camera.json (cam2receiver, board2transmitter), calib/*.npz
+
+Replaying ``DIR`` measures the same frames with the same tracker data, so a simulated run
+and its replay must agree (a test checks it); a live run leaves the same layout behind.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from app.pipeline.recording import VideoWriter
+from calib.atomic_write import atomic_write
+from calib.correction import save_model
+from tracking.camera.model import save_camera
+from tracking.fob.driver import FobReading
+from tracking.fob.log import LogWriter
+
+
+def write_calib(calib_dir: Path, camera, cam2receiver: np.ndarray, board2world: np.ndarray, models: dict) -> None:
+    calib_dir.mkdir(parents=True, exist_ok=True)
+    save_camera(calib_dir / "camera.json", camera)
+    with atomic_write(calib_dir / "head_camera.json") as f:
+        json.dump({"cam2receiver": np.asarray(cam2receiver).tolist(),
+                   "board2transmitter": np.asarray(board2world).tolist(),
+                   "note": "written by arreg run (pipeline export)"}, f, indent=2)
+        f.write("\n")
+    for name, model in models.items():
+        save_model(model, calib_dir / f"{name}.npz")
+
+
+def write_tracker_log(path: Path, t_s: np.ndarray, position_m: np.ndarray, quat_wxyz: np.ndarray,
+                      meta: dict) -> None:
+    with atomic_write(path) as f:
+        w = LogWriter(f, {k: str(v) for k, v in meta.items()})
+        w.write(FobReading(float(t), 0, p, q) for t, p, q in zip(t_s, position_m, quat_wxyz))
+
+
+class SourceExporter:
+    """Frames go to ``video.mkv`` as they come; the log and calibration are written at :meth:`close`."""
+
+    def __init__(self, out_dir: Path, size: tuple[int, int], fps: float):
+        self.dir = Path(out_dir)
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self.video = VideoWriter(self.dir / "video.mkv", size, fps, "ffv1")
+        self.fps = fps
+
+    def add(self, rgb: np.ndarray) -> None:
+        self.video.write(rgb)
+
+    def close(self, tracker, t0_s: float, camera, cam2receiver, board2world, models: dict,
+              keep: bool = True) -> None:
+        self.video.close(keep)
+        if not keep:
+            return
+        write_tracker_log(self.dir / "tracker_log.csv", tracker.t_s, tracker.position_m, tracker.quat_wxyz,
+                          {"video_t0_s": repr(float(t0_s)), "video_fps": repr(float(self.fps)), "port": "sim"})
+        write_calib(self.dir / "calib", camera, cam2receiver, board2world, models)
