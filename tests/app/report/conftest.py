@@ -1,0 +1,86 @@
+"""A small run directory made once per session: real simulated samples, real models,
+and a fake pipeline output with the contract's files and columns."""
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from calib.correction import build_model, save_model
+from calib.readings_csv import write_readings
+from calib.samples import summarize_samples
+from app.report.layout import OUTDOORS, TEST_SETS, RunLayout
+from app.report.registration import FRAME_COLUMNS
+from tracking.resources import lab_path
+from tracking.sim.lab import Lab
+from tracking.sim.operator import collect_readings
+
+VARIANTS = {"raw": 20.0, "lut": 8.0, "lut+vision": 1.0, "truth": 0.2}  # median px of the fake run
+
+
+def _write_frames(path, rng, n_frames: int = 30) -> dict[str, np.ndarray]:
+    medians = {}
+    lines = [",".join(FRAME_COLUMNS)]
+    for name, level in VARIANTS.items():
+        med = level * rng.lognormal(0.0, 0.3, n_frames)
+        medians[name] = med
+        for k in range(n_frames):
+            status = "no_landmarks" if (name == "lut+vision" and k == 3) else "ok"
+            lines.append(f"{k},{k / 30:.4f},{name},{status},8,40,{1.1 * med[k]:.4f},{med[k]:.4f},{3 * med[k]:.4f},"
+                         f"{0.9 * med[k]:.4f},{med[k]:.4f},0.1,{0.5 * med[k]:.4f},{0.5 * med[k]:.4f}")
+    lines.append("30,1.0,lut,dropout,0,0,,,,,,,,")  # a tracker dropout: empty numbers
+    path.write_text("\n".join(lines) + "\n")
+    return medians
+
+
+def write_fake_pipeline(layout: RunLayout, seed: int = 0) -> dict:
+    """registration.json, registration_frames.csv and one still as the pipeline writes them."""
+    rng = np.random.default_rng(seed)
+    layout.stills.mkdir(parents=True, exist_ok=True)
+    medians = _write_frames(layout.registration_frames_csv, rng)
+    summary = {"variants": {name: {"pixels": {"mean": float(1.1 * m.mean()), "median": float(np.median(m)),
+                                              "max": float(3 * m.max())},
+                                   "mm": {"mean": float(m.mean()), "median": float(np.median(m)), "max": float(m.max())},
+                                   "pose": {"position_mm": {"mean": 1.0}, "orientation_deg": {"mean": 0.1}},
+                                   "frames": {"ok": 30}} for name, m in medians.items()},
+               "timing_ms": {"detect": 5.0, "total": 20.0}, "fps": 50.0, "realtime_ratio": 50 / 30,
+               "latency_ms": 21.0, "config": {"n_frames": 30}}
+    layout.registration_json.write_text(json.dumps(summary))
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    plt.imsave(layout.stills / "frame_0000.png", rng.uniform(size=(24, 32, 3)))
+    return summary
+
+
+@pytest.fixture(scope="session")
+def calibration_run(tmp_path_factory):
+    """collection/samples.csv, correction/{lut,polynomial}.npz, evaluation/*.csv (no pipeline)."""
+    layout = RunLayout.at(tmp_path_factory.mktemp("run"))
+    lab = Lab.from_toml(lab_path("unc-lab"))
+    train = collect_readings(lab, 700, seed=5)
+    write_readings(layout.samples_csv, train, ["lab: unc-lab", "seed: 5"])
+    samples = summarize_samples(train)
+    save_model(build_model("lut", samples, resolution=0.1, sigma=0.1, cutoff=0.3), layout.model("lut"))
+    save_model(build_model("polynomial", samples, degree=2), layout.model("polynomial"))
+    for k, name in enumerate(TEST_SETS):
+        write_readings(layout.test_set(name), collect_readings(lab, 60, seed=100 + k))
+    outdoors = Lab.from_toml(lab_path("outdoors"))
+    write_readings(layout.test_set(OUTDOORS), collect_readings(outdoors, 60, seed=200))
+    return layout
+
+
+@pytest.fixture
+def fake_pipeline():
+    """``fake_pipeline(layout)`` writes a pipeline output into a run; returns its summary."""
+    return write_fake_pipeline
+
+
+@pytest.fixture
+def run_copy(calibration_run, tmp_path) -> RunLayout:
+    """A private copy of the calibration run (tests may add or break files)."""
+    dst = tmp_path / "run"
+    shutil.copytree(calibration_run.root, dst)
+    return RunLayout.at(dst)
