@@ -28,7 +28,7 @@ def register(subparsers) -> None:
     s.add_argument("--per-axis", type=int, default=2, help="grid positions per axis besides the centre (default 2)")
     s.add_argument("--az-step", type=float, default=20.0, help="azimuth step, deg (default 20)")
     s.add_argument("--el-step", type=float, default=20.0, help="elevation step, deg (default 20, up to ±60)")
-    s.add_argument("--rolls", default="-40,0,40", help="roll angles, deg, comma-separated (default -40,0,40)")
+    s.add_argument("--rolls", default="-40,0,40", help="roll angles, deg, comma-separated; write --rolls=-40,0 when the first is negative (default -40,0,40)")
     s.add_argument("--out", help="directory for study.json and PNG plots")
     s.set_defaults(func=_study)
 

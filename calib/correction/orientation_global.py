@@ -18,21 +18,46 @@ from calib.correction.base import register
 from calib.correction.orientation_residual import N_OUT, OrientationResidualModel, ridge_solve
 from calib.orientation_features import DESIGN_FROM_MONOMIALS, N_FEATURES
 
-DEFAULTS = {"degree": 3, "ridge": 1.0}
+DEFAULTS = {"degree": None, "ridge": 1.0}  # degree None: chosen by held-out error
+MAX_AUTO_DEGREE = 3
+_HOLDOUT_EVERY = 5  # every 5th sample validates the degree choice
 _CHUNK = 16384
 
 
 def monomial_exponents(degree: int) -> np.ndarray:
-    """(J, 3) exponents of the monomials in 3 variables of total degree ≤ ``degree``."""
+    """(J, 3) exponents of the monomials in 3 variables of total degree ≤ ``degree``, lowest
+    degree first (so a lower degree's design is a leading block of a higher one's)."""
     if not (isinstance(degree, (int, np.integer)) and 0 <= degree <= 6):
         raise ValueError(f"degree must be an integer in 0..6, got {degree!r}")
-    return np.array([e for e in itertools.product(range(degree + 1), repeat=3) if sum(e) <= degree])
+    exps = [e for e in itertools.product(range(degree + 1), repeat=3) if sum(e) <= degree]
+    return np.array(sorted(exps, key=sum))
 
 
 def poly_orientation_design(u: np.ndarray, design: np.ndarray, exponents: np.ndarray) -> np.ndarray:
     """(N, J·35) products of monomials of ``u`` (N, 3) and orientation designs (N, 35)."""
     mono = np.prod(u[:, None, :] ** exponents[None], axis=2)
     return (mono[:, :, None] * design[:, None, :]).reshape(len(u), -1)
+
+
+def choose_degree(u: np.ndarray, design: np.ndarray, residual: np.ndarray, ridge: float) -> tuple[int, dict]:
+    """The degree 0..MAX_AUTO_DEGREE whose fit on 4/5 of the samples best predicts the other 1/5.
+
+    Scores are mean squared held-out errors with each output scaled by its spread (metres and
+    radians are not comparable). One Gram matrix serves every degree (leading blocks).
+    """
+    val = np.arange(len(u)) % _HOLDOUT_EVERY == 0
+    if val.sum() < 1 or (~val).sum() < 1:
+        return 0, {"held_out_score": {}}
+    x = poly_orientation_design(u, design, monomial_exponents(MAX_AUTO_DEGREE))
+    scale = residual.std(axis=0) + 1e-12
+    gram, rhs = x[~val].T @ x[~val], x[~val].T @ residual[~val]
+    scores = {}
+    for d in range(MAX_AUTO_DEGREE + 1):
+        k = len(monomial_exponents(d)) * N_FEATURES
+        coef = ridge_solve(gram[:k, :k], rhs[:k], ridge)
+        scores[d] = float(np.mean(((x[val, :k] @ coef - residual[val]) / scale) ** 2))
+    best = min(scores, key=scores.get)
+    return best, {"held_out_score": {str(d): v for d, v in scores.items()}}
 
 
 @register
@@ -48,14 +73,16 @@ class OrientationPolyModel(OrientationResidualModel):
 
     @classmethod
     def fit_residual(cls, position_m, design, residual, params):
-        exps = monomial_exponents(params["degree"])
         if not params["ridge"] > 0:
             raise ValueError("ridge must be positive")
         lo, hi = position_m.min(axis=0), position_m.max(axis=0)
         centre, half = (lo + hi) / 2, np.maximum((hi - lo) / 2, 1e-6)
-        x = poly_orientation_design(np.clip((position_m - centre) / half, -1, 1), design, exps)
-        coef = ridge_solve(x.T @ x, x.T @ residual, params["ridge"])
-        return {"coef": coef}, {"box": {"centre_m": centre.tolist(), "half_size_m": half.tolist()}}
+        u = np.clip((position_m - centre) / half, -1, 1)
+        extra = {"box": {"centre_m": centre.tolist(), "half_size_m": half.tolist()}}
+        if params["degree"] is None:
+            params["degree"], extra["degree_selection"] = choose_degree(u, design, residual, params["ridge"])
+        x = poly_orientation_design(u, design, monomial_exponents(params["degree"]))
+        return {"coef": ridge_solve(x.T @ x, x.T @ residual, params["ridge"])}, extra
 
     def setup(self) -> None:
         box = self.metadata.get("box")

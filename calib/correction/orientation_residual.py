@@ -30,6 +30,7 @@ from calib.orientation_features import (DESIGN_FROM_MONOMIALS, N_FEATURES, orien
                                         quadratic_monomials_one)
 
 N_OUT = 6  # residual position (3, m) and rotation vector (3, rad)
+COMMON_DEFAULTS = {"backfit": 3}  # table/residual alternations after the first fit
 _BASE_PREFIX = "base_"
 
 
@@ -42,6 +43,18 @@ def split_params(params: dict, own_defaults: dict) -> tuple[dict, dict]:
                          f"(known: {', '.join(sorted(own_defaults))}, and lut_<param> for the 3D table)")
     base = {k[4:]: v for k, v in params.items() if k.startswith("lut_")}
     return {**own_defaults, **own}, base
+
+
+def _without_residual(data: TrainingData, residual: np.ndarray) -> TrainingData:
+    """``data`` with the residual model's (S, 6) corrections taken out of the targets, so the 3D
+    table is fitted to the orientation-independent part only."""
+    e_r = rot.quat_from_rotvec(residual[:, 3:])
+    inv = rot.quat_conjugate(e_r)
+    # world: true = E_r E_lut q  =>  E_lut = E_r^-1 E;  local: true = q E_lut E_r  =>  E_lut = E E_r^-1
+    err = (rot.quat_multiply(data.error_quat_wxyz, inv) if data.error_frame == "local"
+           else rot.quat_multiply(inv, data.error_quat_wxyz))
+    return TrainingData(data.measured_position_m, data.measured_quat_wxyz, data.position_delta_m - residual[:, :3],
+                        rot.canonical(err), data.error_frame)
 
 
 def ridge_solve(gram: np.ndarray, rhs: np.ndarray, ridge: float) -> np.ndarray:
@@ -79,7 +92,10 @@ class OrientationResidualModel(CorrectionModel):
     @classmethod
     def fit_residual(cls, position_m: np.ndarray, design: np.ndarray, residual: np.ndarray,
                      params: dict) -> tuple[dict[str, np.ndarray], dict]:
-        """Fit to (S, 3) measured positions, (S, 35) designs, (S, 6) residuals."""
+        """Fit to (S, 3) measured positions, (S, 35) designs, (S, 6) residuals.
+
+        May fill in ``params`` chosen from the data (e.g. a polynomial degree); they are stored.
+        """
         raise NotImplementedError
 
     def residual(self, position_m: np.ndarray, design: np.ndarray) -> np.ndarray:
@@ -95,18 +111,34 @@ class OrientationResidualModel(CorrectionModel):
     # --- fitting --------------------------------------------------------------------------
     @classmethod
     def fit(cls, data: TrainingData, metadata: dict, **params) -> "OrientationResidualModel":
-        own, base_params = split_params(params, cls.defaults())
-        base = LutModel.fit(data, {**metadata, "method": LutModel.method}, **base_params)
-        p1, q1 = base.correct(data.measured_position_m, data.measured_quat_wxyz)
-        true_q = apply_orientation_error(data.measured_quat_wxyz, data.error_quat_wxyz, data.error_frame)
-        target = np.concatenate([data.measured_position_m + data.position_delta_m - p1,
-                                 rot.rotvec_from_quat(orientation_error(q1, true_q, data.error_frame))], axis=1)
-        arrays, extra = cls.fit_residual(data.measured_position_m, orientation_design(q1), target, own)
-        meta = {**metadata, "params": own, "base": base.metadata, **extra}
-        return cls(meta, base, arrays)
+        """Backfitting: the table, then the residual model on what it leaves, then (``backfit``
+        times) the table again on the samples with the residual model's part removed, and so on.
+
+        Without it the 3D table averages each neighbourhood's orientation-dependent errors,
+        which with few samples per cell is noise the residual model then has to undo.
+        """
+        own, base_params = split_params(params, {**COMMON_DEFAULTS, **cls.defaults()})
+        if not (isinstance(own["backfit"], (int, np.integer)) and 0 <= own["backfit"] <= 10):
+            raise ValueError(f"backfit must be an integer in 0..10, got {own['backfit']!r}")
+        p, q = data.measured_position_m, data.measured_quat_wxyz
+        true_p = p + data.position_delta_m
+        true_q = apply_orientation_error(q, data.error_quat_wxyz, data.error_frame)
+        base_data, extras = data, {}
+        for _ in range(own["backfit"] + 1):
+            base = LutModel.fit(base_data, {**metadata, "method": LutModel.method}, **base_params)
+            p1, q1 = base.correct(p, q)
+            design = orientation_design(q1)
+            target = np.concatenate([true_p - p1, rot.rotvec_from_quat(orientation_error(q1, true_q, data.error_frame))],
+                                    axis=1)
+            arrays, extra = cls.fit_residual(p, design, target, own)
+            extras.update(extra)  # e.g. a degree chosen in the first round is kept with its scores
+            model = cls({**metadata, "params": own, "base": base.metadata, **extras}, base, arrays)
+            base_data = _without_residual(data, model.residual(p, design))
+        return model
 
     @classmethod
     def defaults(cls) -> dict:
+        """The method's own parameters (besides ``backfit`` and the base table's ``lut_*``)."""
         raise NotImplementedError
 
     # --- the interface --------------------------------------------------------------------

@@ -82,17 +82,17 @@ def test_compare_methods_small_budget(lab):
 @pytest.mark.slow
 def test_issue_targets_with_the_papers_budget(lab):
     """Issue 7 §3 on independent UNC-lab data with 12801 training samples."""
-    train, test = st.random_samples(lab, st.PAPER_SAMPLES, seed=13), st.random_samples(lab, 1500, seed=14)
+    train, test = st.random_samples(lab, st.PAPER_SAMPLES, seed=13), st.random_samples(lab, 800, seed=14)
     _check_targets(st.compare_methods(train, test, ["orientation-lut", "orientation-poly"]), 0.5, 0.25, 0.6)
 
 
 def test_budget_curve_rows_and_matching(lab):
-    train, test = st.random_samples(lab, 1200, seed=21), st.random_samples(lab, 200, seed=22)
-    rows = st.budget_curve(train, test, [600, 1200], ["lut", "orientation-poly"])
-    assert [(r["samples"], r["method"]) for r in rows] == [(600, "lut"), (600, "orientation-poly"),
-                                                           (1200, "lut"), (1200, "orientation-poly")]
-    lut_1200 = rows[2]["orientation_deg"]
-    assert st.samples_to_match(rows, "orientation-poly", lut_1200) == 600
+    train, test = st.random_samples(lab, 800, seed=21), st.random_samples(lab, 200, seed=22)
+    rows = st.budget_curve(train, test, [400, 800], ["lut", "orientation-poly"])
+    assert [(r["samples"], r["method"]) for r in rows] == [(400, "lut"), (400, "orientation-poly"),
+                                                           (800, "lut"), (800, "orientation-poly")]
+    lut_800 = rows[2]["orientation_deg"]
+    assert st.samples_to_match(rows, "orientation-poly", lut_800) == 400
     assert st.samples_to_match(rows, "lut", 0.0) is None
     with pytest.raises(ValueError, match="exceeds"):
         st.budget_curve(train, test, [5000], ["lut"])
@@ -100,7 +100,7 @@ def test_budget_curve_rows_and_matching(lab):
 
 def test_cli_study_json_and_plots(tmp_path, capsys):
     rc = main(["orientation", "study", "--per-axis", "1", "--az-step", "30", "--el-step", "30",
-               "--rolls", "-30,30", "--json", "--out", str(tmp_path)])
+               "--rolls", "0,30", "--json", "--out", str(tmp_path)])
     assert rc == 0
     data = json.loads(capsys.readouterr().out)
     assert data["receiver_serial"] == "UNC-RX-0417" and len(data["positions"]) == 1

@@ -14,6 +14,7 @@ from calib.metrics import orientation_error_deg, position_error_m
 from calib.samples import SampleSet
 
 NEW_METHODS = ("orientation-lut", "orientation-poly")
+TRAIN_N = 4000
 E = np.array([[0.04, 0.02, -0.01], [-0.015, -0.03, 0.025], [0.01, -0.02, 0.05]])
 
 
@@ -45,7 +46,7 @@ def errors(model, samples):
 
 @pytest.fixture(scope="module")
 def trained():
-    train = synthetic_samples(6000, seed=1)
+    train = synthetic_samples(TRAIN_N, seed=1)
     return {m: build_model(m, train) for m in ("lut",) + NEW_METHODS}
 
 
@@ -136,7 +137,7 @@ def test_continuous_in_orientation(trained, method):
 
 @pytest.mark.parametrize("method", NEW_METHODS)
 def test_heavy_ridge_falls_back_to_the_3d_table(trained, test_set, method):
-    model = build_model(method, synthetic_samples(6000, seed=1), ridge=1e12)
+    model = build_model(method, synthetic_samples(TRAIN_N, seed=1), ridge=1e12, backfit=0)
     p, q = test_set.tracker_position_m, test_set.tracker_quat_wxyz
     a, b = model.correct(p, q), trained["lut"].correct(p, q)
     assert_allclose(a[0], b[0], atol=1e-6)

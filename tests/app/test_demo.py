@@ -1,0 +1,34 @@
+"""``arreg demo --quick`` end to end with small numbers: every step's files, the report, the summary."""
+from __future__ import annotations
+
+import json
+
+from app.cli import main
+from app.demo import DemoConfig
+from app.report.layout import OUTDOORS, TEST_SETS, RunLayout
+
+
+def test_seeds_are_distinct_per_step():
+    seeds = DemoConfig(seed=3).seeds()
+    assert len(set(seeds.values())) == len(seeds)
+    assert DemoConfig(seed=3).seeds() == seeds
+
+
+def test_quick_demo_writes_every_step_and_the_report(tmp_path, capsys):
+    out = tmp_path / "demo"
+    assert main(["demo", "--quick", "--out", str(out), "--samples", "500", "--frames", "6", "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    layout = RunLayout.at(out)
+    for path in (layout.journal, layout.samples_csv, layout.loop_json, layout.aux_json, layout.model("lut"),
+                 layout.model("polynomial"), *(layout.test_set(n) for n in (*TEST_SETS, OUTDOORS)),
+                 layout.registration_json, layout.registration_frames_csv, layout.report_html, layout.metrics_json,
+                 layout.demo_json):
+        assert path.is_file(), path
+    metrics = json.loads(layout.metrics_json.read_text())
+    assert {"raw", "lut", "lut+vision"} <= set(metrics["registration"])
+    assert metrics["collection"]["samples"] == 500
+    assert metrics["loop"]["errors_vs_truth"]["receiver2tip"]["position_mm"] < 20
+    demo = json.loads(layout.demo_json.read_text())
+    assert {"collect", "loop", "correction", "pipeline", "report", "total"} <= set(demo["times_s"])
+    assert demo["config"]["samples"] == 500 and demo["seeds"]["collect"] == 1
+    assert f"report: {layout.report_html}" in text and "lut+vision_median_px" in text
