@@ -31,7 +31,7 @@ from scipy.sparse import lil_matrix
 
 from calib import rotations as rot
 from calib.averaging import average_positions, average_rotation_matrices
-from calib.hand_eye import AX_XB_METHODS, AX_YB_METHODS, calibrate_hand_eye, refine_ax_yb, solve_ax_yb
+from calib.hand_eye import AX_XB_METHODS, AX_YB_METHODS, calibrate_hand_eye, solve_ax_yb
 from calib.transforms import invert_transform, transform_from
 
 REFINEMENTS = ("joint", "pose", "reprojection", "none")
@@ -137,6 +137,30 @@ def _params(m: np.ndarray) -> np.ndarray:
     return np.concatenate([rot.rotvec_from_quat(rot.quat_from_matrix(m[:3, :3])), m[:3, 3]])
 
 
+def refine_pose_space(T: np.ndarray, C: np.ndarray, cam2receiver0: np.ndarray, board2transmitter0: np.ndarray,
+                      noise: NoiseModel = NoiseModel()) -> tuple[np.ndarray, np.ndarray]:
+    """``(X, Z)`` minimising the tracker's disagreement with the camera, in the tracker's terms.
+
+    Each station predicts the receiver pose ``T_i* = Z C_i^-1 X^-1``; the residual is its
+    rotation (transmitter frame) over ``noise.tracker_rotation_deg`` and its position over
+    ``noise.tracker_position_m``. Comparing receiver poses, not ``transmitter2cam``, keeps the
+    transmitter's metre-long lever arm from turning rotation noise into translation residuals.
+    """
+    cam2board = invert_transform(C)
+    rot_sigma = np.radians(noise.tracker_rotation_deg)
+    rt = np.swapaxes(T[:, :3, :3], -1, -2)
+
+    def fun(p: np.ndarray) -> np.ndarray:
+        x, z = _pose(p[:6]), _pose(p[6:])
+        t_star = z @ cam2board @ invert_transform(x)
+        d_rot = rot.rotvec_from_quat(rot.quat_from_matrix(t_star[:, :3, :3] @ rt))
+        return np.concatenate([(d_rot / rot_sigma).ravel(),
+                               ((t_star[:, :3, 3] - T[:, :3, 3]) / noise.tracker_position_m).ravel()])
+
+    sol = least_squares(fun, np.concatenate([_params(cam2receiver0), _params(board2transmitter0)]), method="lm")
+    return _pose(sol.x[:6]), _pose(sol.x[6:])
+
+
 def refine(stations: list[Station], K: ArrayLike, dist: ArrayLike, cam2receiver0: np.ndarray,
            board2transmitter0: np.ndarray, noise: NoiseModel = NoiseModel(),
            joint: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
@@ -227,13 +251,9 @@ def solve_head_camera(stations: list[Station], K: ArrayLike, dist: ArrayLike, re
     x, z = closed[best]["cam2receiver"], closed[best]["board2transmitter"]
     corr = None
     if refinement in ("joint", "pose"):
-        # Start from the pose-space optimum (camera poses taken as exact, tracker rotation and
-        # position weighted by their noise): the same minimum when pixels are precise, and
-        # close enough that the full problem converges in a few steps.
-        scale = noise.tracker_position_m / np.radians(noise.tracker_rotation_deg)
-        transmitter2board, receiver2cam = refine_ax_yb(C, invert_transform(T), invert_transform(z),
-                                                       invert_transform(x), scale)
-        x, z = invert_transform(receiver2cam), invert_transform(transmitter2board)
+        # The pose-space optimum (camera poses taken as exact) is the same minimum when pixels
+        # are precise, and close enough that the full problem converges in a few steps.
+        x, z = refine_pose_space(T, C, x, z, noise)
     if refinement in ("joint", "reprojection"):
         x, z, corr = refine(stations, K, dist, x, z, noise, joint=refinement == "joint")
     return HeadCameraSolution(x, z, best, refinement,
