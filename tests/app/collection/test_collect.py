@@ -79,14 +79,19 @@ def _committed(journal):
         return j.committed()
 
 
-def _kill_run(journal, extra_delay, samples, seed, timeout_s=60.0):
-    """Start a (resumed) collection, wait until it commits a new sample, wait ``extra_delay``, SIGKILL."""
+def _kill_run(journal, extra_delay, samples, seed, timeout_s=90.0):
+    """Start a (resumed) collection, wait until it commits a new sample, wait ``extra_delay``, SIGKILL.
+
+    Returns (return code, the run's stderr) so a run that ended on its own explains itself.
+    """
     before = _committed(journal)
     before = 0 if before is None else len(before)
-    proc = subprocess.Popen(ARRREG + ["collect", "--lab", "unc-lab", "--samples", str(samples), "--journal",
-                                      str(journal), "--seed", str(seed), "--no-progress"]
-                            + (["--resume"] if journal.exists() else []),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=Path(__file__).parents[3])
+    log = journal.with_suffix(f".{before}.log")
+    with open(log, "wb") as err:
+        proc = subprocess.Popen(ARRREG + ["collect", "--lab", "unc-lab", "--samples", str(samples), "--journal",
+                                          str(journal), "--seed", str(seed), "--no-progress"]
+                                + (["--resume"] if journal.exists() else []),
+                                stdout=subprocess.DEVNULL, stderr=err, cwd=Path(__file__).parents[3])
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline and proc.poll() is None:
         now = _committed(journal)
@@ -95,7 +100,7 @@ def _kill_run(journal, extra_delay, samples, seed, timeout_s=60.0):
         time.sleep(0.05)
     time.sleep(extra_delay)  # a random moment: mid-sample, mid-commit, between samples
     proc.send_signal(signal.SIGKILL)
-    return proc.wait()
+    return proc.wait(), log.read_text()
 
 
 @pytest.mark.slow
@@ -104,7 +109,8 @@ def test_sigkill_at_random_moments_loses_only_the_sample_in_progress(tmp_path):
     journal, samples, seed = tmp_path / "k.sqlite", 300, 3
     counts = []
     for delay in rng.uniform(0.0, 0.7, size=4):
-        assert _kill_run(journal, delay, samples, seed) == -signal.SIGKILL, "the run ended before the kill"
+        rc, stderr = _kill_run(journal, delay, samples, seed)
+        assert rc == -signal.SIGKILL, f"the run ended by itself before the kill (rc {rc}): {stderr[-2000:]}"
         committed = _committed(journal)
         with Journal.open(journal, writable=False) as j:
             j.samples()  # every committed sample reads back, CRC-checked
