@@ -50,6 +50,7 @@ from app.report.layout import OUTDOORS, TEST_SETS, RunLayout
 
 FULL_METHODS = ("lut", "polynomial", "rbf-thin-plate", "orientation-lut")
 QUICK_METHODS = ("lut", "polynomial")
+ORIENTATION_METHOD = "orientation-lut"  # the best orientation-aware method on held-out data (arreg orientation compare)
 
 
 @dataclass
@@ -192,9 +193,14 @@ def step_pipeline(cfg: DemoConfig, layout: RunLayout, show_progress: bool = True
     from app.pipeline.run import run_pipeline
 
     camera = str(layout.intrinsics_json) if layout.intrinsics_json.is_file() else None
-    cam2receiver = str(layout.head_camera_json) if layout.head_camera_json.is_file() else None
-    config = PipelineConfig.simulated(lab=cfg.lab, camera=camera, cam2receiver=cam2receiver,
-                                      models={"lut": str(layout.model("lut"))}, n_frames=cfg.frames,
+    head = str(layout.head_camera_json) if layout.head_camera_json.is_file() else None
+    # raw+vision is the paper's Figure 2a (FOB position, landmark orientation), lut+vision its 2b;
+    # the orientation-aware table runs alone to show what it does without landmarks.
+    models = {m: str(layout.model(m)) for m in ("lut", ORIENTATION_METHOD) if layout.model(m).is_file()}
+    variants = ["raw", "raw+vision", "lut", "lut+vision", *([ORIENTATION_METHOD] if ORIENTATION_METHOD in models else []),
+                "truth"]
+    config = PipelineConfig.simulated(lab=cfg.lab, camera=camera, cam2receiver=head, board2world=head,
+                                      models=models, variants=variants, n_frames=cfg.frames,
                                       size=cfg.size, seed=cfg.seeds()["pipeline"])
     return run_pipeline(config, layout.pipeline, show_progress=show_progress)
 

@@ -18,6 +18,15 @@ from app.report.registration import FrameTable
 MAX_ARROWS = 1500
 
 
+def _finish(plt, fig, path: Path, tight: bool = True) -> Path:
+    """Lay out, write atomically, free the figure."""
+    if tight:
+        fig.tight_layout()
+    _save(fig, path)
+    plt.close(fig)
+    return path
+
+
 def _subset(n: int, limit: int) -> np.ndarray:
     return np.arange(n) if n <= limit else np.sort(np.random.default_rng(0).choice(n, limit, replace=False))
 
@@ -33,12 +42,11 @@ def error_vectors(training: SampleSet, path: Path) -> Path:
     mag = 1000 * np.linalg.norm(d, axis=1)
     ax.quiver(*p.T, *(5 * d).T, colors=plt.cm.viridis(mag / max(mag.max(), 1e-9)), linewidth=0.6)
     ax.scatter([0], [0], [0], color="red", s=30, label="transmitter")
-    ax.set(xlabel="x (m)", ylabel="y (m)", zlabel="z (m)",
+    ax.invert_zaxis()  # the transmitter frame's Z points down: show the floor at the bottom
+    ax.set(xlabel="x (m)", ylabel="y (m)", zlabel="z (m, down)",
            title=f"position error vectors x5 ({len(idx)} of {len(s)} quiet samples; max {mag.max():.0f} mm)")
     ax.legend(loc="upper left")
-    _save(fig, path)
-    plt.close(fig)
-    return path
+    return _finish(plt, fig, path, tight=False)
 
 
 def noise_vs_distance(training: SampleSet, path: Path) -> Path:
@@ -55,10 +63,7 @@ def noise_vs_distance(training: SampleSet, path: Path) -> Path:
         ax.set(xlabel="distance from transmitter (m)", ylabel=label, yscale="log")
         ax.legend(markerscale=4)
     fig.suptitle("tracker noise metric (bounding-box diagonal of 11 readings) vs distance")
-    fig.tight_layout()
-    _save(fig, path)
-    plt.close(fig)
-    return path
+    return _finish(plt, fig, path)
 
 
 def _plane(model, axis: int):
@@ -89,14 +94,12 @@ def lut_slices(model, path: Path) -> Path:
                    levels=[0.5], colors="cyan", linewidths=0.8)
         plane = g.origin_m[axis] + i * g.resolution_m
         other = "y" if axis == 1 else "x"
-        ax.set(xlabel=f"{name} (m)", ylabel="z (m)",
+        ax.invert_yaxis()  # Z down
+        ax.set(xlabel=f"{name} (m)", ylabel="z (m, down)",
                title=f"{other} = {plane:+.2f} m (cyan: computed from samples)\nfilled max {mag.max():.3g} mm")
         fig.colorbar(im, ax=ax, label="|correction| (mm)")
     fig.suptitle(f"LUT position correction, {g.resolution_m * 100:.0f} cm grid {tuple(g.shape)}")
-    fig.tight_layout()
-    _save(fig, path)
-    plt.close(fig)
-    return path
+    return _finish(plt, fig, path)
 
 
 def error_vs_distance(errors: SampleErrors, title: str, path: Path) -> Path:
@@ -110,10 +113,7 @@ def error_vs_distance(errors: SampleErrors, title: str, path: Path) -> Path:
         ax.set(xlabel="distance from transmitter (m)", ylabel=unit)
         ax.legend(markerscale=3)
     fig.suptitle(f"{title} ({len(errors.distance_m)} samples)")
-    fig.tight_layout()
-    _save(fig, path)
-    plt.close(fig)
-    return path
+    return _finish(plt, fig, path)
 
 
 def orientation_vs_angles(errors: SampleErrors, path: Path) -> Path:
@@ -127,9 +127,7 @@ def orientation_vs_angles(errors: SampleErrors, path: Path) -> Path:
         ax.set(xlabel="azimuth (deg)", title=f"{label} (mean {values.mean():.2f} deg)")
     axes[0].set_ylabel("elevation (deg)")
     fig.colorbar(sc, ax=axes, label="orientation error (deg)")
-    _save(fig, path)
-    plt.close(fig)
-    return path
+    return _finish(plt, fig, path, tight=False)
 
 
 def _finite(a: np.ndarray) -> np.ndarray:
@@ -149,10 +147,7 @@ def misregistration_histogram(frames: dict[str, FrameTable], path: Path) -> Path
             ax.hist(np.clip(a, lo, None), bins=bins, alpha=0.5, label=f"{v} (median {np.median(a):.2f} px)")
     ax.set(xscale="log", xlabel="per-frame median misregistration (px)", ylabel="frames")
     ax.legend()
-    fig.tight_layout()
-    _save(fig, path)
-    plt.close(fig)
-    return path
+    return _finish(plt, fig, path)
 
 
 def misregistration_over_time(frames: dict[str, FrameTable], path: Path) -> Path:
@@ -163,7 +158,4 @@ def misregistration_over_time(frames: dict[str, FrameTable], path: Path) -> Path
         ax.plot(t["t_s"], t["px_median"], linewidth=1, label=v)
     ax.set(yscale="log", xlabel="time (s)", ylabel="median misregistration (px)")
     ax.legend()
-    fig.tight_layout()
-    _save(fig, path)
-    plt.close(fig)
-    return path
+    return _finish(plt, fig, path)
