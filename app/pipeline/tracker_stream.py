@@ -81,15 +81,16 @@ class TrackerStream:
         return p, q, status
 
 
-def angular_speed(t_s: np.ndarray, quat_wxyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Mid-interval times (M-1,) and angular speeds (M-1,) rad/s of an orientation series."""
-    dt = np.diff(t_s)
-    ang = rot.angle_between_rad(quat_wxyz[:-1], quat_wxyz[1:])
-    return 0.5 * (t_s[:-1] + t_s[1:]), ang / dt
+def angular_speed(t_s: np.ndarray, quat_wxyz: np.ndarray, stride: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Mid-interval times (M-stride,) and angular speeds (M-stride,) rad/s of an orientation
+    series, over ``stride`` samples (a longer baseline divides the noise of the rate)."""
+    dt = t_s[stride:] - t_s[:-stride]
+    ang = rot.angle_between_rad(quat_wxyz[:-stride], quat_wxyz[stride:])
+    return 0.5 * (t_s[:-stride] + t_s[stride:]), ang / dt
 
 
 def estimate_latency(stream: TrackerStream, frame_t_s: np.ndarray, vision_quat_wxyz: np.ndarray,
-                     max_lag_s: float = 0.25, step_s: float = 0.001) -> dict:
+                     max_lag_s: float = 0.25, step_s: float = 0.001, stride: int = 3) -> dict:
     """Tracker-to-video latency by cross-correlating angular speeds.
 
     Parameters
@@ -101,16 +102,18 @@ def estimate_latency(stream: TrackerStream, frame_t_s: np.ndarray, vision_quat_w
 
     Returns
     -------
-    ``{"latency_s", "correlation", "pairs"}``; latency NaN when fewer than 20 consecutive
-    frame pairs have a vision pose or the motion is too small to correlate.
+    ``{"latency_s", "correlation", "pairs"}``; latency NaN when fewer than 20 frame pairs
+    ``stride`` apart have a vision pose or the motion is too small to correlate. Only the
+    angular speed is compared: it is the same for the camera and the receiver rigidly
+    carrying it, whatever ``cam2receiver`` is.
     """
     ft = np.asarray(frame_t_s, float)
     vq = np.asarray(vision_quat_wxyz, float)
     valid = np.all(np.isfinite(vq), axis=1)
-    pair = valid[:-1] & valid[1:]
+    pair = valid[:-stride] & valid[stride:]
     if pair.sum() < 20:
         return {"latency_s": float("nan"), "correlation": float("nan"), "pairs": int(pair.sum())}
-    _, w_vis = angular_speed(ft, np.where(valid[:, None], vq, rot.IDENTITY_WXYZ))
+    _, w_vis = angular_speed(ft, np.where(valid[:, None], vq, rot.IDENTITY_WXYZ), stride)
     if np.std(w_vis[pair]) < 1e-3:
         return {"latency_s": float("nan"), "correlation": float("nan"), "pairs": int(pair.sum())}
     lags = np.arange(-max_lag_s, max_lag_s + step_s / 2, step_s)
@@ -119,10 +122,10 @@ def estimate_latency(stream: TrackerStream, frame_t_s: np.ndarray, vision_quat_w
     for k, lag in enumerate(lags):
         _, q, status = free.poses_at(ft + lag)
         ok = status == OK
-        m = pair & ok[:-1] & ok[1:]  # dropouts and the ends of the log drop out of the sum
+        m = pair & ok[:-stride] & ok[stride:]  # dropouts and the ends of the log drop out of the sum
         if m.sum() < 20:
             continue
-        _, w_trk = angular_speed(ft, np.where(ok[:, None], q, rot.IDENTITY_WXYZ))
+        _, w_trk = angular_speed(ft, np.where(ok[:, None], q, rot.IDENTITY_WXYZ), stride)
         scores[k] = np.corrcoef(w_trk[m], w_vis[m])[0, 1]
     if not np.isfinite(scores).any():
         return {"latency_s": float("nan"), "correlation": float("nan"), "pairs": int(pair.sum())}

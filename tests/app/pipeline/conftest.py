@@ -16,3 +16,23 @@ def sim_run(tmp_path_factory):
                                       save_source=True, stills=[3])
     result = run_pipeline(config, out, show_progress=False)
     return config, out, result
+
+
+@pytest.fixture(scope="session")
+def ctx():
+    from app.render.context import create_context
+
+    context = create_context()
+    yield context
+    context.release()
+
+
+@pytest.fixture(autouse=True)
+def gl_error_check(request):
+    if "ctx" not in request.fixturenames:
+        yield
+        return
+    context = request.getfixturevalue("ctx")
+    assert context.error == "GL_NO_ERROR"
+    yield
+    assert context.error == "GL_NO_ERROR"

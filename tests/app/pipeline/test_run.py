@@ -1,0 +1,105 @@
+"""The pipeline end to end on a short simulated run (shared fixture), its files and its replay."""
+import csv
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from app.cli import main
+from app.pipeline.run import CSV_FIELDS
+from tests.app.pipeline.conftest import ALL_VARIANTS, DROPOUT, N_FRAMES
+
+
+def _rows(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_contract_files_and_keys(sim_run):
+    _, out, result = sim_run
+    for name in ("registration_frames.csv", "registration.json", "comparison.mkv", "comparison.mp4",
+                 "stills/frame00003_grid.png", "stills/frame00003_lut_vision.png"):
+        assert (out / name).is_file(), name
+    assert json.loads((out / "registration.json").read_text()) == json.loads(json.dumps(result))
+    assert set(result) >= {"variants", "timing_ms", "fps", "realtime_ratio", "latency_ms", "config"}
+    assert set(result["timing_ms"]) >= {"detect", "correct", "render", "readback", "measure", "total"}
+    assert result["realtime_ratio"] == pytest.approx(result["fps"] / 30)
+    for name in ALL_VARIANTS:
+        v = result["variants"][name]
+        assert set(v) == {"pixels", "mm", "pose", "frames"}
+        assert {"mean", "median", "max"} <= set(v["pixels"]) and {"mean", "median", "max"} <= set(v["mm"])
+        assert set(v["pose"]) == {"position_mm", "orientation_deg"}
+        assert sum(v["frames"].values()) == N_FRAMES
+    with open(out / "registration_frames.csv", newline="") as f:
+        assert tuple(next(csv.reader(f))) == CSV_FIELDS
+    assert len(_rows(out / "registration_frames.csv")) == N_FRAMES * len(ALL_VARIANTS)
+
+
+def test_registration_improves_in_the_papers_order(sim_run):
+    v = sim_run[2]["variants"]
+    med = {k: v[k]["pixels"]["median"] for k in v}
+    assert med["lut+vision"] <= 2.0
+    assert med["raw"] >= 10 * med["lut+vision"]
+    assert med["lut+vision"] < med["lut"] < med["raw"]
+    assert med["truth"] < 0.3  # the measurement's own floor
+    assert v["lut"]["pose"]["orientation_deg"]["median"] < v["raw"]["pose"]["orientation_deg"]["median"]
+
+
+def test_dropout_frames_are_marked_and_carry_no_numbers(sim_run):
+    config, out, result = sim_run
+    rows = _rows(out / "registration_frames.csv")
+    t0 = min(float(r["t_s"]) for r in rows)
+    for r in rows:
+        in_gap = DROPOUT[0] + 0.1 < float(r["t_s"]) - t0 < DROPOUT[0] + DROPOUT[1] - 0.1 + 1e-9
+        if r["variant"] in ("raw", "lut", "lut+vision", "lut+pnp") and in_gap:
+            assert r["status"] == "dropout" and r["px_median"] == "nan" and r["pos_err_mm"] == "nan", r
+        if r["variant"] in ("vision", "truth"):
+            assert r["status"] == "ok"
+    assert result["variants"]["lut+vision"]["frames"]["dropout"] >= 3
+
+
+def test_lossless_video_and_stills_agree_bit_for_bit(sim_run):
+    _, out, _ = sim_run
+    cap = cv2.VideoCapture(str(out / "comparison.mkv"))
+    frames = []
+    while True:
+        ok, bgr = cap.read()
+        if not ok:
+            break
+        frames.append(bgr)
+    assert len(frames) == N_FRAMES
+    np.testing.assert_array_equal(frames[3], cv2.imread(str(out / "stills/frame00003_grid.png")))
+    mp4 = cv2.VideoCapture(str(out / "comparison.mp4"))
+    assert mp4.isOpened() and int(mp4.get(cv2.CAP_PROP_FRAME_COUNT)) == N_FRAMES
+
+
+def test_replaying_the_saved_source_measures_the_same(sim_run, tmp_path, capsys):
+    _, out, result = sim_run
+    src = out / "source"
+    code = main(["run", "--video", str(src / "video.mkv"), "--tracker-log", str(src / "tracker_log.csv"),
+                 "--calib", str(src / "calib"), "--variants", "raw,lut,lut+vision,vision", "--no-record",
+                 "--quiet", "--json", "--out", str(tmp_path)])
+    assert code == 0
+    replay = json.loads(capsys.readouterr().out)
+    a = {(r["frame"], r["variant"]): r for r in _rows(out / "registration_frames.csv")}
+    b = {(r["frame"], r["variant"]): r for r in _rows(tmp_path / "registration_frames.csv")}
+    assert len(b) == 4 * N_FRAMES
+    for key, r in b.items():
+        assert r["status"] == a[key]["status"], key
+        if r["status"] == "ok":
+            # the log stores micrometres and 1e-7 quaternion steps: agreement to a few hundredths of a pixel
+            assert abs(float(r["px_median"]) - float(a[key]["px_median"])) < 0.02, key
+        assert r["pos_err_mm"] == "nan"  # no truth in a recording
+    assert replay["variants"]["lut+vision"]["frames"] == result["variants"]["lut+vision"]["frames"]
+
+
+def test_cli_errors_are_one_line(tmp_path, capsys):
+    assert main(["run", "--video", "x.mkv"]) == 2
+    assert "needs --tracker-log" in capsys.readouterr().err
+    assert main(["run", "--video", "x.mkv", "--tracker-log", "y.csv", "--calib", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("arreg: error:") and "camera.json" in err and err.count("\n") == 1
+    with pytest.raises(SystemExit) as e:
+        main(["run", "--help"])
+    assert e.value.code == 0
