@@ -129,3 +129,14 @@ def test_bad_parameters_rejected(train_world):
         build_model("lut", train_world, error_frame="body")
     with pytest.raises(ValueError, match="no sample passes"):
         build_model("lut", train_world, max_noise_pos=0.0)
+
+
+def test_single_reading_matches_batch_in_the_local_frame(train_world, rng):
+    model = build_model("lut", train_world, error_frame="local")
+    p = rng.uniform(-0.6, 0.6, (20, 3))
+    q = rot.normalize(rng.normal(size=(20, 4)))
+    cp, cq = model.correct(p, q)
+    for i in range(20):
+        p1, q1 = model.correct_one(p[i], q[i])
+        assert_allclose(p1, cp[i], rtol=0, atol=1e-6)
+        assert rot.angle_between_deg(q1, cq[i]) < 1e-5
