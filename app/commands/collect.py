@@ -5,8 +5,10 @@ import contextlib
 import json
 import sys
 
+import numpy as np
+
 from calib.errors import InputError
-from calib.importers.auxiliary_json import load_auxiliary
+from calib.importers.auxiliary_json import load_auxiliary, parse_auxiliary
 from app.collection.collector import CutOffs, collect, remaining
 from app.collection.export import export_journal
 from app.collection.journal import Journal
@@ -39,6 +41,13 @@ def run_collect(args) -> int:
     if total is None or total < 1:
         raise InputError(None, "--samples", "required: how many samples the session takes (>= 1)")
     aux = load_auxiliary(args.aux) if args.aux else None
+    if stored is not None:
+        # A resumed session closes its truth readings with the loop it started with.
+        used = parse_auxiliary(stored.get("truth", {}).get("aux"), f"{args.journal} meta truth.aux")
+        if aux is not None and (not np.allclose(aux.receiver2tip.as_matrix(), used.receiver2tip.as_matrix())
+                                or not np.allclose(aux.base2transmitter.as_matrix(), used.base2transmitter.as_matrix())):
+            raise InputError(args.aux, None, "--resume with other auxiliary transforms than the session's")
+        aux = used
     from app.collection.session import open_session  # devices (and the simulated lab) load only here
 
     with contextlib.ExitStack() as stack:

@@ -51,6 +51,11 @@ def load_auxiliary(path: str | os.PathLike) -> AuxiliaryTransforms:
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         where = f"line {exc.lineno}, column {exc.colno}" if isinstance(exc, json.JSONDecodeError) else None
         raise InputError(path, where, "not valid JSON") from None
+    return parse_auxiliary(doc, path)
+
+
+def parse_auxiliary(doc, path=None) -> AuxiliaryTransforms:
+    """The auxiliary transforms from an already parsed document (a file's, or a journal's meta)."""
     if not isinstance(doc, dict):
         raise InputError(path, None, "must be a JSON object")
     if "receiver2tip" not in doc:

@@ -54,6 +54,22 @@ def test_resume_equals_uninterrupted_run(tmp_path):
         assert j.meta()["resumed"] == 1
 
 
+def test_resume_keeps_the_sessions_auxiliary_transforms(tmp_path, capsys):
+    from calib.importers.auxiliary_json import save_auxiliary
+    from calib.auxiliary import AuxiliaryTransforms
+    from calib.transforms import Pose
+    aux = AuxiliaryTransforms(Pose([0, 0, 0.3], [1, 0, 0, 0], "receiver", "tip"),
+                              Pose([0.2, -0.1, 1.0], [0, 1, 0, 0], "base", "transmitter"))
+    save_auxiliary(tmp_path / "aux.json", aux)
+    assert _collect(tmp_path / "full.sqlite", "--aux", str(tmp_path / "aux.json"), samples=6) == 0
+    assert _collect(tmp_path / "part.sqlite", "--aux", str(tmp_path / "aux.json"), samples=3) == 0
+    assert _collect(tmp_path / "part.sqlite", "--resume", samples=6) == 0  # no --aux: the session's own
+    assert _export(tmp_path / "full.sqlite", tmp_path / "f.csv") == _export(tmp_path / "part.sqlite", tmp_path / "p.csv")
+    assert _collect(tmp_path / "other.sqlite", samples=3) == 0
+    assert _collect(tmp_path / "other.sqlite", "--resume", "--aux", str(tmp_path / "aux.json"), samples=6) == 2
+    assert "other auxiliary transforms" in capsys.readouterr().err
+
+
 def test_resume_refuses_a_different_session(tmp_path, capsys):
     assert _collect(tmp_path / "a.sqlite", samples=3) == 0
     assert _collect(tmp_path / "a.sqlite", "--resume", seed=12) == 2
