@@ -38,6 +38,17 @@ class Session:
         self.fob.close()
 
 
+class ReplayOperator:
+    """With a replayed truth log, sample k's truth readings are log readings k*M .. k*M+M-1."""
+
+    def __init__(self, truth: ReplayTruth, n_truth: int):
+        self.truth, self.n_truth = truth, n_truth
+
+    def prepare(self, k: int) -> bool:
+        self.truth.seek(k * self.n_truth)
+        return True
+
+
 def sim_lab_name(port: str, lab: str | None) -> str:
     """The lab of a ``sim://`` port: the URL's (``sim://unc-lab``) or ``--lab``; they must agree."""
     parsed = urlparse(port)
@@ -90,7 +101,7 @@ def open_session(port: str, lab: str | None, seed: int, n_tracker: int, n_truth:
         log = read_readings(truth_replay).of_source("truth")
         truth = ReplayTruth(log.position_m, log.quat_wxyz, aux=aux, name=str(truth_replay))
         fob = FobDriver(port, FobConfig(ert=ert))
-        operator = None
+        operator = ReplayOperator(truth, n_truth)
     try:
         fob.initialize()
         meta["fob"] = {"config": {k: (v.name if hasattr(v, "name") else v) for k, v in asdict(fob.config).items()},
