@@ -101,6 +101,7 @@ class OrientationPolyModel(OrientationResidualModel):
         self._powers = range(int(self._exps.max(initial=0)) + 1)
         # single-reading form: (100, J·6), linear in the orientation monomials
         per_j = coef.reshape(len(self._exps), N_FEATURES, N_OUT)
+        self._coef_by_feature = np.ascontiguousarray(per_j.transpose(1, 0, 2).reshape(N_FEATURES, -1))
         self._coef_mono = np.einsum("fm,jfo->mjo", DESIGN_FROM_MONOMIALS, per_j).reshape(100, -1)
 
     def residual(self, position_m: np.ndarray, design: np.ndarray) -> np.ndarray:
@@ -108,7 +109,10 @@ class OrientationPolyModel(OrientationResidualModel):
         for start in range(0, len(position_m), _CHUNK):
             sl = slice(start, start + _CHUNK)
             u = np.clip((position_m[sl] - self._centre) / self._half, -1, 1)
-            out[sl] = poly_orientation_design(u, design[sl], self._exps) @ self._coef
+            mono = np.prod(u[:, None, :] ** self._exps[None], axis=2)
+            # Σ_j mono_j · (design @ C_j): never builds the (n, J·35) design
+            per_j = (design[sl] @ self._coef_by_feature).reshape(len(u), len(self._exps), N_OUT)
+            out[sl] = np.einsum("nj,njo->no", mono, per_j)
         return out
 
     def residual_one(self, x: float, y: float, z: float, monomials: np.ndarray) -> np.ndarray:
