@@ -1,0 +1,71 @@
+"""Frames the pipeline must survive: looking away (landmarks at the edge, then none), motion
+blur, and 1280x720. Marked, never a crash, never a silent wrong number."""
+import csv
+
+import numpy as np
+import pytest
+
+from app.pipeline.config import PipelineConfig
+from app.pipeline.rig import Rig
+from app.pipeline.run import run_pipeline
+from calib import rotations as rot
+
+YAW_START_S, YAW_END_S = 3.75, 4.2  # the simulated host clock: frames start ~3.56 s (after FOB start-up)
+
+
+def _look_away_trajectory(path):
+    """Receiver looking at the board, then turning 75 deg away about the vertical."""
+    traj = Rig.default().receiver_trajectory(1.0, rate_hz=10)
+    p, q = traj.position_m[0], traj.quat_wxyz[0]
+    t = np.linspace(0.0, 10.0, 401)
+    yaw = np.radians(75) * np.clip((t - YAW_START_S) / (YAW_END_S - YAW_START_S), 0, 1)
+    qs = rot.quat_multiply(rot.quat_from_rotvec(np.outer(yaw, [0, 0, 1])), np.tile(q, (len(t), 1)))
+    with open(path, "w") as f:
+        f.write("t,x,y,z,qw,qx,qy,qz\n")
+        for ti, qi in zip(t, rot.canonical(qs)):
+            f.write(f"{ti},{p[0]},{p[1]},{p[2]},{qi[0]},{qi[1]},{qi[2]},{qi[3]}\n")
+
+
+@pytest.fixture(scope="module")
+def model_path(sim_run):
+    return str(sim_run[1] / "source" / "calib" / "lut.npz")
+
+
+def _rows(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.mark.slow
+def test_looking_away_with_motion_blur_is_marked_not_crashed(tmp_path, model_path):
+    _look_away_trajectory(tmp_path / "away.csv")
+    config = PipelineConfig.simulated("unc-lab", models={"lut": model_path}, n_frames=24,
+                                      variants=["raw", "lut+vision", "lut+pnp", "vision"],
+                                      trajectory=str(tmp_path / "away.csv"), motion_blur_samples=3,
+                                      exposure_s=1 / 60, record=False)
+    result = run_pipeline(config, tmp_path / "out", show_progress=False)
+    rows = _rows(tmp_path / "out" / "registration_frames.csv")
+    by = {(int(r["frame"]), r["variant"]): r for r in rows}
+    first, last = by[(0, "lut+vision")], by[(23, "lut+vision")]
+    assert first["status"] == "ok" and int(first["n_landmarks_used"]) >= 8
+    assert float(first["px_median"]) < 2.0  # motion blur at the start is small
+    assert last["status"] == "no_landmarks" and last["n_landmarks_used"] == "0" and last["px_median"] == "nan"
+    assert by[(23, "vision")]["status"] == "no_landmarks" and by[(23, "lut+pnp")]["status"] == "no_landmarks"
+    assert by[(23, "raw")]["status"] == "ok" and by[(23, "raw")]["n_features_measured"] == "0"
+    for r in rows:  # whatever was measured is finite and came with features
+        if r["px_median"] != "nan":
+            assert int(r["n_features_measured"]) > 0 and np.isfinite(float(r["px_max"]))
+    frames = result["variants"]["lut+vision"]["frames"]
+    assert frames["ok"] >= 5 and frames["no_landmarks"] >= 5
+
+
+@pytest.mark.slow
+def test_1280x720(tmp_path, model_path):
+    config = PipelineConfig.simulated("unc-lab", models={"lut": model_path}, n_frames=6, size=(1280, 720),
+                                      variants=["raw", "lut", "lut+vision", "truth"], record=True, stills=[2])
+    result = run_pipeline(config, tmp_path, show_progress=False)
+    v = result["variants"]
+    assert v["lut+vision"]["frames"] == {"ok": 6}
+    assert v["lut+vision"]["pixels"]["median"] <= 2.0 < v["raw"]["pixels"]["median"]
+    assert v["truth"]["pixels"]["median"] < 0.3
+    assert (tmp_path / "stills" / "frame00002_lut_vision.png").is_file()
