@@ -13,7 +13,7 @@ All share one :class:`Context`, which collects each data set once.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -82,7 +82,6 @@ def _quiet(s: SampleSet) -> SampleSet:
 
 
 def _concat(sets: list[SampleSet]) -> SampleSet:
-    from dataclasses import fields
     return SampleSet(**{f.name: np.concatenate([getattr(s, f.name) for s in sets]) for f in fields(SampleSet)})
 
 
@@ -145,10 +144,10 @@ def outdoor(ctx: Context, n: int = 87) -> dict:
     s = s.subset(np.flatnonzero(near)[:n])
     pos = 1000 * position_error_m(s.tracker_position_m, s.truth_position_m)
     ori = orientation_error_deg(s.tracker_quat_wxyz, s.truth_quat_wxyz)
-    lab = independent_after = evaluate(ctx.model(), _quiet(_concat(ctx.tests())))
+    lab = evaluate(ctx.model(), _quiet(_concat(ctx.tests())))
     ours = {"samples": int(len(s)), "position_mm": {"mean": float(pos.mean()), "max": float(pos.max())},
             "orientation_deg": {"mean": float(ori.mean()), "max": float(ori.max())}}
-    corrected = {"position_mm": lab["position_mm"]["after"]["mean"], "orientation_deg": independent_after["orientation_deg"]["after"]["mean"]}
+    corrected = {"position_mm": lab["position_mm"]["after"]["mean"], "orientation_deg": lab["orientation_deg"]["after"]["mean"]}
     return {"ours": ours, "paper": PAPER["outdoor"], "corrected_lab_mean": corrected,
             "corrected_lab_better": {"position": corrected["position_mm"] < ours["position_mm"]["mean"],
                                      "orientation": corrected["orientation_deg"] < ours["orientation_deg"]["mean"]}}
