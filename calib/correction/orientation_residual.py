@@ -9,7 +9,12 @@ position. An :class:`OrientationResidualModel` therefore has two stages:
 2. a residual model ``r(p, R) = Σ_k c_k(p) f_k(R)`` over the orientation features of
    :mod:`calib.orientation_features` (evaluated at the LUT-corrected orientation),
    fitted by ridge least squares to the residuals ``[true − corrected position (m),
-   rotation vector of the remaining orientation error (rad)]``.
+   rotation vector of the remaining orientation error (rad)]``;
+3. ``backfit`` more rounds: the table refitted to the samples with the residual model's
+   part removed, then the residual model refitted to what the new table leaves.
+
+Correction applies the table, then the residual: ``p + d(p) + r_p``, and
+``exp(r_θ) · E(p) · q`` (world error frame; ``q · E(p) · exp(r_θ)`` for local).
 
 The ridge penalty pulls the residual model to zero where the data are thin, so the
 correction falls back to the 3D table there; every stage is continuous in ``p`` and
@@ -66,9 +71,9 @@ def ridge_solve(gram: np.ndarray, rhs: np.ndarray, ridge: float) -> np.ndarray:
 class OrientationResidualModel(CorrectionModel):
     """A ``lut`` base plus a residual model in orientation features (abstract: no method name).
 
-    Subclasses implement :meth:`fit_residual` (returning the residual model's arrays and
-    extra metadata), :meth:`coefficients` (``c_k(p)`` at positions) and list their array
-    names in ``residual_arrays``.
+    Subclasses implement :meth:`defaults`, :meth:`fit_residual` (the residual model's arrays
+    and extra metadata), :meth:`setup` (check and precompute), :meth:`residual` (batch) and,
+    for speed, :meth:`residual_one`; they list their array names in ``residual_arrays``.
     """
 
     residual_arrays: tuple[str, ...] = ()
