@@ -210,6 +210,7 @@ def _stations_simulated(args, fixture):
 
     _check_positive("--stations", args.stations)
     rig = HeadRig.from_toml(args.rig or DEFAULT_RIG)
+    camera = load_camera(args.camera) if args.camera else rig.camera
     lab = Lab.from_toml(lab_path(args.lab))
     rng = np.random.default_rng(args.seed)
     print(f"rendering {args.stations} stations of the simulated rig in {lab.name}", file=sys.stderr)
@@ -219,7 +220,6 @@ def _stations_simulated(args, fixture):
     variants = {"raw": (mp, mq)}
     if args.correction:
         variants["corrected"] = _correct(args, mp, mq)
-    camera = load_camera(args.camera) if args.camera else rig.camera
     detector = TagDetector()
     out = {}
     for name, (vp, vq) in variants.items():

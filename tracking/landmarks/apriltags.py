@@ -62,13 +62,15 @@ class TagDetector:
     threads : detector threads.
     max_hamming : reject detections with more corrected bit errors than this.
     min_margin : reject detections with a smaller decision margin.
+    border_px : reject tags with a corner closer than this to the image edge: a tag cut by
+        the edge still decodes sometimes, with its hidden corner extrapolated pixels away.
     """
 
     def __init__(self, family: str = "tag36h11", decimate: float = 2.0, threads: int = 2,
-                 max_hamming: int = 1, min_margin: float = 20.0, sharpening: float = 0.25):
+                 max_hamming: int = 1, min_margin: float = 20.0, sharpening: float = 0.25, border_px: float = 3.0):
         self._detector = pyapriltags.Detector(families=family, nthreads=threads, quad_decimate=decimate,
                                               refine_edges=1, decode_sharpening=sharpening)
-        self.max_hamming, self.min_margin = max_hamming, min_margin
+        self.max_hamming, self.min_margin, self.border_px = max_hamming, min_margin, border_px
         self._undistort: tuple[CameraModel, np.ndarray, np.ndarray] | None = None
 
     def _undistorted(self, gray: np.ndarray, camera: CameraModel) -> np.ndarray:
@@ -96,6 +98,8 @@ class TagDetector:
             rays = np.column_stack([pts, np.ones(len(pts))]) @ np.linalg.inv(camera.K).T
             pts = camera.project(rays)
         pts = pts.reshape(len(kept), 5, 2)
+        h, w = gray.shape
+        lo, hi = self.border_px, np.array([w - 1, h - 1]) - self.border_px
         out = [TagDetection(int(d.tag_id), p[:4].copy(), p[4].copy(), float(d.decision_margin), int(d.hamming))
-               for d, p in zip(kept, pts)]
+               for d, p in zip(kept, pts) if np.all((p[:4] >= lo) & (p[:4] <= hi))]
         return sorted(out, key=lambda t: t.tag_id)
