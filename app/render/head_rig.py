@@ -7,7 +7,6 @@ camera grabs a frame. Truth (``cam2receiver``, ``board2transmitter``) is kept fo
 from __future__ import annotations
 
 import os
-import tomllib
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,7 +18,7 @@ from calib import rotations as rot
 from calib.errors import InputError
 from calib.transforms import invert_transform, transform_from, transform_from_pq
 from tracking.camera.model import CameraModel
-from tracking.landmarks.layout import Fixture
+from tracking.landmarks.layout import Fixture, read_toml
 from tracking.resources import ASSETS_DIR
 
 DEFAULT_RIG = ASSETS_DIR / "fixtures" / "head_rig.toml"
@@ -49,13 +48,7 @@ class HeadRig:
 
     @classmethod
     def from_toml(cls, path: str | os.PathLike = DEFAULT_RIG) -> "HeadRig":
-        try:
-            with open(path, "rb") as f:
-                d = tomllib.load(f)
-        except FileNotFoundError:
-            raise InputError(path, None, "no such file") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise InputError(path, None, f"not TOML: {exc}") from None
+        d = read_toml(path)
         try:
             c, s, st = d["camera"], d["sensor"], d["stations"]
             camera = CameraModel(np.asarray(c["K"], float), np.asarray(c["dist"], float), int(c["width"]),

@@ -12,7 +12,7 @@ from numpy.typing import ArrayLike
 
 from app.render.distortion import DistortionWarp
 from app.render.projection import gl_projection_from_K, to_gl
-from app.render.scene import Lines, Scene, TexturedQuad
+from app.render.scene import Scene, TexturedQuad
 from tracking.camera.model import CameraModel
 from tracking.resources import SHADERS_DIR
 

@@ -117,16 +117,21 @@ def _rgb(d: dict, path: str, key: str, where: str) -> tuple[int, int, int]:
     return tuple(v)
 
 
-def load_fixture(path: str | os.PathLike = DEFAULT_FIXTURE) -> Fixture:
-    """Parse and check a fixture TOML; any problem is an :class:`InputError`."""
-    path = os.fspath(path)
+def read_toml(path: str | os.PathLike) -> dict:
+    """A TOML file as a dict; missing or malformed files are an :class:`InputError`."""
     try:
         with open(path, "rb") as f:
-            d = tomllib.load(f)
+            return tomllib.load(f)
     except FileNotFoundError:
         raise InputError(path, None, "no such file") from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(path, None, f"not TOML: {exc}") from None
+
+
+def load_fixture(path: str | os.PathLike = DEFAULT_FIXTURE) -> Fixture:
+    """Parse and check a fixture TOML; any problem is an :class:`InputError`."""
+    path = os.fspath(path)
+    d = read_toml(path)
     for section in ("board", "grid", "tags"):
         if not isinstance(d.get(section), dict):
             raise InputError(path, f"[{section}]", "missing section")

@@ -1,8 +1,6 @@
 import cv2
-import moderngl
 import numpy as np
 import pytest
-from numpy.testing import assert_allclose
 
 from app.render import context as context_module
 from app.render.context import RenderUnavailable, create_context
