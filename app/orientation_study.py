@@ -10,9 +10,11 @@ Three experiments, all on :class:`tracking.sim.lab.Lab` physics:
   independent one (the issue's targets);
 * :func:`budget_curve` — error after correction against the number of collection samples.
 
-Samples are *still* samples (11 FOB and 3 arm readings at one true pose, each with the
-lab's own noise, measured through the simulator's FOB and arm models): orientation
-dependence, not operator motion, is what is studied here.
+The §4.7 sweeps use *still* samples (11 FOB and 3 arm readings at one true pose, each
+with the lab's own noise, through the simulator's FOB and arm models). Methods are
+compared on the simulated operator's collection sessions by default (or still samples).
+Test samples are scored only when quiet by the paper's §3.2 cut-offs (a moving sample's
+truth does not match its tracker readings).
 """
 from __future__ import annotations
 
@@ -65,6 +67,21 @@ def random_poses(lab, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
 def random_samples(lab, n: int, seed: int) -> SampleSet:
     """``n`` still samples at :func:`random_poses`."""
     return measure_samples(lab, *random_poses(lab, n, seed), seed)
+
+
+SOURCES = ("operator", "still")
+
+
+def collected_samples(lab, n: int, seed: int, source: str = "operator") -> SampleSet:
+    """``n`` samples of session ``seed``: ``operator`` — the simulated operator's collection
+    (:mod:`tracking.sim.operator`: arm reach, hand motion; noisy samples are there to be
+    rejected) — or ``still`` — :func:`random_samples`."""
+    if source == "still":
+        return random_samples(lab, n, seed)
+    if source != "operator":
+        raise ValueError(f"sample source must be one of {', '.join(SOURCES)}, got {source!r}")
+    from tracking.sim.operator import collect_readings
+    return summarize_samples(collect_readings(lab, n, seed))
 
 
 # --- §4.7 at several positions --------------------------------------------------------------
@@ -173,6 +190,7 @@ def compare_methods(train: SampleSet, test: SampleSet, methods: list[str], prove
     """Build every method on ``train``; score on the ``test`` samples inside the ``reference`` model
     (one common test set), with ratios against the reference and against no correction."""
     models = {m: build_model(m, train, provenance=provenance) for m in dict.fromkeys([reference, *methods])}
+    test = test.subset(test.quiet_mask())
     common = test.subset(models[reference].inside(test.tracker_position_m))
     rows = [score(models[m], common) for m in models]
     ref = rows[0]
@@ -191,6 +209,7 @@ def budget_curve(train: SampleSet, test: SampleSet, budgets: list[int], methods:
     if max(budgets) > len(train):
         raise ValueError(f"largest budget {max(budgets)} exceeds the {len(train)} training samples")
     biggest = build_model("lut", train.subset(np.arange(max(budgets))))
+    test = test.subset(test.quiet_mask())
     common = test.subset(biggest.inside(test.tracker_position_m))
     rows = []
     for n in sorted(budgets):

@@ -40,6 +40,7 @@ def register(subparsers) -> None:
     c.add_argument("--test", type=int, default=3000, help="test samples (default 3000)")
     c.add_argument("--test-lab", help="lab for the test samples, e.g. unc-lab-receiver-b (default: --lab)")
     c.add_argument("--methods", default=",".join(NEW_METHODS), help="methods besides lut, comma-separated")
+    _source(c)
     c.set_defaults(func=_compare)
 
     b = sub.add_parser("budget", help="error after correction vs number of collection samples",
@@ -51,6 +52,7 @@ def register(subparsers) -> None:
     b.add_argument("--test", type=int, default=3000, help="test samples (default 3000)")
     b.add_argument("--methods", default="lut," + ",".join(NEW_METHODS), help="methods, comma-separated")
     b.add_argument("--out", help="directory for budget.json and sample_budget.png")
+    _source(b)
     b.set_defaults(func=_budget)
 
 
@@ -58,6 +60,12 @@ def _common(p) -> None:
     p.add_argument("--lab", default="unc-lab", help="lab name under assets/labs or a TOML path (default unc-lab)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--json", action="store_true", help="print the results as JSON on stdout")
+
+
+def _source(p) -> None:
+    p.add_argument("--source", choices=("operator", "still"), default="operator",
+                   help="operator: the simulated operator's collection sessions (default); still: still samples "
+                        "uniform in the lab's volume")
 
 
 def _load_lab(name: str):
@@ -161,18 +169,18 @@ def _compare(args) -> int:
     methods = _methods(args.methods)
     if args.train < 10 or args.test < 1:
         raise InputError(None, "--train/--test", "need at least 10 training and 1 test sample")
-    train = st.random_samples(lab, args.train, seed=2 * args.seed + 1)
-    test = st.random_samples(test_lab, args.test, seed=2 * args.seed + 2)
+    train = st.collected_samples(lab, args.train, 2 * args.seed + 1, args.source)
+    test = st.collected_samples(test_lab, args.test, 2 * args.seed + 2, args.source)
     rows = st.compare_methods(train, test, methods, provenance={"lab": lab.name, "receiver_serial": lab.receiver_serial})
     warning = None
     if test_lab.receiver_serial != lab.receiver_serial:
         warning = (f"arreg: warning: test receiver {test_lab.receiver_serial} but the models were built for "
                    f"{lab.receiver_serial}")
         print(warning, file=sys.stderr)
-    data = {"train_lab": lab.name, "test_lab": test_lab.name, "train_samples": args.train,
+    data = {"train_lab": lab.name, "test_lab": test_lab.name, "train_samples": args.train, "source": args.source,
             "receiver_mismatch": warning is not None, "methods": rows}
-    lines = [f"trained on {args.train} samples from {lab.name} ({lab.receiver_serial}), tested on "
-             f"{rows[0]['evaluated']} samples from {test_lab.name} ({test_lab.receiver_serial}) inside the lut table"]
+    lines = [f"trained on {args.train} {args.source} samples from {lab.name} ({lab.receiver_serial}), tested on "
+             f"{rows[0]['evaluated']} quiet samples from {test_lab.name} ({test_lab.receiver_serial}) inside the lut table"]
     _emit(args, data, lines + _compare_lines(rows))
     return 0
 
@@ -186,8 +194,8 @@ def _budget(args) -> int:
         raise InputError(None, "--budgets", "every budget needs at least 10 samples")
     methods = _methods(args.methods)
     out = _out_dir(args.out)
-    train = st.random_samples(lab, budgets[-1], seed=2 * args.seed + 1)
-    test = st.random_samples(lab, args.test, seed=2 * args.seed + 2)
+    train = st.collected_samples(lab, budgets[-1], 2 * args.seed + 1, args.source)
+    test = st.collected_samples(lab, args.test, 2 * args.seed + 2, args.source)
     with progress() as bar:
         task = bar.add_task("budget", total=len(budgets) * len(methods), status="")
         rows = st.budget_curve(train, test, budgets, methods, on_step=lambda: bar.advance(task))
@@ -198,7 +206,7 @@ def _budget(args) -> int:
     if ref:
         target = ref[0]["orientation_deg"]
         matches = {m: st.samples_to_match(rows, m, target) for m in methods}
-    data = {"lab": lab.name, "budgets": budgets, "rows": rows, "paper_6d_samples": st.PAPER_6D_FACTOR * st.PAPER_SAMPLES,
+    data = {"lab": lab.name, "source": args.source, "budgets": budgets, "rows": rows, "paper_6d_samples": st.PAPER_6D_FACTOR * st.PAPER_SAMPLES,
             "samples_to_match_lut_orientation": {"lut_samples": ref[0]["samples"] if ref else None,
                                                  "lut_orientation_deg": ref[0]["orientation_deg"] if ref else None,
                                                  "by_method": matches}}

@@ -133,3 +133,13 @@ def test_lut_commands_build_apply_and_warn_on_another_receiver(lab, tmp_path, ca
     err = capsys.readouterr().err
     assert "receiver_serial UNC-RX-0522" in err and "UNC-RX-0417" in err
     assert (tmp_path / "out.csv").exists()
+
+
+def test_collected_samples_sources(lab):
+    operator = st.collected_samples(lab, 60, seed=41, source="operator")
+    still = st.collected_samples(lab, 60, seed=41, source="still")
+    assert len(operator) == len(still) == 60
+    assert still.quiet_mask().all()  # still samples have only reading noise
+    assert not np.allclose(operator.truth_position_m, still.truth_position_m)
+    with pytest.raises(ValueError, match="sample source"):
+        st.collected_samples(lab, 10, seed=1, source="replay")
