@@ -128,3 +128,24 @@ def test_texture_is_cached_and_replaced(ctx):
     b = r.render(Scene([facing_quad(1.0, (0.4, 0.4), np.full((2, 2, 3), 50, np.uint8))]), np.eye(4))
     assert a[40, 50, 0] == 200 and b[40, 50, 0] == 50
     r.release()
+
+
+def test_grid_overlay_from_a_wrong_pose_composites_over_the_frame(ctx):
+    from app.render.overlay import grid_feature_points, grid_overlay
+    from app.render.sim_camera import SimulatedCamera
+    from tracking.landmarks.layout import load_fixture
+
+    fixture = load_fixture()
+    sim = SimulatedCamera(CameraModel.from_fov(640, 480, 60), fixture, ctx=ctx)
+    true_pose = look_at([0.05, -0.3, 1.3], [0, 0, 0.75])
+    wrong = true_pose.copy()
+    wrong[0, 3] += 0.004  # 4 mm of tracker error along camera x
+    frame = sim.render_ideal(true_pose)
+    overlay = Renderer(ctx, sim.camera).render_rgba(grid_overlay(fixture, sim.board2world, width_m=0.002), wrong)
+    out = composite(frame, overlay)
+    pts = grid_feature_points(fixture, sim.board2world)
+    drawn = sim.camera.project_from(wrong, pts)
+    real = sim.camera.project_from(true_pose, pts)
+    assert np.median(np.linalg.norm(drawn - real, axis=1)) > 2  # the misregistration is visible
+    u, v = np.round(drawn[len(drawn) // 2]).astype(int)
+    assert overlay[v, u, 3] > 128 and out[v, u, 1] > out[v, u, 0] + 60  # green drawn at its projection
