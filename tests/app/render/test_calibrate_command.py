@@ -66,3 +66,29 @@ def test_bad_camera_file_is_a_one_line_error(tmp_path, capsys):
     assert rc == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert err.startswith("arreg: error: ") and "not JSON" in err
+
+
+def test_calibrate_camera_from_a_video_and_an_image_folder(tmp_path):
+    import cv2
+
+    from app.render.head_rig import HeadRig
+    from app.render.sim_camera import SimulatedCamera
+    from tracking.camera.model import load_camera
+    from tracking.landmarks.layout import load_fixture
+
+    rig = HeadRig.from_toml()
+    sim = SimulatedCamera(rig.camera, load_fixture(), rig.sensor)
+    rng = np.random.default_rng(3)
+    frames = [sim.capture(v, rng) for v in sim.board_views(8, rng, distance_m=(0.4, 0.7), max_tilt_deg=45)]
+    video = tmp_path / "board.avi"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"FFV1"), 30, rig.camera.size)
+    (tmp_path / "img").mkdir()
+    for i, f in enumerate(frames):
+        writer.write(f[..., ::-1].copy())
+        cv2.imwrite(str(tmp_path / "img" / f"{i:02d}.png"), f[..., ::-1])
+    writer.release()
+    for source in (["--video", str(video)], ["--images", str(tmp_path / "img")]):
+        out = tmp_path / "cam.json"
+        assert main(["calibrate", "camera", *source, "-o", str(out)]) == 0
+        cam = load_camera(out)
+        assert abs(cam.K[0, 0] / rig.camera.K[0, 0] - 1) < 0.005
