@@ -54,6 +54,8 @@ class PipelineConfig:
     dropouts : (start_s, duration_s) windows with no tracker records (sim fault injection).
     motion_blur_samples : renders averaged per frame over the exposure (1 = none; sim).
     exposure_s : exposure time for motion blur (sim).
+    hfov_deg : the simulated camera's horizontal field of view (sim, when ``camera`` is None).
+    overlay_samples : MSAA samples of the overlay render (0 = none; llvmpipe allows 4).
     record : write comparison videos and stills; stills : frame indices to save as PNG.
     save_source : also save the frames, tracker log and calibration under ``source/`` in the
         output folder, replayable with ``arreg run --video`` (always on for live devices).
@@ -80,6 +82,7 @@ class PipelineConfig:
     motion_blur_samples: int = 1
     exposure_s: float = 1 / 60
     hfov_deg: float = 60.0
+    overlay_samples: int = 4
     record: bool = True
     save_source: bool = False
     stills: list[int] = field(default_factory=list)

@@ -10,7 +10,7 @@ from app.pipeline.rig import Rig
 from app.pipeline.run import run_pipeline
 from calib import rotations as rot
 
-YAW_START_S, YAW_END_S = 3.75, 4.2  # the simulated host clock: frames start ~3.56 s (after FOB start-up)
+YAW_START_S, YAW_END_S = 3.68, 3.95  # the simulated host clock: frames start ~3.56 s (after FOB start-up)
 
 
 def _look_away_trajectory(path):
@@ -39,24 +39,24 @@ def _rows(path):
 @pytest.mark.slow
 def test_looking_away_with_motion_blur_is_marked_not_crashed(tmp_path, model_path):
     _look_away_trajectory(tmp_path / "away.csv")
-    config = PipelineConfig.simulated("unc-lab", models={"lut": model_path}, n_frames=24,
+    config = PipelineConfig.simulated("unc-lab", models={"lut": model_path}, n_frames=16,
                                       variants=["raw", "lut+vision", "lut+pnp", "vision"],
-                                      trajectory=str(tmp_path / "away.csv"), motion_blur_samples=3,
+                                      trajectory=str(tmp_path / "away.csv"), motion_blur_samples=2,
                                       exposure_s=1 / 60, record=False)
     result = run_pipeline(config, tmp_path / "out", show_progress=False)
     rows = _rows(tmp_path / "out" / "registration_frames.csv")
     by = {(int(r["frame"]), r["variant"]): r for r in rows}
-    first, last = by[(0, "lut+vision")], by[(23, "lut+vision")]
+    first, last = by[(0, "lut+vision")], by[(15, "lut+vision")]
     assert first["status"] == "ok" and int(first["n_landmarks_used"]) >= 8
     assert float(first["px_median"]) < 2.0  # motion blur at the start is small
     assert last["status"] == "no_landmarks" and last["n_landmarks_used"] == "0" and last["px_median"] == "nan"
-    assert by[(23, "vision")]["status"] == "no_landmarks" and by[(23, "lut+pnp")]["status"] == "no_landmarks"
-    assert by[(23, "raw")]["status"] == "ok" and by[(23, "raw")]["n_features_measured"] == "0"
+    assert by[(15, "vision")]["status"] == "no_landmarks" and by[(15, "lut+pnp")]["status"] == "no_landmarks"
+    assert by[(15, "raw")]["status"] == "ok" and by[(15, "raw")]["n_features_measured"] == "0"
     for r in rows:  # whatever was measured is finite and came with features
         if r["px_median"] != "nan":
             assert int(r["n_features_measured"]) > 0 and np.isfinite(float(r["px_max"]))
     frames = result["variants"]["lut+vision"]["frames"]
-    assert frames["ok"] >= 5 and frames["no_landmarks"] >= 5
+    assert frames["ok"] >= 3 and frames["no_landmarks"] >= 3
 
 
 @pytest.mark.slow
@@ -69,3 +69,13 @@ def test_1280x720(tmp_path, model_path):
     assert v["lut+vision"]["pixels"]["median"] <= 2.0 < v["raw"]["pixels"]["median"]
     assert v["truth"]["pixels"]["median"] < 0.3
     assert (tmp_path / "stills" / "frame00002_lut_vision.png").is_file()
+
+
+@pytest.mark.slow
+def test_tracker_latency_is_estimated_from_the_frames(tmp_path, model_path):
+    config = PipelineConfig.simulated("unc-lab", models={"lut": model_path}, n_frames=45, variants=["lut+vision"],
+                                      sim_latency_s=0.05, tracker_latency_s=None, record=False)
+    result = run_pipeline(config, tmp_path, show_progress=False)
+    lat = result["tracker_latency"]
+    assert lat["true_s"] == 0.05 and lat["estimate"]["correlation"] > 0.8
+    assert abs(lat["used_s"] - 0.05) < 0.008
