@@ -13,6 +13,7 @@ import os
 import sys
 from importlib.metadata import PackageNotFoundError, version
 
+import cv2
 import numpy as np
 
 from calib import rotations as rot
@@ -36,6 +37,8 @@ def register(subparsers) -> None:
     c.add_argument("--frames", type=int, default=20, help="--simulate: number of views (default 20)")
     c.add_argument("--every", type=int, default=1, help="use every Nth frame of a video/folder (default 1)")
     c.add_argument("--dist-model", default="k1k2p1p2k3", help="k1k2 | k1k2p1p2 | k1k2p1p2k3 | rational")
+    c.add_argument("--passes", type=int, default=2,
+                   help="detect+calibrate passes; later ones detect in undistorted images (default 2)")
     _common(c)
     c.set_defaults(func=run_camera)
 
@@ -146,12 +149,13 @@ def run_camera(args) -> int:
 
     _check_positive("--frames", args.frames)
     _check_positive("--every", args.every)
+    _check_positive("--passes", args.passes)
     if args.dist_model not in DIST_MODELS:
         raise InputError(None, "--dist-model", f"choose from {', '.join(DIST_MODELS)}")
     fixture = _fixture(args)
     frames, truth = _camera_frames(args, fixture)
     detector = TagDetector()
-    obj, img, size, n_frames = [], [], None, 0
+    grays, obj, img, size, n_frames = [], [], [], None, 0
     with progress() as p:
         task = p.add_task("detect tags", total=args.frames if args.simulate else None, status="")
         for image in frames:
@@ -159,21 +163,30 @@ def run_camera(args) -> int:
             size = size or (image.shape[1], image.shape[0])
             if (image.shape[1], image.shape[0]) != size:
                 raise InputError(args.video or args.images, f"frame {n_frames - 1}", "image size changed")
-            _, o, i = correspondences(detector.detect(image), fixture)
+            gray = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)
+            _, o, i = correspondences(detector.detect(gray), fixture)
             if len(o) >= 8:
-                obj.append(o), img.append(i)
+                grays.append(gray), obj.append(o), img.append(i)
             p.update(task, advance=1, status=f"{len(obj)} usable")
     if size is None:
         raise InputError(args.video or args.images, None, "no frames")
     try:
         res = calibrate_intrinsics(obj, img, size, args.dist_model)
+        for _ in range(args.passes - 1):
+            # Tag edges are fitted as straight lines, which distortion bends: detect again in
+            # images undistorted with the estimate so far, and recalibrate.
+            estimate = CameraModel(res.K, res.dist, *size)
+            pairs = [correspondences(detector.detect(g, estimate), fixture)[1:] for g in grays]
+            pairs = [(o, i) for o, i in pairs if len(o) >= 8]
+            res = calibrate_intrinsics([o for o, _ in pairs], [i for _, i in pairs], size, args.dist_model)
     except ValueError as exc:
         raise InputError(args.video or args.images, None, f"{exc} (of {n_frames} frames)") from None
     cam = CameraModel(res.K, res.dist, *size)
-    out = {**cam.to_dict(), "camera": cam.to_dict(), **res.summary(), "dist_model": args.dist_model,
+    out = {**cam.to_dict(), "camera": cam.to_dict(), **res.summary(), "dist_model": args.dist_model, "passes": args.passes,
            "frames_read": n_frames, "provenance": _provenance(args, {"video": args.video, "fixture": args.fixture})}
     k, s = res.K, res.std
-    print(f"intrinsics from {len(obj)} of {n_frames} frames ({res.n_points} corners): RMS {res.rms_px:.3f} px",
+    print(f"intrinsics from {len(res.per_view_rms_px)} of {n_frames} frames ({res.n_points} corners, "
+          f"{args.passes} passes): RMS {res.rms_px:.3f} px",
           file=sys.stderr)
     for name, value in (("fx", k[0, 0]), ("fy", k[1, 1]), ("cx", k[0, 2]), ("cy", k[1, 2])):
         line = f"  {name} {value:9.3f} +- {s[name]:.3f} px"
