@@ -2,24 +2,24 @@
 
 Steps, in order (each prints its progress on stderr and its time in the summary):
 
-1. ``collect``   12801 samples through the FOB protocol (in-process emulator) with the
-                 simulated Faro arm into a crash-safe journal, exported as the interchange CSV;
-                 re-running the demo on the same folder resumes the journal.
-2. ``loop``      transformation-loop calibration from the journal, errors vs simulator truth.
-3. ``tests``     three independent test sets and the outdoor set (paper §4.4, §4.5); run in
-                 a second process while ``collect`` runs (independent, separately seeded).
-4. ``correction`` the paper's LUT, the baselines (polynomial, RBF) and the orientation-aware
-                 table, built from the same samples (two at a time in a process pool).
-5. ``camera``    camera intrinsics and head-to-camera via ``arreg calibrate`` when that command
-                 exists; otherwise skipped (the pipeline then uses the simulator's camera and
-                 rig) and the report says so.
-6. ``pipeline``  the see-through pipeline over a head trajectory looking at the fixture.
-7. ``report``    ``report.html`` and ``metrics.json`` (:func:`app.report.build.build_report`).
+1. ``collect``    12801 samples through the FOB protocol (in-process emulator) with the
+                  simulated Faro arm into a crash-safe journal, exported as the interchange CSV;
+                  re-running the demo on the same folder resumes the journal. Meanwhile, in a
+                  second process: the three independent test sets and the outdoor set (paper
+                  §4.4, §4.5, independent seeds) and the camera intrinsics from rendered views.
+2. ``loop``       transformation-loop calibration from the journal, errors vs simulator truth.
+3. ``correction`` the paper's LUT, the baselines (polynomial, RBF) and the orientation-aware
+                  table from the same samples (two at a time in a process pool).
+4. ``pipeline``   the see-through pipeline over a head trajectory looking at the fixture;
+                  meanwhile, head-to-camera calibration with LUT-corrected poses. (The camera
+                  step calibrates the head-camera tool's rig, not the pipeline's: see
+                  :data:`PIPELINE_RIG_NOTE`.)
+5. ``report``     ``report.html`` and ``metrics.json`` (:func:`app.report.build.build_report`).
 
 Run directory layout (``runs/demo`` by default; :class:`app.report.layout.RunLayout`)::
 
     RUN_DIR/
-      demo.json               settings, seeds, per-step wall times, skipped steps
+      demo.json               settings, seeds, per-step wall times, notes (what was skipped and why)
       report.html             self-contained report (figures embedded)
       metrics.json            stable keys, see app.report.metrics
       figures/*.png           the report's figures
@@ -50,6 +50,12 @@ from app.report.layout import OUTDOORS, TEST_SETS, RunLayout
 
 FULL_METHODS = ("lut", "polynomial", "rbf-thin-plate", "orientation-lut")
 QUICK_METHODS = ("lut", "polynomial")
+# The camera step calibrates the head rig of `arreg calibrate head-camera --simulate`
+# (assets/fixtures/head_rig.toml); the pipeline renders its own rig (app/pipeline/rig.py),
+# another camera on another bracket, so its results are reported, not fed to the pipeline.
+PIPELINE_RIG_NOTE = ("camera/ results describe the head-camera tool's simulated rig (assets/fixtures/head_rig.toml), "
+                     "not the pipeline's (app/pipeline/rig.py): the pipeline used its own rig's camera and cam2receiver")
+NO_CALIBRATE_NOTE = "`arreg calibrate` is not in this build: no camera step; the pipeline used its own rig"
 ORIENTATION_METHOD = "orientation-lut"  # the best orientation-aware method on held-out data (arreg orientation compare)
 
 
@@ -67,26 +73,28 @@ class DemoConfig:
     size: tuple[int, int] = (640, 480)
     seed: int = 1
     methods: tuple[str, ...] = FULL_METHODS
+    camera_views: int = 20
+    stations: int = 20
     workers: int = 2
     quick: bool = False
 
     @classmethod
     def quick_config(cls, **changes) -> "DemoConfig":
         base = {"samples": 1500, "test_samples": 80, "outdoor_samples": 60, "frames": 12, "size": (320, 240),
-                "methods": QUICK_METHODS, "quick": True}
+                "methods": QUICK_METHODS, "camera_views": 8, "stations": 6, "quick": True}
         return cls(**{**base, **changes})
 
     def seeds(self) -> dict[str, int]:
         s = self.seed
         return {"collect": s, **{name: s + 1000 + k for k, name in enumerate(TEST_SETS)}, OUTDOORS: s + 2000,
-                "pipeline": s + 3000}
+                "pipeline": s + 3000, "camera": s + 4000}
 
 
 @dataclass
 class DemoResult:
     layout: RunLayout
     times_s: dict[str, float] = field(default_factory=dict)
-    skipped: dict[str, str] = field(default_factory=dict)
+    notes: dict[str, str] = field(default_factory=dict)  # step -> what was skipped or not used, and why
     metrics: dict = field(default_factory=dict)
 
 
@@ -175,16 +183,30 @@ def step_correction(cfg: DemoConfig, layout: RunLayout, pool: ProcessPoolExecuto
             f.result()
 
 
-def step_camera(cfg: DemoConfig, layout: RunLayout) -> str | None:
-    """Intrinsics and head-to-camera with ``arreg calibrate``; returns why it was skipped, if it was."""
-    if not has_command("calibrate"):
-        return "`arreg calibrate` is not available in this build: the pipeline used the simulator's camera and rig"
-    cam = layout.intrinsics_json.parent
-    cam.mkdir(parents=True, exist_ok=True)
-    run_command(["calibrate", "camera", "--sim", cfg.lab, "-o", layout.intrinsics_json], capture=True)
-    run_command(["calibrate", "head-camera", "--sim", cfg.lab, "--camera", layout.intrinsics_json,
-                 "--model", layout.model("lut"), "-o", layout.head_camera_json], capture=True)
-    return None
+def step_intrinsics(cfg: DemoConfig, layout: RunLayout) -> None:
+    """Camera intrinsics from rendered views of the board (``arreg calibrate camera --simulate``)."""
+    layout.intrinsics_json.parent.mkdir(parents=True, exist_ok=True)
+    run_command(["calibrate", "camera", "--simulate", "--frames", cfg.camera_views, "--seed", cfg.seeds()["camera"],
+                 "-o", layout.intrinsics_json], capture=True)
+
+
+def step_head_camera(cfg: DemoConfig, layout: RunLayout) -> None:
+    """Head-to-camera from simulated stations with LUT-corrected tracker poses."""
+    argv = ["calibrate", "head-camera", "--simulate", "--lab", cfg.lab, "--camera", layout.intrinsics_json,
+            "--correction", layout.model("lut"), "--stations", cfg.stations, "--seed", cfg.seeds()["camera"],
+            "-o", layout.head_camera_json]
+    run_command(argv + (["--no-loo"] if cfg.quick else []), capture=True)
+
+
+def _side_steps(cfg: DemoConfig, layout: RunLayout) -> dict[str, float]:
+    """What needs nothing from the collection, run on the other core while it collects."""
+    times = {}
+    steps = [("tests", step_tests)] + ([("intrinsics", step_intrinsics)] if has_command("calibrate") else [])
+    for name, fn in steps:
+        t0 = time.perf_counter()
+        fn(cfg, layout)
+        times[name] = time.perf_counter() - t0
+    return times
 
 
 def step_pipeline(cfg: DemoConfig, layout: RunLayout, show_progress: bool = True) -> dict:
@@ -192,15 +214,13 @@ def step_pipeline(cfg: DemoConfig, layout: RunLayout, show_progress: bool = True
     from app.pipeline.config import PipelineConfig
     from app.pipeline.run import run_pipeline
 
-    camera = str(layout.intrinsics_json) if layout.intrinsics_json.is_file() else None
-    head = str(layout.head_camera_json) if layout.head_camera_json.is_file() else None
     # raw+vision is the paper's Figure 2a (FOB position, landmark orientation), lut+vision its 2b;
     # the orientation-aware table runs alone to show what it does without landmarks.
     models = {m: str(layout.model(m)) for m in ("lut", ORIENTATION_METHOD) if layout.model(m).is_file()}
     variants = ["raw", "raw+vision", "lut", "lut+vision", *([ORIENTATION_METHOD] if ORIENTATION_METHOD in models else []),
                 "truth"]
-    config = PipelineConfig.simulated(lab=cfg.lab, camera=camera, cam2receiver=head, board2world=head,
-                                      models=models, variants=variants, n_frames=cfg.frames,
+    # camera=None, cam2receiver=None: the pipeline's own simulated rig (see PIPELINE_RIG_NOTE).
+    config = PipelineConfig.simulated(lab=cfg.lab, models=models, variants=variants, n_frames=cfg.frames,
                                       size=cfg.size, seed=cfg.seeds()["pipeline"])
     return run_pipeline(config, layout.pipeline, show_progress=show_progress)
 
@@ -224,24 +244,24 @@ def run_demo(cfg: DemoConfig, show_progress: bool = True, log=print) -> DemoResu
 
     t_start = time.perf_counter()
     with ProcessPoolExecutor(max_workers=cfg.workers) as pool:
-        # The held-out sets need nothing from the collection: make them on the other core meanwhile.
-        t0 = time.perf_counter()
-        tests = pool.submit(step_tests, cfg, layout)
+        side = pool.submit(_side_steps, cfg, layout)
         timed("collect", step_collect, cfg, layout, show_progress)
-        tests.result()
-        times["tests (overlapped with collect)"] = time.perf_counter() - t0
+        times.update({f"{k} (beside collect)": v for k, v in side.result().items()})
         timed("loop", step_loop, cfg, layout)
         timed("correction", step_correction, cfg, layout, pool if cfg.workers > 1 else None)
-    skipped = timed("camera", step_camera, cfg, layout)
-    if skipped:
-        result.skipped["camera"] = skipped
-        log(f"   camera: skipped — {skipped}")
-    timed("pipeline", step_pipeline, cfg, layout, show_progress)
-    _write_json(layout.demo_json, {"config": asdict(cfg), "seeds": cfg.seeds(), "times_s": times,
-                                   "skipped": result.skipped})
+        # head-to-camera and the pipeline share nothing (see PIPELINE_RIG_NOTE): run them together.
+        t0 = time.perf_counter()
+        camera = has_command("calibrate")
+        head = pool.submit(step_head_camera, cfg, layout) if camera else None
+        timed("pipeline", step_pipeline, cfg, layout, show_progress)
+        if head is not None:
+            head.result()
+            times["head-camera (beside pipeline)"] = time.perf_counter() - t0
+    result.notes["camera"] = PIPELINE_RIG_NOTE if camera else NO_CALIBRATE_NOTE
+    summary = {"config": asdict(cfg), "seeds": cfg.seeds(), "times_s": times, "notes": result.notes}
+    _write_json(layout.demo_json, summary)
     report = timed("report", build_report, layout.root, show_progress)
     times["total"] = time.perf_counter() - t_start
-    _write_json(layout.demo_json, {"config": asdict(cfg), "seeds": cfg.seeds(), "times_s": times,
-                                   "skipped": result.skipped})
+    _write_json(layout.demo_json, summary)
     result.metrics = report.metrics
     return result

@@ -36,8 +36,8 @@ def print_summary(result, out=sys.stdout) -> None:
         value = f"{t['value']:.2f}" if isinstance(t["value"], float) else str(t["value"])
         print(f"  {name:<40}{value:>10}  wanted {t['target']:<32}{'met' if t['met'] else 'NOT MET'}", file=out)
     print("\nstep times (s): " + ", ".join(f"{k} {v:.1f}" for k, v in result.times_s.items()), file=out)
-    for name, why in result.skipped.items():
-        print(f"skipped {name}: {why}", file=out)
+    for name, why in result.notes.items():
+        print(f"note ({name}): {why}", file=out)
     for name, why in m.get("missing", {}).items():
         print(f"missing from the report: {name} ({why})", file=out)
     print(f"\nreport: {result.layout.report_html}", file=out)
@@ -53,7 +53,7 @@ def run_demo_command(args) -> int:
     result = run_demo(cfg, show_progress=not args.no_progress, log=log)
     if args.json:
         print(json.dumps({"report": str(result.layout.report_html), "metrics": str(result.layout.metrics_json),
-                          "times_s": result.times_s, "skipped": result.skipped,
+                          "times_s": result.times_s, "notes": result.notes,
                           "targets": result.metrics.get("targets", {})}, indent=2, default=str))
     else:
         print_summary(result)

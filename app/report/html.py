@@ -51,7 +51,12 @@ def table(headers: list[str], rows: list[list], digits: int = 2) -> str:
 
 def image(path: Path, caption: str) -> str:
     """The PNG at ``path`` inlined as a data URI."""
-    data = base64.b64encode(path.read_bytes()).decode("ascii")
+    return image_data(path.read_bytes(), caption)
+
+
+def image_data(png: bytes, caption: str) -> str:
+    """PNG bytes inlined as a data URI."""
+    data = base64.b64encode(png).decode("ascii")
     return (f'<figure><img alt="{esc(caption)}" src="data:image/png;base64,{data}">'
             f"<figcaption>{esc(caption)}</figcaption></figure>")
 

@@ -6,10 +6,12 @@ from pathlib import Path
 
 import numpy as np
 
+from calib.errors import InputError
 from app.report import figures
 from app.report import html as h
 from app.report.registration import FrameTable
 
+STILL_WIDTH_PX = 960
 SHORT_LIST = 6  # lists up to this long are shown inline; longer ones (matrices of stations) are elided
 
 
@@ -47,10 +49,52 @@ def camera_section(intrinsics: dict | None, head_camera: dict | None) -> str:
     if head_camera is None:
         parts.append(h.missing("no camera/head_camera.json (head-to-camera calibration and its consistency check)"))
     else:
-        parts.append("<h3>Head-to-camera (cam2receiver) and its consistency check</h3>"
-                     + h.note("With the board fixed, transmitter -> receiver -> camera -> board must be constant; "
-                              "its spread and the leave-one-out reprojection error are the check.")
-                     + key_values(head_camera))
+        parts.append("<h3>Head-to-camera (cam2receiver) and its consistency check</h3>" + head_camera_body(head_camera))
+    return "".join(parts)
+
+
+def _get(d: dict, dotted: str):
+    for key in dotted.split("."):
+        d = d.get(key) if isinstance(d, dict) else None
+    return d
+
+
+HEAD_CAMERA_ROWS = (
+    ("rotation error vs truth (deg; target <= 0.3)", "truth.rotation_error_deg", "uncorrected.truth.rotation_error_deg"),
+    ("translation error vs truth (mm; target <= 2)", "truth.translation_error_mm", "uncorrected.truth.translation_error_mm"),
+    ("reprojection RMS (px)", "residuals.reprojection_rms_px", "uncorrected.residuals.reprojection_rms_px"),
+    ("board consistency T·X·C spread, rotation RMS (deg)", "residuals.board_consistency.rotation_rms_deg",
+     "uncorrected.residuals.board_consistency.rotation_rms_deg"),
+    ("board consistency spread, translation RMS (mm)", "residuals.board_consistency.translation_rms_mm",
+     "uncorrected.residuals.board_consistency.translation_rms_mm"),
+    ("leave-one-out reprojection, median (px)", "residuals.leave_one_out_rms_px.median",
+     "uncorrected.residuals.leave_one_out_rms_px.median"),
+    ("tracker pose error at the stations, position (mm)", "tracker_error.position_mm_mean",
+     "uncorrected.tracker_error.position_mm_mean"),
+    ("tracker pose error at the stations, orientation (deg)", "tracker_error.orientation_deg_mean",
+     "uncorrected.tracker_error.orientation_deg_mean"),
+)
+
+
+def head_camera_body(result: dict) -> str:
+    """The head-camera JSON (``arreg calibrate head-camera``): errors, consistency, closed forms."""
+    parts = [h.note(f"{result.get('stations', '?')} stations; best closed form {result.get('method', '?')}, refinement "
+                    f"{result.get('refinement', '?')}. With the board fixed, transmitter -> receiver -> camera -> board "
+                    "must be constant: its spread and the leave-one-out reprojection error are the check. The paper's "
+                    "point: a better (LUT-corrected) tracker gives a better auxiliary calibration.")]
+    parts.append(h.table(["", "LUT-corrected poses", "raw poses"],
+                         [[label, _get(result, a), _get(result, b)] for label, a, b in HEAD_CAMERA_ROWS], digits=3))
+    if result.get("warnings"):
+        parts.append(h.note("Station warnings: " + "; ".join(map(str, result["warnings"]))))
+    closed = result.get("closed_forms")
+    if isinstance(closed, dict) and closed:
+        parts.append(h.table(["closed form", "rms px", "rotation err deg", "translation err mm"],
+                             [[name, _get(v, "rms_px"), _get(v, "rotation_error_deg"), _get(v, "translation_error_mm")]
+                              for name, v in closed.items()], digits=3))
+    cam2receiver = _get(result, "cam2receiver.position_m"), _get(result, "cam2receiver.euler_zyx_deg")
+    if all(isinstance(v, list) for v in cam2receiver):
+        parts.append(h.table(["cam2receiver", "value"], [["position (m)", str(cam2receiver[0])],
+                                                         ["ZYX angles (deg)", str(cam2receiver[1])]], digits=4))
     return "".join(parts)
 
 
@@ -89,11 +133,31 @@ def registration_section(summary: dict | None, frames: dict[str, FrameTable] | N
                              "Median misregistration over the head trajectory"))
     else:
         parts.append(h.missing("no pipeline/registration_frames.csv (per-frame errors)"))
-    for still in stills:
-        parts.append(h.image(still, f"example frame: {still.name}"))
+    for still in example_stills(stills):
+        parts.append(h.image_data(thumbnail(still), f"example frame: {still.name} (the paper's Figure 2 analogue)"))
     if not stills:
         parts.append(h.missing("no pipeline/stills/*.png"))
     return "".join(parts)
+
+
+def example_stills(stills: list[Path]) -> list[Path]:
+    """The side-by-side grids when the pipeline wrote them (one per chosen frame), else every still."""
+    grids = [p for p in stills if "grid" in p.stem]
+    return grids or stills
+
+
+def thumbnail(path: Path, max_width: int = STILL_WIDTH_PX) -> bytes:
+    """The PNG at ``path``, shrunk to ``max_width`` (area averaging) so the report stays small."""
+    import cv2
+
+    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if image is None:
+        raise InputError(path, None, "not a readable PNG")
+    if image.shape[1] > max_width:
+        scale = max_width / image.shape[1]
+        image = cv2.resize(image, (max_width, round(image.shape[0] * scale)), interpolation=cv2.INTER_AREA)
+    ok, data = cv2.imencode(".png", image)
+    return data.tobytes()
 
 
 def targets_section(targets: dict) -> str:

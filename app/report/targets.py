@@ -27,6 +27,10 @@ def check_targets(metrics: dict) -> dict[str, dict]:
         "raw_over_lut+vision_median": (_ratio(raw, hybrid), ">= 10 (an order of magnitude)", lambda v: v >= 10),
         "lut_between_raw_and_lut+vision": (None if None in (raw, lut, hybrid) else bool(hybrid < lut < raw),
                                            "raw > lut > lut+vision", lambda v: v is True),
+        "head_camera_rotation_error_deg": (get(metrics, "head_camera.truth.rotation_error_deg"), "<= 0.3 (issue 5)",
+                                           lambda v: v <= 0.3),
+        "head_camera_translation_error_mm": (get(metrics, "head_camera.truth.translation_error_mm"), "<= 2 (issue 5)",
+                                             lambda v: v <= 2.0),
         "pipeline_realtime_ratio": (get(metrics, "pipeline.realtime_ratio"), ">= 2 x 30 fps", lambda v: v >= 2),
     }
     return {name: {"value": value, "target": target, "met": bool(test(value))}
