@@ -182,7 +182,8 @@ def run_camera(args) -> int:
     except ValueError as exc:
         raise InputError(args.video or args.images, None, f"{exc} (of {n_frames} frames)") from None
     cam = CameraModel(res.K, res.dist, *size)
-    out = {**cam.to_dict(), "camera": cam.to_dict(), **res.summary(), "dist_model": args.dist_model, "passes": args.passes,
+    out = {**cam.to_dict(), "camera": cam.to_dict(), **res.summary(), "dist_model": args.dist_model,
+           "passes": args.passes,
            "frames_read": n_frames, "provenance": _provenance(args, {"video": args.video, "fixture": args.fixture})}
     k, s = res.K, res.std
     print(f"intrinsics from {len(res.per_view_rms_px)} of {n_frames} frames ({res.n_points} corners, "
