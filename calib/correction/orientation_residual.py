@@ -14,7 +14,10 @@ position. An :class:`OrientationResidualModel` therefore has two stages:
    part removed, then the residual model refitted to what the new table leaves.
 
 Correction applies the table, then the residual: ``p + d(p) + r_p``, and
-``exp(r_θ) · E(p) · q`` (world error frame; ``q · E(p) · exp(r_θ)`` for local).
+``exp(r_θ) · E(p) · q`` (world error frame; ``exp(r_θ) · q · E(p)`` for local). The residual
+rotation is always on the world side, whatever the table's error frame: a coil
+imperfection's world-side error is quadratic in ``R`` (in the feature span), its
+receiver-side error ``Rᵀ r_θ`` is not.
 
 The ridge penalty pulls the residual model to zero where the data are thin, so the
 correction falls back to the 3D table there; every stage is continuous in ``p`` and
@@ -50,16 +53,13 @@ def split_params(params: dict, own_defaults: dict) -> tuple[dict, dict]:
     return {**own_defaults, **own}, base
 
 
-def _without_residual(data: TrainingData, residual: np.ndarray) -> TrainingData:
+def _without_residual(data: TrainingData, true_quat_wxyz: np.ndarray, residual: np.ndarray) -> TrainingData:
     """``data`` with the residual model's (S, 6) corrections taken out of the targets, so the 3D
-    table is fitted to the orientation-independent part only."""
-    e_r = rot.quat_from_rotvec(residual[:, 3:])
-    inv = rot.quat_conjugate(e_r)
-    # world: true = E_r E_lut q  =>  E_lut = E_r^-1 E;  local: true = q E_lut E_r  =>  E_lut = E E_r^-1
-    err = (rot.quat_multiply(data.error_quat_wxyz, inv) if data.error_frame == "local"
-           else rot.quat_multiply(inv, data.error_quat_wxyz))
+    table is fitted to the orientation-independent part only: its rotation target is what
+    turns the measured rotation into ``exp(-r_θ) · true`` (on the table's own error side)."""
+    target_q = rot.quat_multiply(rot.quat_from_rotvec(-residual[:, 3:]), true_quat_wxyz)
     return TrainingData(data.measured_position_m, data.measured_quat_wxyz, data.position_delta_m - residual[:, :3],
-                        rot.canonical(err), data.error_frame)
+                        orientation_error(data.measured_quat_wxyz, target_q, data.error_frame), data.error_frame)
 
 
 def ridge_solve(gram: np.ndarray, rhs: np.ndarray, ridge: float) -> np.ndarray:
@@ -133,12 +133,12 @@ class OrientationResidualModel(CorrectionModel):
             base = LutModel.fit(base_data, {**metadata, "method": LutModel.method}, **base_params)
             p1, q1 = base.correct(p, q)
             design = orientation_design(q1)
-            target = np.concatenate([true_p - p1, rot.rotvec_from_quat(orientation_error(q1, true_q, data.error_frame))],
+            target = np.concatenate([true_p - p1, rot.rotvec_from_quat(orientation_error(q1, true_q, "world"))],
                                     axis=1)
             arrays, extra = cls.fit_residual(p, design, target, own)
             extras.update(extra)  # e.g. a degree chosen in the first round is kept with its scores
             model = cls({**metadata, "params": own, "base": base.metadata, **extras}, base, arrays)
-            base_data = _without_residual(data, model.residual(p, design))
+            base_data = _without_residual(data, true_q, model.residual(p, design))
         return model
 
     @classmethod
@@ -151,7 +151,7 @@ class OrientationResidualModel(CorrectionModel):
         """Corrected positions (N, 3) m and quaternions (N, 4) from measured ones."""
         p, q = self.base.correct(position_m, quat_wxyz)
         r = self.residual(np.asarray(position_m, float).reshape(-1, 3), orientation_design(q))
-        return p + r[:, :3], apply_orientation_error(q, rot.quat_from_rotvec(r[:, 3:]), self.error_frame)
+        return p + r[:, :3], apply_orientation_error(q, rot.quat_from_rotvec(r[:, 3:]), "world")
 
     def correct_one(self, position_m, quat_wxyz) -> tuple[np.ndarray, np.ndarray]:
         """One reading (3,), (4,) -> corrected (3,), (4,); scalar code where numpy's call overhead dominates."""
@@ -167,7 +167,7 @@ class OrientationResidualModel(CorrectionModel):
         r = self.residual_one(x, y, z, quadratic_monomials_one(q1)).tolist()
         e = _quat_from_rotvec_one(r[3:])
         return (np.array((p1[0] + r[0], p1[1] + r[1], p1[2] + r[2])),
-                np.array(_compose_one(q1, e, self._local)))
+                np.array(_compose_one(q1, e, local=False)))
 
     def correction_at(self, position_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The orientation-independent part: the base table's correction."""

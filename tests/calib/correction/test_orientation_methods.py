@@ -185,3 +185,15 @@ def test_receiver_serial_is_recorded(method):
     model = build_model(method, synthetic_samples(300, seed=6), provenance={"receiver_serial": "RX-1"})
     assert model.metadata["receiver_serial"] == "RX-1"
     assert model.base.metadata["receiver_serial"] == "RX-1"
+
+
+@pytest.mark.parametrize("method", NEW_METHODS)
+def test_local_error_frame_works_too(test_set, method):
+    train = synthetic_samples(2000, seed=7)
+    lut = build_model("lut", train, error_frame="local")
+    model = build_model(method, train, error_frame="local", backfit=1)
+    assert model.error_frame == model.base.error_frame == "local"
+    test = test_set.subset(lut.inside(test_set.tracker_position_m))
+    assert errors(model, test)[1].mean() <= 0.5 * errors(lut, test)[1].mean()
+    p, q = test.tracker_position_m[:3], test.tracker_quat_wxyz[:3]
+    assert_allclose(model.correct_one(p[0], q[0])[1], model.correct(p, q)[1][0], atol=1e-6)
