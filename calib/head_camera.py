@@ -10,13 +10,17 @@ sees a board fixed in the transmitter frame (pixels of known board points). Unkn
    ``cv2.calibrateRobotWorldHandEye`` (Shah, Li) on (C_i, T_i^-1) (:mod:`calib.hand_eye`).
 2. Refinement by the board's reprojection error (Bajura & Neumann's iterative fit, made a
    maximum-likelihood problem): ``joint`` estimates X, Z and a small correction of every
-   tracker pose, each weighted by its noise (pixels, tracker rotation, tracker position);
+   tracker pose, each weighted by its noise (pixels, tracker rotation, tracker position),
+   seeded by ``pose``, the same fit in pose space with the camera poses taken as exact;
    ``reprojection`` trusts the tracker poses as given (the classic formulation).
 
 The camera pins C_i to ~0.1 deg / ~0.2 mm, the tracker's orientation is its weakest
-output (degrees), its position much better after a LUT; the joint fit lets positions
-determine Z and the receiver's offset and uses tracker orientation only where nothing
-else can (the rotation of X about itself), averaged over stations.
+output (degrees), its position much better after a LUT. Positions alone determine Z and
+the receiver's origin in the camera frame; the receiver's *axes* are seen by nothing but
+the tracker, so the rotation of X is the station average of the tracker's orientation:
+its random part averages out, its mean (receiver-frame bias) goes into X whole. That
+bias is the floor of any hand-eye method; ``arreg calibrate head-camera --simulate``
+prints it.
 All lengths metres, angles radians unless a name says ``_deg``; pixels are OpenCV's.
 """
 from __future__ import annotations
@@ -27,7 +31,6 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import least_squares
-from scipy.sparse import lil_matrix
 
 from calib import rotations as rot
 from calib.averaging import average_positions, average_rotation_matrices
@@ -205,19 +208,8 @@ def refine(stations: list[Station], K: ArrayLike, dist: ArrayLike, cam2receiver0
         corr0[:, :3] = rot.rotvec_from_quat(rot.quat_from_matrix(d_rot))
         corr0[:, 3:] = t_star[:, :3, 3] - T[:, :3, 3]
     p0 = np.concatenate([_params(cam2receiver0), _params(board2transmitter0), corr0.ravel()])
-    sizes = [2 * len(s.object_points) for s in stations]
-    sparsity = lil_matrix((sum(sizes) + (6 * n if joint else 0), p0.size), dtype=int)
-    row = 0
-    for i, m in enumerate(sizes):
-        sparsity[row:row + m, :12] = 1
-        if joint:
-            sparsity[row:row + m, 12 + 6 * i:18 + 6 * i] = 1
-        row += m
-    if joint:
-        for i in range(n):  # prior rows: rotation block then translation block
-            for k in range(3):
-                sparsity[row + 3 * i + k, 12 + 6 * i + k] = 1
-                sparsity[row + 3 * n + 3 * i + k, 15 + 6 * i + k] = 1
+    # Dense Levenberg-Marquardt: 12 + 6N parameters converge in ~10 Jacobians; trf with a
+    # sparse Jacobian needed hundreds of evaluations here.
     sol = least_squares(fun, p0, method="lm", x_scale="jac", xtol=1e-8, ftol=1e-8)
     corr = sol.x[12:].reshape(n, 6) if joint else None
     return _pose(sol.x[:6]), _pose(sol.x[6:12]), corr
