@@ -217,8 +217,8 @@ def step_pipeline(cfg: DemoConfig, layout: RunLayout, show_progress: bool = True
     # raw+vision is the paper's Figure 2a (FOB position, landmark orientation), lut+vision its 2b;
     # the orientation-aware table runs alone to show what it does without landmarks.
     models = {m: str(layout.model(m)) for m in ("lut", ORIENTATION_METHOD) if layout.model(m).is_file()}
-    variants = ["raw", "raw+vision", "lut", "lut+vision", *([ORIENTATION_METHOD] if ORIENTATION_METHOD in models else []),
-                "truth"]
+    aware = [ORIENTATION_METHOD, f"{ORIENTATION_METHOD}+vision"] if ORIENTATION_METHOD in models else []
+    variants = ["raw", "raw+vision", "lut", "lut+vision", *aware, "truth"]
     # camera=None, cam2receiver=None: the pipeline's own simulated rig (see PIPELINE_RIG_NOTE).
     config = PipelineConfig.simulated(lab=cfg.lab, models=models, variants=variants, n_frames=cfg.frames,
                                       size=cfg.size, seed=cfg.seeds()["pipeline"])

@@ -27,8 +27,8 @@ def print_summary(result, out=sys.stdout) -> None:
             ("outdoors, uncorrected, < 1 m", "outdoors.position_mm.before.mean", 9.1, "mm")):
         print(_row(label, get(m, key), paper, unit), file=out)
     for name, v in m.get("methods", {}).items():
-        print(_row(f"method {name}: position / orientation after", get(v, "position_mm.after.mean"), None, "mm")
-              + f"  {get(v, 'orientation_deg.after.mean') or float('nan'):.2f} deg", file=out)
+        print(_row(f"{name}: position after", get(v, "position_mm.after.mean"), None, "mm"), file=out)
+        print(_row(f"{name}: orientation after", get(v, "orientation_deg.after.mean"), None, "deg"), file=out)
     for name, v in m.get("registration", {}).items():
         print(_row(f"misregistration {name} (median)", get(v, "pixels.median"), None, "px"), file=out)
     print("\ntargets:", file=out)

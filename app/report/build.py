@@ -68,7 +68,7 @@ def build_report(run_dir: str | os.PathLike, show_progress: bool = False) -> Rep
             metrics["registration"] = registration_metrics(summary)
             metrics["pipeline"] = pipeline_metrics(summary)
         metrics["targets"] = check_targets(metrics)
-        metrics["missing"] = _missing(layout, metrics, summary)
+        metrics["missing"] = _missing(layout, metrics)
 
         fig_dir = layout.figures
         bar.update(task, advance=1, status="calibration figures")
@@ -99,7 +99,7 @@ def build_report(run_dir: str | os.PathLike, show_progress: bool = False) -> Rep
     return Report(layout.report_html, layout.metrics_json, metrics)
 
 
-def _missing(layout: RunLayout, metrics: dict, summary: dict | None) -> dict[str, str]:
+def _missing(layout: RunLayout, metrics: dict) -> dict[str, str]:
     wanted = {
         "collection": (layout.samples_csv, "collection"),
         "correction": (layout.model("lut"), "table_resolution"),
@@ -110,4 +110,9 @@ def _missing(layout: RunLayout, metrics: dict, summary: dict | None) -> dict[str
         "head_camera": (layout.head_camera_json, "head_camera"),
         "registration": (layout.registration_json, "registration"),
     }
-    return {name: f"no {path.relative_to(layout.root)}" for name, (path, key) in wanted.items() if key not in metrics}
+    out = {}
+    for name, (path, key) in wanted.items():
+        if key not in metrics:
+            rel = path.relative_to(layout.root)
+            out[name] = f"no {rel}" if not path.is_file() else f"{rel} is there but an input it needs is not"
+    return out
