@@ -163,6 +163,7 @@ def build_model(method: str, samples: SampleSet, *, error_frame: str = DEFAULT_E
                           "truth_max_noise_pos": truth_max_noise_pos, "truth_max_noise_ori": truth_max_noise_ori},
         "samples_total": int(len(samples)), "samples_used": int(quiet.sum()),
         "samples_rejected": int(len(samples) - quiet.sum()),
+        "receiver_serial": "unknown",  # corrections are per receiver; callers pass the real one
         **(provenance or {}),
     }
     return cls.fit(data, metadata, **params)
