@@ -61,4 +61,4 @@ def fixture_texture(fixture: Fixture) -> np.ndarray:
 def board_quad(fixture: Fixture, board2world: np.ndarray, name: str = "board") -> TexturedQuad:
     """The printed board as a quad at ``board2world`` (4, 4)."""
     return TexturedQuad(name, np.asarray(board2world, float), (fixture.width_m, fixture.height_m),
-                        fixture_texture(fixture))
+                        fixture_texture(fixture), anisotropy=16.0)

@@ -73,7 +73,7 @@ class Renderer:
         tex = self.ctx.texture((img.shape[1], img.shape[0]), img.shape[2], img.tobytes())
         tex.build_mipmaps()
         tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
-        tex.anisotropy = 16.0
+        tex.anisotropy = quad.anisotropy
         tex.repeat_x = tex.repeat_y = False
         vbo = self.ctx.buffer(_quad_vertices(quad).tobytes())
         vao = self.ctx.vertex_array(self._textured, [(vbo, "3f 2f", "in_pos", "in_uv")])

@@ -58,7 +58,7 @@ def test_texture_top_row_is_up_in_the_image(ctx):
 
 def chessboard_error(ctx, cam, world2cam, truth_cam=None):
     n, side = 8, 0.24
-    quad = TexturedQuad("cb", np.eye(4), (side, side), checkerboard(n))
+    quad = TexturedQuad("cb", np.eye(4), (side, side), checkerboard(n), anisotropy=16.0)
     r = Renderer(ctx, cam)
     img = cv2.cvtColor(r.render(Scene([quad]), world2cam), cv2.COLOR_RGB2GRAY)
     r.release()
