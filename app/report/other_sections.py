@@ -15,13 +15,17 @@ STILL_WIDTH_PX = 960
 SHORT_LIST = 6  # lists up to this long are shown inline; longer ones (matrices of stations) are elided
 
 
+def _short(values) -> str | None:
+    return "[" + ", ".join(f"{v:.4g}" for v in values) + "]" if isinstance(values, list) else None
+
+
 def flatten(value, prefix: str = "") -> list[tuple[str, object]]:
     """Scalar leaves of a JSON value as ``(dotted.key, value)``; short lists as text."""
     if isinstance(value, dict):
         return [kv for k, v in value.items() for kv in flatten(v, f"{prefix}.{k}" if prefix else str(k))]
     if isinstance(value, list):
         if len(value) <= SHORT_LIST and all(isinstance(v, (int, float)) for v in value):
-            return [(prefix, "[" + ", ".join(f"{v:.4g}" for v in value) + "]")]
+            return [(prefix, _short(value))]
         if all(isinstance(v, (int, float, list)) for v in value):
             return [(prefix, f"({len(value)} values)")]
         return [kv for i, v in enumerate(value) for kv in flatten(v, f"{prefix}[{i}]")]
@@ -45,12 +49,31 @@ def camera_section(intrinsics: dict | None, head_camera: dict | None) -> str:
     if intrinsics is None:
         parts.append(h.missing("no camera/intrinsics.json"))
     else:
-        parts.append("<h3>Camera intrinsics</h3>" + key_values(intrinsics))
+        parts.append("<h3>Camera intrinsics</h3>" + intrinsics_body(intrinsics))
     if head_camera is None:
         parts.append(h.missing("no camera/head_camera.json (head-to-camera calibration and its consistency check)"))
     else:
         parts.append("<h3>Head-to-camera (cam2receiver) and its consistency check</h3>" + head_camera_body(head_camera))
     return "".join(parts)
+
+
+INTRINSIC_ENTRIES = (("fx", 0, 0), ("fy", 1, 1), ("cx", 0, 2), ("cy", 1, 2))
+
+
+def intrinsics_body(result: dict) -> str:
+    """The intrinsics JSON (``arreg calibrate camera``): K entries with uncertainty beside the truth."""
+    k, truth_k = _get(result, "K") or _get(result, "camera.K"), _get(result, "truth.camera.K")
+    if not (isinstance(k, list) and len(k) == 3):
+        return key_values(result)
+    rows = [[name, k[i][j], _get(result, f"std.{name}"), truth_k[i][j] if isinstance(truth_k, list) else None]
+            for name, i, j in INTRINSIC_ENTRIES]
+    rows.append(["distortion", _short(_get(result, "dist")), None, _short(_get(result, "truth.camera.dist"))])
+    focal = _get(result, "truth.focal_error_pct")
+    return (h.note(f"{result.get('n_views', '?')} views, {result.get('n_points', '?')} corners, RMS reprojection "
+                   f"{h.fmt(result.get('rms_px'), 3)} px, distortion model {result.get('dist_model', '?')}"
+                   + (f"; focal length error {', '.join(f'{v:+.3f}' for v in focal)} % (target within 0.5 %)"
+                      if isinstance(focal, list) else "") + ".")
+            + h.table(["", "estimate (px)", "std (px)", "truth (px)"], rows, digits=3))
 
 
 def _get(d: dict, dotted: str):
