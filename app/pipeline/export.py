@@ -3,6 +3,7 @@
 Layout of ``DIR``::
 
     video.mkv         the frames as captured (FFV1, lossless)
+    frame_times.csv   ``frame,t_host_s``: each frame's host time (a live camera is not regular)
     tracker_log.csv   the tracker records (``arreg fob record`` format; ``# video_t0_s=`` and
                       ``# video_fps=`` give frame i's host time: t0 + i / fps)
     calib/camera.json, calib/head_camera.json (cam2receiver, board2transmitter), calib/*.npz
@@ -52,15 +53,19 @@ class SourceExporter:
         self.dir.mkdir(parents=True, exist_ok=True)
         self.video = VideoWriter(self.dir / "video.mkv", size, fps, "ffv1")
         self.fps = fps
+        self.times: list[float] = []
 
-    def add(self, rgb: np.ndarray) -> None:
+    def add(self, rgb: np.ndarray, t_s: float) -> None:
         self.video.write(rgb)
+        self.times.append(t_s)
 
     def close(self, tracker, t0_s: float, camera, cam2receiver, board2world, models: dict,
-              keep: bool = True) -> None:
+              keep: bool = True, port: str = "sim") -> None:
         self.video.close(keep)
         if not keep:
             return
         write_tracker_log(self.dir / "tracker_log.csv", tracker.t_s, tracker.position_m, tracker.quat_wxyz,
-                          {"video_t0_s": repr(float(t0_s)), "video_fps": repr(float(self.fps)), "port": "sim"})
+                          {"video_t0_s": repr(float(t0_s)), "video_fps": repr(float(self.fps)), "port": port})
+        with atomic_write(self.dir / "frame_times.csv") as f:
+            f.write("frame,t_host_s\n" + "".join(f"{i},{float(t)!r}\n" for i, t in enumerate(self.times)))
         write_calib(self.dir / "calib", camera, cam2receiver, board2world, models)

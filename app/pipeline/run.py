@@ -147,7 +147,10 @@ def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = Tr
                 dets = detector.detect(gray, source.camera)
                 observed = finder.observe(gray, dets)
                 t1 = time.perf_counter()
-                pos, quat, status = source.tracker.poses_at(frame.t_s)
+                if source.tracker is not None:
+                    pos, quat, status = source.tracker.poses_at(frame.t_s)
+                else:  # a live source before its second record
+                    pos, quat, status = np.full((1, 3), np.nan), np.full((1, 4), np.nan), ["no_tracker_data"]
                 landmarks = correction_landmarks(dets, source.fixture, source.camera, config.holdout_tags)
                 poses = variants.poses(pos[0], quat[0], status[0], landmarks, truth)
                 t2 = time.perf_counter()
@@ -193,7 +196,7 @@ def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = Tr
                 if recorder is not None:
                     recorder.add(frame.index, tiles)
                 if exporter is not None:
-                    exporter.add(frame.image)
+                    exporter.add(frame.image, frame.t_s)
                 t_src = time.perf_counter()
                 timing["record"].append(t_src - t_out)
                 med = rows[-len(variants.names):]
@@ -204,7 +207,9 @@ def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = Tr
         files = recorder.close() if recorder is not None else {}
         recorder = None
         if exporter is not None:
-            exporter.close(source.tracker, source.t0_s, source.camera, source.cam2receiver, source.board2world, models)
+            recorded = source.recorded_tracker() if hasattr(source, "recorded_tracker") else source.tracker
+            exporter.close(recorded, source.t0_s, source.camera, source.cam2receiver, source.board2world, models,
+                           port=config.port or config.source)
             exporter = None
             files["source"] = str(out_dir / "source")
         result = _summary(config, variants.names, acc, counts, timing, latencies, latency_info, source, files)

@@ -11,6 +11,7 @@ host clock; the camera rigidly mounted on the receiver renders the lab at the sa
 """
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Iterator
 
 import numpy as np
@@ -122,8 +123,10 @@ class RecordingSource:
     """A recorded video + tracker log (``arreg fob record``), with a calibration folder already
     resolved into the configuration (:func:`app.pipeline.config.resolve_calib_dir`).
 
-    Frame ``i`` is at host time ``video_t0_s + i / fps``: the log's ``video_t0_s`` metadata
-    if present (written by the live source), else the log's first record time.
+    Frame ``i`` is at host time: row ``i`` of ``frame_times.csv`` beside the video if there is
+    one (``arreg run --save-source`` and live runs write it), else ``video_t0_s + i / fps``
+    with the log's ``video_t0_s`` / ``video_fps`` metadata (default: its first record time and
+    the container's rate).
     """
 
     def __init__(self, config: PipelineConfig, ctx=None):
@@ -140,6 +143,7 @@ class RecordingSource:
         self.t0_s = float(log.meta.get("video_t0_s", log.t_host_s[0]))
         # The container's rate is rounded (30000/1001 etc.); the log's own value is exact.
         self.fps = float(log.meta.get("video_fps", self.video.fps))
+        self.frame_times = _frame_times(Path(config.video).with_name("frame_times.csv"))
         if config.camera is None or config.cam2receiver is None or config.board2world is None:
             raise InputError(None, "--calib", "a recording needs camera.json and head_camera.json")
         self.camera = _camera(config.camera, config.size)
@@ -154,10 +158,35 @@ class RecordingSource:
                 raise InputError(self.config.video, f"frame {frame.index}",
                                  f"is {frame.image.shape[1]}x{frame.image.shape[0]}, camera is "
                                  f"{self.camera.width}x{self.camera.height}")
-            yield Frame(frame.index, self.t0_s + frame.index / self.fps, frame.image), None
+            if self.frame_times is None:
+                t = self.t0_s + frame.index / self.fps
+            elif frame.index < len(self.frame_times):
+                t = self.frame_times[frame.index]
+            else:
+                raise InputError(Path(self.config.video).with_name("frame_times.csv"), None,
+                                 f"has {len(self.frame_times)} rows but the video has more frames")
+            yield Frame(frame.index, t, frame.image), None
 
     def close(self) -> None:
         pass
+
+
+def _frame_times(path: Path) -> np.ndarray | None:
+    if not path.is_file():
+        return None
+    lines = path.read_text(encoding="utf-8").splitlines()
+    if not lines or lines[0].strip() != "frame,t_host_s":
+        raise InputError(path, "line 1", "header must be frame,t_host_s")
+    times = []
+    for n, line in enumerate(lines[1:], 2):
+        try:
+            i, t = line.split(",")
+            if int(i) != n - 2:
+                raise ValueError
+            times.append(float(t))
+        except ValueError:
+            raise InputError(path, f"line {n}", "expected consecutive 'frame,t_host_s' rows") from None
+    return np.array(times)
 
 
 def open_source(config: PipelineConfig, ctx=None):

@@ -1,0 +1,79 @@
+"""The live source wired to a FOB on a sim:// port and a stand-in camera (no devices here)."""
+import numpy as np
+import pytest
+
+import app.pipeline.live as live
+from app.pipeline.config import PipelineConfig
+from app.pipeline.rig import Rig
+from app.pipeline.run import run_pipeline
+from app.pipeline.sources import DEFAULT_SENSOR
+from app.render.sim_camera import SimulatedCamera
+from calib.errors import InputError
+from calib.transforms import invert_transform
+from tracking.camera.model import CameraModel
+from tracking.fob.log import read_log
+from tracking.landmarks.layout import load_fixture
+
+
+class FakeCapture:
+    """cv2.VideoCapture look-alike serving a few BGR frames, then end of stream."""
+
+    def __init__(self, frames):
+        self.frames, self.released = list(frames), False
+
+    def isOpened(self):
+        return True
+
+    def set(self, *args):
+        return True
+
+    def read(self):
+        return (True, self.frames.pop(0)) if self.frames else (False, None)
+
+    def release(self):
+        self.released = True
+
+
+def _config(rig, camera, **kw):
+    return PipelineConfig(source="live", camera=camera, cam2receiver=rig.cam2receiver, board2world=rig.board2world,
+                          port="sim://unc-lab?trajectory=still", variants=["raw", "lut+vision"], n_frames=10,
+                          record=False, **kw)
+
+
+def test_live_run_reads_the_tracker_per_frame_and_saves_a_replayable_source(ctx, tmp_path, monkeypatch, sim_run):
+    rig, camera = Rig.default(), CameraModel.from_fov(640, 480, 60)
+    sim = SimulatedCamera(camera, load_fixture(), DEFAULT_SENSOR, rig.room2world, rig.board2room, ctx=ctx)
+    _, cam2world = rig.camera_trajectory(1.0, rate_hz=10)
+    try:
+        rgb = sim.capture(invert_transform(cam2world[0]), np.random.default_rng(0))
+    finally:
+        sim.renderer.release()
+    fake = FakeCapture([rgb[..., ::-1].copy() for _ in range(6)])  # ends before n_frames
+    monkeypatch.setattr(live.cv2, "VideoCapture", lambda index: fake)
+    model = str(sim_run[1] / "source" / "calib" / "lut.npz")
+    result = run_pipeline(_config(rig, camera, models={"lut": model}, camera_index=0), tmp_path, show_progress=False)
+    assert result["n_frames"] == 6 and fake.released
+    # A "still" receiver is not where the camera was: the numbers are wrong but present and marked ok;
+    # the hybrid fixes the orientation from the landmarks it sees.
+    v = result["variants"]
+    assert v["raw"]["frames"] == {"ok": 6} and v["lut+vision"]["frames"] == {"ok": 6}
+    assert v["lut+vision"]["pixels"]["count"] > 0
+    src = tmp_path / "source"
+    for name in ("video.mkv", "tracker_log.csv", "frame_times.csv", "calib/camera.json", "calib/head_camera.json"):
+        assert (src / name).is_file(), name
+    times = np.loadtxt(src / "frame_times.csv", delimiter=",", skiprows=1)[:, 1]
+    log_t = read_log(src / "tracker_log.csv").t_host_s
+    assert len(times) == 6 and np.all(np.diff(times) > 0) and log_t[-1] >= times[-1]
+
+
+def test_live_needs_a_fixed_latency_and_a_camera(monkeypatch):
+    rig, camera = Rig.default(), CameraModel.from_fov(640, 480, 60)
+    with pytest.raises(InputError, match="fixed latency"):
+        live.LiveSource(_config(rig, camera, tracker_latency_s=None, camera_index=0))
+
+    class Closed(FakeCapture):
+        def isOpened(self):
+            return False
+    monkeypatch.setattr(live.cv2, "VideoCapture", lambda index: Closed([]))
+    with pytest.raises(InputError, match="cannot open the camera"):
+        live.LiveSource(_config(rig, camera, camera_index=3))
