@@ -131,3 +131,29 @@ def test_cli_json_and_exit_code(run_copy, fake_pipeline, capsys):
     assert out["report"].endswith("report.html") and "loop" in out["missing"]
     assert main(["report", str(run_copy.root / "missing"), "--no-progress"]) == 2
     assert "arreg: error:" in capsys.readouterr().err
+
+
+def test_loop_and_camera_results_are_shown_and_checked(run_copy, fake_pipeline):
+    fake_pipeline(run_copy)
+    run_copy.loop_json.parent.mkdir(parents=True)
+    run_copy.loop_json.write_text(json.dumps({"procedure": "hand-eye", "errors_vs_truth": {
+        "receiver2tip": {"position_mm": 0.8, "angle_deg": 0.05}}}))
+    run_copy.intrinsics_json.parent.mkdir(parents=True)
+    k = [[554.0, 0.0, 319.2], [0.0, 555.5, 240.7], [0.0, 0.0, 1.0]]
+    run_copy.intrinsics_json.write_text(json.dumps({"K": k, "dist": [0.1, 0, 0, 0, 0], "std": {"fx": 1.5},
+                                                    "rms_px": 0.2, "truth": {"camera": {"K": k}}}))
+    run_copy.head_camera_json.write_text(json.dumps({"method": "tsai", "stations": 20,
+                                                     "truth": {"rotation_error_deg": 0.25, "translation_error_mm": 3.5},
+                                                     "closed_forms": {"tsai": {"rms_px": 0.4}}}))
+    run_copy.demo_json.write_text(json.dumps({"config": {"seed": 7}}))
+    report = build_report(run_copy.root)
+    m = report.metrics
+    assert m["missing"] == {}
+    assert m["provenance"]["config"] == {"config": {"seed": 7}}
+    assert m["loop"]["errors_vs_truth"]["receiver2tip"]["position_mm"] == 0.8
+    assert m["targets"]["head_camera_rotation_error_deg"]["met"] is True
+    assert m["targets"]["head_camera_translation_error_mm"]["met"] is False
+    page = report.html_path.read_text()
+    assert "<td>fx</td><td>554.000</td><td>1.500</td><td>554.000</td>" in page
+    assert "errors_vs_truth.receiver2tip.position_mm" in page
+    assert re.findall(r"Not available: [^<]*", page) == []
