@@ -38,6 +38,7 @@ runs steps that share no state, so results do not depend on scheduling.
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import io
 import json
 import time
@@ -112,10 +113,8 @@ def run_command(argv: list[str], capture: bool = False) -> str:
 
 
 def has_command(name: str) -> bool:
-    from app.cli import build_parser
-
-    sub = next(a for a in build_parser()._subparsers._group_actions if a.dest == "command")
-    return name in sub.choices
+    """Whether ``arreg NAME`` exists (app/cli.py registers every module in app/commands)."""
+    return importlib.util.find_spec(f"app.commands.{name}") is not None
 
 
 def _write_json(path: Path, value: dict) -> None:
