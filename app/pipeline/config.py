@@ -56,6 +56,7 @@ class PipelineConfig:
     exposure_s : exposure time for motion blur (sim).
     hfov_deg : the simulated camera's horizontal field of view (sim, when ``camera`` is None).
     overlay_samples : MSAA samples of the overlay render (0 = none; llvmpipe allows 4).
+    tag_decimate, tag_threads : AprilTag quad decimation (None = 3 at 640 px wide, scaled) and threads.
     record : write comparison videos and stills; stills : frame indices to save as PNG.
     save_source : also save the frames, tracker log and calibration under ``source/`` in the
         output folder, replayable with ``arreg run --video`` (always on for live devices).
@@ -83,6 +84,8 @@ class PipelineConfig:
     exposure_s: float = 1 / 60
     hfov_deg: float = 60.0
     overlay_samples: int = 4
+    tag_decimate: float | None = None
+    tag_threads: int = 1
     record: bool = True
     save_source: bool = False
     stills: list[int] = field(default_factory=list)

@@ -3,8 +3,10 @@
 Which features do what (fixed here, once): the corners of every detected tag whose id is
 NOT in ``holdout_tags`` are correction landmarks; the held-out tags' corners and every grid
 intersection are never used for correction, only for measuring (:mod:`app.pipeline.measure`).
-A tag whose corners come within ``EDGE_MARGIN_PX`` of the image border is not used either:
-its corners are the least reliable (partly cut quiet zone, strongest distortion).
+A tag whose corners come within ``EDGE_MARGIN_PX`` of the image border is not used at all
+(:func:`usable_detections`, applied before correction and measurement): a tag cut by the
+border still decodes, with the cut corner snapped to the wrong place (measured at 1280x720:
+corners 5-6 px inside the border, 4-22 px from the truth).
 
 * :func:`hybrid_pose`: the paper's hybrid, via :func:`calib.ray_alignment.correct_orientation`:
   position from the (corrected) tracker, orientation turned so the rays to 1 landmark
@@ -26,7 +28,7 @@ from tracking.landmarks.apriltags import TagDetection
 from tracking.landmarks.board_pose import board_pose, correspondences
 from tracking.landmarks.layout import Fixture
 
-EDGE_MARGIN_PX = 3.0
+EDGE_MARGIN_PX = 10.0
 
 
 @dataclass(frozen=True)
@@ -47,11 +49,16 @@ def near_edge(pixels: np.ndarray, camera: CameraModel, margin_px: float = EDGE_M
     return bool(np.any((p < margin_px) | (p > np.array(camera.size) - 1 - margin_px)))
 
 
+def usable_detections(detections: list[TagDetection], camera: CameraModel) -> list[TagDetection]:
+    """Detections whose corners all lie ``EDGE_MARGIN_PX`` or more inside the image."""
+    return [d for d in detections if not near_edge(d.corners_px, camera)]
+
+
 def correction_landmarks(detections: list[TagDetection], fixture: Fixture, camera: CameraModel,
                          holdout_tags) -> Landmarks:
     """The corners usable for correction (see the module docstring)."""
     hold = set(holdout_tags)
-    use = [d for d in detections if d.tag_id not in hold and not near_edge(d.corners_px, camera)]
+    use = [d for d in usable_detections(detections, camera) if d.tag_id not in hold]
     ids, obj, img = correspondences(use, fixture)
     return Landmarks(ids, obj, img, use)
 

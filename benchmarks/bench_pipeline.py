@@ -1,0 +1,79 @@
+"""See-through pipeline speed (issue 6 §6): throughput of ``lut+vision`` with rendering and
+measurement at 640x480 (and 1280x720) as fps and ratio to a 30 fps source, where each
+millisecond goes, and frame-in to composited-frame-out latency.
+
+    python -m benchmarks.run pipeline
+
+Baselines measured in the same run: a 30 fps camera (the real-time ratio), the full-frame
+composite (``app.render.renderer.composite``) against the pipeline's sparse composite, and
+the overlay with 4x MSAA against none. The simulated camera's own rendering of the "video"
+is the source, timed apart (a real camera delivers frames for free). The machine's load
+average is printed: other processes on the 2 cores slow every figure.
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from app.pipeline.config import PipelineConfig
+from app.pipeline.overlay import composite_sparse
+from app.pipeline.run import run_pipeline
+from app.render.renderer import composite
+from benchmarks.timing import median_seconds
+
+N_FRAMES = 90
+STAGES = ("detect", "correct", "render", "readback", "composite", "measure", "total")
+
+
+def _run(tmp: Path, name: str, **kw) -> dict:
+    config = PipelineConfig.simulated("unc-lab", record=False, **kw)
+    r = run_pipeline(config, tmp / name, show_progress=False)
+    return {"fps": r["fps"], "realtime_ratio": r["realtime_ratio"], "latency_ms": r["latency_ms"],
+            "timing_ms": {k: r["timing_ms"][k] for k in STAGES + ("source",)},
+            "median_px": {k: v["pixels"]["median"] for k, v in r["variants"].items()}}
+
+
+def main() -> dict:
+    out: dict = {"load_average_1min": os.getloadavg()[0]}
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        # One quick model for every configuration (fitting is not part of the frame loop).
+        first = run_pipeline(PipelineConfig.simulated("unc-lab", n_frames=2, variants=["lut"], record=False,
+                                                      save_source=True), tmp / "model", show_progress=False)
+        lut = {"lut": str(tmp / "model" / "source" / "calib" / "lut.npz")}
+        del first
+        runs = {
+            "lut+vision 640x480": _run(tmp, "a", models=lut, n_frames=N_FRAMES, variants=["lut+vision"]),
+            "lut+vision 640x480 no MSAA": _run(tmp, "b", models=lut, n_frames=N_FRAMES, variants=["lut+vision"],
+                                               overlay_samples=0),
+            "lut+vision 1280x720": _run(tmp, "c", models=lut, n_frames=N_FRAMES // 2, variants=["lut+vision"],
+                                        size=(1280, 720)),
+            "raw,lut,lut+vision,truth 640x480": _run(tmp, "d", models=lut, n_frames=N_FRAMES // 2,
+                                                     variants=["raw", "lut", "lut+vision", "truth"]),
+        }
+    rng = np.random.default_rng(0)
+    frame = rng.integers(0, 256, (480, 640, 3), dtype=np.uint8)
+    over = np.zeros((480, 640, 4), np.uint8)
+    over[::16] = 255  # ~6 % coverage, like the grid overlay
+    full = median_seconds(lambda: composite(frame, over), repeats=20)
+    sparse = median_seconds(lambda: composite_sparse(frame, over), repeats=20)
+    out.update(runs=runs, composite_full_ms=full * 1e3, composite_sparse_ms=sparse * 1e3,
+               composite_speedup=full / sparse,
+               msaa_cost_ratio=runs["lut+vision 640x480"]["timing_ms"]["render"]
+               / runs["lut+vision 640x480 no MSAA"]["timing_ms"]["render"])
+    print(f"load average (1 min) {out['load_average_1min']:.1f} on {os.cpu_count()} cpus")
+    print(f"{'configuration':34s} {'fps':>6s} {'x30fps':>6s} {'lat ms':>6s} " + " ".join(f"{s:>8s}" for s in STAGES))
+    for name, r in runs.items():
+        t = r["timing_ms"]
+        print(f"{name:34s} {r['fps']:6.1f} {r['realtime_ratio']:6.2f} {r['latency_ms']:6.1f} "
+              + " ".join(f"{t[s]:8.2f}" for s in STAGES))
+    print(f"composite full frame {full * 1e3:.2f} ms vs sparse {sparse * 1e3:.2f} ms: {full / sparse:.1f}x; "
+          f"overlay 4x MSAA costs {out['msaa_cost_ratio']:.1f}x the render of none")
+    return out
+
+
+if __name__ == "__main__":
+    main()
