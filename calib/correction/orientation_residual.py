@@ -121,6 +121,10 @@ class OrientationResidualModel(CorrectionModel):
 
         Without it the 3D table averages each neighbourhood's orientation-dependent errors,
         which with few samples per cell is noise the residual model then has to undo.
+
+        The residual model is fitted to the samples inside the table (every corner of their
+        cell computed from samples): at the edge of sparse data a filled cell's correction is
+        an extrapolation, and fitting to it would feed the extrapolation back into the table.
         """
         own, base_params = split_params(params, {**COMMON_DEFAULTS, **cls.defaults()})
         if not (isinstance(own["backfit"], (int, np.integer)) and 0 <= own["backfit"] <= 10):
@@ -135,7 +139,10 @@ class OrientationResidualModel(CorrectionModel):
             design = orientation_design(q1)
             target = np.concatenate([true_p - p1, rot.rotvec_from_quat(orientation_error(q1, true_q, "world"))],
                                     axis=1)
-            arrays, extra = cls.fit_residual(p, design, target, own)
+            use = base.inside(p)
+            if use.sum() < N_FEATURES:  # hardly any cell computed from samples: use them all
+                use = np.ones(len(p), bool)
+            arrays, extra = cls.fit_residual(p[use], design[use], target[use], own)
             extras.update(extra)  # e.g. a degree chosen in the first round is kept with its scores
             model = cls({**metadata, "params": own, "base": base.metadata, **extras}, base, arrays)
             base_data = _without_residual(data, true_q, model.residual(p, design))
