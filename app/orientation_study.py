@@ -165,6 +165,9 @@ def fixed_position_study(lab, positions_m: np.ndarray, angles_deg: np.ndarray, s
                                       "max": float(ori_err.max())},
             # what the best position-only correction at this point leaves (RMS about the mean) ...
             "position_left_by_3d_mm": rms(y[:, :3]), "orientation_left_by_3d_deg": rms(y[:, 3:]),
+            # ... as a share of the mean squared error at this point (1: all of it varies with R)
+            "position_orientation_dependent_share": rms(y[:, :3]) ** 2 / float((pos_err ** 2).mean()),
+            "orientation_orientation_dependent_share": rms(y[:, 3:]) ** 2 / float((ori_err ** 2).mean()),
             # ... how much of it a model of orientation explains, and what is left after that
             "position_explained_by_orientation": pos_r2, "orientation_explained_by_orientation": ori_r2,
             "position_left_by_orientation_model_mm": pos_left, "orientation_left_by_orientation_model_deg": ori_left,

@@ -59,6 +59,7 @@ def test_coil_imperfection_makes_error_depend_on_orientation(lab):
     assert imperfect["orientation_explained_by_orientation"] > 0.95
     assert imperfect["position_explained_by_orientation"] > 0.9
     assert imperfect["orientation_left_by_3d_deg"] > 1.0
+    assert imperfect["orientation_orientation_dependent_share"] > 0.5 > perfect["orientation_orientation_dependent_share"]
     assert perfect["orientation_left_by_3d_deg"] < 0.2 * imperfect["orientation_left_by_3d_deg"]
     assert perfect["position_left_by_3d_mm"] < 0.2 * imperfect["position_left_by_3d_mm"]
 
