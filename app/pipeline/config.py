@@ -39,8 +39,11 @@ class PipelineConfig:
     ----------
     source : "sim" | "recording" | "live".
     lab : simulated lab name or TOML path (sim).
-    camera : CameraModel, or a camera JSON path; None in sim = the simulator's own camera.
-    cam2receiver : (4, 4) or a head-camera JSON path; None in sim = the rig's truth.
+    camera : the intrinsics the pipeline uses (CameraModel or camera JSON path, e.g. from
+        ``arreg calibrate camera``); None in sim = the simulator's own camera.
+    sim_camera : the simulator's TRUE intrinsics (sim; None = ``hfov_deg`` pinhole at ``size``).
+    cam2receiver : (4, 4) or a head-camera JSON path; None in sim = the rig's truth
+        (:class:`app.pipeline.rig.Rig`; calibrate against that rig for an estimate).
     board2world : (4, 4) fixture pose in the transmitter frame, or a JSON path; None in sim = truth.
     models : correction model files by name, e.g. ``{"lut": "lut.npz", "orient": "o.npz"}``;
         in sim, a name without a file gets a quick model of that method (:mod:`app.pipeline.sim_models`).
@@ -66,6 +69,7 @@ class PipelineConfig:
     source: str = "sim"
     lab: str = "unc-lab"
     camera: CameraModel | str | None = None
+    sim_camera: CameraModel | str | None = None
     cam2receiver: np.ndarray | str | None = None
     board2world: np.ndarray | str | None = None
     models: dict[str, str | None] = field(default_factory=lambda: {"lut": None})
@@ -142,8 +146,9 @@ def _from_mapping(d: dict, path) -> PipelineConfig:
     if unknown:
         raise InputError(path, f"key {unknown[0]!r}", f"unknown pipeline setting (known: {', '.join(sorted(known))})")
     d = dict(d)
-    if isinstance(d.get("camera"), dict):
-        d["camera"] = CameraModel.from_dict(d["camera"], path)
+    for key in ("camera", "sim_camera"):
+        if isinstance(d.get(key), dict):
+            d[key] = CameraModel.from_dict(d[key], path)
     for key in ("cam2receiver", "board2world"):
         if isinstance(d.get(key), list):
             d[key] = _matrix(d[key], path, key)

@@ -98,3 +98,22 @@ class Rig:
         t, cam2world = self.camera_trajectory(duration_s, **kwargs)
         r2w = cam2world @ invert_transform(self.cam2receiver)
         return Trajectory(t, r2w[:, :3, 3], rot.canonical(rot.quat_from_matrix(r2w[:, :3, :3])))
+
+    def station_poses(self, n: int, rng: np.random.Generator, distance_m=(0.4, 0.7),
+                      max_tilt_deg: float = 40.0) -> tuple[np.ndarray, np.ndarray]:
+        """TRUE ``receiver2transmitter`` and ``cam2world`` (n, 4, 4) of head-camera calibration
+        stations on this rig: the camera looks at the board from its front half-space (distance,
+        tilt from the board normal, azimuth and image roll at random), so a head-camera
+        calibration for this pipeline is made against the same mount and fixture."""
+        b = self.board2world
+        cam2world = np.empty((n, 4, 4))
+        for i in range(n):
+            tilt, az = np.radians(rng.uniform(5.0, max_tilt_deg)), rng.uniform(0, 2 * np.pi)
+            d = rng.uniform(*distance_m)
+            direction = np.array([np.sin(tilt) * np.cos(az), np.sin(tilt) * np.sin(az), np.cos(tilt)])
+            aim_board = np.array([*rng.uniform(-0.04, 0.04, 2), 0.0])
+            eye = b[:3, :3] @ (aim_board + d * direction) + b[:3, 3]
+            roll = np.radians(rng.uniform(-25, 25))
+            up = b[:3, :3] @ np.array([-np.sin(roll), np.cos(roll), 0.0])
+            cam2world[i] = invert_transform(look_at(eye, b[:3, :3] @ aim_board + b[:3, 3], up))
+        return cam2world @ invert_transform(self.cam2receiver), cam2world

@@ -57,16 +57,16 @@ class SimSource:
         self.rig = Rig.default()
         self.fixture = load_fixture()
         w, h = config.size
-        # Same field of view at every size: 1280x720 sees the same board, with more pixels.
-        self.camera = CameraModel.from_fov(w, h, config.hfov_deg)
-        if config.camera is not None:
-            self.camera = _camera(config.camera, config.size)
+        # Same horizontal field of view at every size: 1280x720 sees the board with more pixels.
+        self.true_camera = (CameraModel.from_fov(w, h, config.hfov_deg) if config.sim_camera is None
+                            else _camera(config.sim_camera, config.size))
+        self.camera = self.true_camera if config.camera is None else _camera(config.camera, config.size)
         self.true_cam2receiver = self.rig.cam2receiver
         self.cam2receiver = self.true_cam2receiver if config.cam2receiver is None else _transform(
             config.cam2receiver, "cam2receiver")
         self.board2world = self.rig.board2world if config.board2world is None else _transform(
             config.board2world, "board2transmitter")
-        self.sim_camera = SimulatedCamera(self.camera, self.fixture, DEFAULT_SENSOR, self.rig.room2world,
+        self.sim_camera = SimulatedCamera(self.true_camera, self.fixture, DEFAULT_SENSOR, self.rig.room2world,
                                           self.rig.board2room, ctx=ctx, seed=config.seed)
         self.lab = load_lab(config.lab)
         duration = config.n_frames / config.fps + 2 * LEAD_IN_S + abs(config.sim_latency_s) + 1.0

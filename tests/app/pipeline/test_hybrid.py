@@ -99,3 +99,13 @@ def test_hybrid_absorbs_position_error_into_orientation():
                                                               lm.board_points) - lm.pixels, axis=1))
            for name, m in (("before", est), ("after", fixed))}
     assert err["before"] > 3.0 and err["after"] < err["before"] / 2
+
+
+def test_rig_stations_see_the_board_from_the_front(rng):
+    r2t, cam2world = RIG.station_poses(12, rng)
+    np.testing.assert_allclose(r2t @ RIG.cam2receiver, cam2world, atol=1e-12)
+    for m in cam2world:
+        board2cam = invert_transform(m) @ RIG.board2world
+        px = CAMERA.project_from(board2cam, np.zeros((1, 3)))[0]
+        assert board2cam[2, 3] > 0.3 and np.all((px > 0) & (px < CAMERA.size))
+        assert board2cam[:3, 2] @ board2cam[:3, 3] < 0  # the printed face looks at the camera

@@ -79,3 +79,26 @@ def test_tracker_latency_is_estimated_from_the_frames(tmp_path, model_path):
     lat = result["tracker_latency"]
     assert lat["true_s"] == 0.05 and lat["estimate"]["correlation"] > 0.8
     assert abs(lat["used_s"] - 0.05) < 0.008
+
+
+def test_estimated_calibration_is_used_by_the_pipeline_not_by_the_simulator(ctx):
+    from app.pipeline.sources import SimSource
+    from calib.transforms import transform_from
+    from tracking.camera.model import CameraModel
+
+    rig = Rig.default()
+    est_cam = CameraModel.from_fov(640, 480, 60.3)
+    est_x = transform_from(rot.matrix_from_quat(rot.quat_from_rotvec([0.0, 0.01, 0.0])) @ rig.cam2receiver[:3, :3],
+                           rig.cam2receiver[:3, 3])
+    source = SimSource(PipelineConfig.simulated("unc-lab", camera=est_cam, cam2receiver=est_x, n_frames=2), ctx)
+    try:
+        assert source.camera is est_cam and source.sim_camera.camera is source.true_camera
+        np.testing.assert_allclose(source.true_camera.K, CameraModel.from_fov(640, 480, 60).K)
+        np.testing.assert_allclose(source.cam2receiver, est_x)
+        np.testing.assert_allclose(source.true_cam2receiver, rig.cam2receiver)
+        frame, truth = next(source.frames())
+        p, q = source.trajectory.at(frame.t_s)
+        from calib.transforms import transform_from_pq
+        np.testing.assert_allclose(truth, transform_from_pq(p, q) @ rig.cam2receiver)
+    finally:
+        source.close()
