@@ -146,7 +146,7 @@ def misregistration_histogram(frames: dict[str, FrameTable], path: Path) -> Path
         if len(a):
             ax.hist(np.clip(a, lo, None), bins=bins, alpha=0.5, label=f"{v} (median {np.median(a):.2f} px)")
     ax.set(xscale="log", xlabel="per-frame median misregistration (px)", ylabel="frames")
-    ax.legend()
+    ax.legend(fontsize=8)
     return _finish(plt, fig, path)
 
 
@@ -154,8 +154,9 @@ def misregistration_over_time(frames: dict[str, FrameTable], path: Path) -> Path
     """Per-frame median misregistration (px) against video time, one line per variant."""
     plt = _figure()
     fig, ax = plt.subplots(figsize=(9, 4))
+    t0 = min(float(np.nanmin(t["t_s"])) for t in frames.values())
     for v, t in frames.items():
-        ax.plot(t["t_s"], t["px_median"], linewidth=1, label=v)
-    ax.set(yscale="log", xlabel="time (s)", ylabel="median misregistration (px)")
-    ax.legend()
+        ax.plot(t["t_s"] - t0, t["px_median"], linewidth=1, label=v)
+    ax.set(yscale="log", xlabel="time from the first frame (s)", ylabel="median misregistration (px)")
+    ax.legend(fontsize=8, ncol=2, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return _finish(plt, fig, path)

@@ -18,7 +18,6 @@ from calib.errors import InputError
 FRAME_COLUMNS = ("frame", "t_s", "variant", "status", "n_landmarks_used", "n_features_measured", "px_mean",
                  "px_median", "px_max", "mm_mean", "pos_err_mm", "ori_err_deg", "holloway_pos_px", "holloway_ori_px")
 NUMERIC = tuple(c for c in FRAME_COLUMNS if c not in ("variant", "status"))
-VARIANT_ORDER = ("raw", "lut", "lut+vision", "vision", "truth")
 
 
 @dataclass
@@ -68,7 +67,7 @@ def _number(text: str, path: Path, line: int, column: str) -> float:
 
 
 def load_frames(path: Path) -> dict[str, FrameTable]:
-    """``registration_frames.csv`` split by variant, in :data:`VARIANT_ORDER` then file order."""
+    """``registration_frames.csv`` split by variant, in the file's (the pipeline's display) order."""
     rows: dict[str, list[dict]] = {}
     try:
         with open(path, newline="", encoding="utf-8") as handle:
@@ -84,9 +83,8 @@ def load_frames(path: Path) -> dict[str, FrameTable]:
                 rows.setdefault(row["variant"], []).append(parsed)
     except UnicodeDecodeError as exc:
         raise InputError(path, f"byte {exc.start}", "not UTF-8") from None
-    order = sorted(rows, key=lambda v: (VARIANT_ORDER.index(v) if v in VARIANT_ORDER else len(VARIANT_ORDER), v))
     return {v: FrameTable(v, np.array([r["status"] for r in rows[v]]),
-                          {c: np.array([r[c] for r in rows[v]], float) for c in NUMERIC}) for v in order}
+                          {c: np.array([r[c] for r in rows[v]], float) for c in NUMERIC}) for v in rows}
 
 
 def registration_metrics(summary: dict) -> dict:
