@@ -113,7 +113,9 @@ def fill_invalid(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
         weight = ndimage.uniform_filter(known, size=3, mode="constant")
         sums = np.stack([ndimage.uniform_filter(out[..., c] * known, size=3, mode="constant")
                          for c in range(values.shape[-1])], axis=-1)
-        frontier = (known == 0) & (weight > 0)
+        # uniform_filter keeps running sums, so "no known neighbour" comes out as ~1e-17,
+        # not 0; a real neighbour contributes at least 1/27.
+        frontier = (known == 0) & (weight > 0.5 / 27)
         out[frontier] = sums[frontier] / weight[frontier, None]
         known[frontier] = 1.0
     return out

@@ -140,3 +140,13 @@ def test_single_reading_matches_batch_in_the_local_frame(train_world, rng):
         p1, q1 = model.correct_one(p[i], q[i])
         assert_allclose(p1, cp[i], rtol=0, atol=1e-6)
         assert rot.angle_between_deg(q1, cq[i]) < 1e-5
+
+
+def test_fill_stays_within_the_valid_values_on_a_sparse_mask(rng):
+    # regression: uniform_filter's running sums left ~1e-17 "weights" where no neighbour
+    # was known, and dividing by them filled cells with values of 1e17
+    valid = rng.uniform(size=(30, 25, 20)) < 0.03
+    values = rng.normal(size=(30, 25, 20, 3))
+    out = fill_invalid(values, valid)
+    assert out.min() >= values[valid].min() - 1e-9 and out.max() <= values[valid].max() + 1e-9
+    assert_allclose(out[valid], values[valid])
