@@ -22,6 +22,7 @@ import json
 import math
 import time
 from collections import Counter, defaultdict
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
@@ -50,7 +51,7 @@ from tracking.landmarks.board_pose import board_pose
 
 CSV_FIELDS = ("frame", "t_s", "variant", "status", "n_landmarks_used", "n_features_measured", "px_mean",
               "px_median", "px_max", "mm_mean", "pos_err_mm", "ori_err_deg", "holloway_pos_px", "holloway_ori_px")
-STAGES = ("detect", "correct", "render", "readback", "composite", "measure")
+STAGES = ("detect", "correct", "render", "readback", "composite", "measure", "total")
 LATENCY_PREPASS_FRAMES = 150
 REALTIME_FPS = 30.0
 
@@ -101,6 +102,86 @@ def _fmt(v: float, unit: str) -> str:
     return "-" if not np.isfinite(v) else f"{v:.1f} {unit}"
 
 
+@dataclass
+class FrameResult:
+    """One frame through every variant: CSV rows, composited RGB images and per-feature
+    errors by variant, stage times (s), and frame-in to composited-out time (s) of the
+    latency variant."""
+
+    rows: list[dict]
+    images: dict[str, np.ndarray]
+    errors: dict[str, tuple[np.ndarray, np.ndarray]]
+    stage_s: dict[str, float]
+    latency_s: float
+
+
+class FrameProcessor:
+    """The per-frame work, with the objects it keeps between frames (detector, overlay renderer)."""
+
+    def __init__(self, config: PipelineConfig, source, variants: Variants, detector: TagDetector, ctx):
+        self.config, self.source, self.variants, self.detector = config, source, variants, detector
+        self.finder = FeatureFinder(source.fixture, source.camera, config.holdout_tags)
+        self.overlay = Overlay(ctx, source.camera, source.fixture, source.board2world, config.overlay_samples)
+        names = variants.names
+        self.latency_variant = next((n for n in names if "+" in n or n == "vision"), names[0])
+
+    def _tracker(self, t_s: float):
+        tracker = self.source.tracker
+        if tracker is None:  # a live source before its second record
+            return np.full(3, np.nan), np.full(4, np.nan), "no_tracker_data"
+        pos, quat, status = tracker.poses_at(t_s)
+        return pos[0], quat[0], status[0]
+
+    def process(self, frame, truth) -> FrameResult:
+        src, cam = self.source, self.source.camera
+        stage = dict.fromkeys(STAGES, 0.0)
+        t_in = time.perf_counter()
+        gray = cv2.cvtColor(frame.image, cv2.COLOR_RGB2GRAY)
+        dets = usable_detections(self.detector.detect(gray, cam), cam)
+        observed = self.finder.observe(gray, dets)
+        t1 = time.perf_counter()
+        landmarks = correction_landmarks(dets, src.fixture, cam, self.config.holdout_tags)
+        poses = self.variants.poses(*self._tracker(frame.t_s), landmarks, truth)
+        t2 = time.perf_counter()
+        stage["detect"], stage["correct"] = t1 - t_in, t2 - t1
+        rows, images, errors, latency = [], {}, {}, float("nan")
+        for name in self.variants.names:
+            vp = poses[name]
+            ta = td = time.perf_counter()
+            out = frame.image
+            if vp.cam2world is not None:
+                self.overlay.draw(vp.cam2world)
+                tb = time.perf_counter()
+                rgba = self.overlay.read()
+                tc = time.perf_counter()
+                out = composite_sparse(frame.image, rgba)
+                td = time.perf_counter()
+                stage["render"] += tb - ta
+                stage["readback"] += tc - tb
+                stage["composite"] += td - tc
+            if name == self.latency_variant:
+                latency = td - t_in
+            te = time.perf_counter()
+            row, px, mm = measure(observed, vp.cam2world, cam, src.board2world, truth)
+            stage["measure"] += time.perf_counter() - te
+            rows.append({"frame": frame.index, "t_s": frame.t_s, "variant": name, "status": vp.status,
+                         "n_landmarks_used": vp.n_landmarks_used, **row})
+            images[name], errors[name] = out, (px, mm)
+        stage["total"] = time.perf_counter() - t_in
+        return FrameResult(rows, images, errors, stage, latency)
+
+    def release(self) -> None:
+        self.overlay.release()
+
+
+def _tiles(result: FrameResult) -> dict[str, np.ndarray]:
+    """Labelled images for the comparison video: variant, status, live error."""
+    return {r["variant"]: label_tile(result.images[r["variant"]], r["variant"], [
+        f"{r['status']}  landmarks {r['n_landmarks_used']}  features {r['n_features_measured']}",
+        f"median {_fmt(r['px_median'], 'px')}  max {_fmt(r['px_max'], 'px')}  {_fmt(r['mm_mean'], 'mm')}"])
+        for r in result.rows}
+
+
 def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = True) -> dict:
     """Runs all configured variants over the same frames; writes into out_dir:
     registration_frames.csv  one row per (frame, variant): frame, t_s, variant, status (ok | no_landmarks |
@@ -116,7 +197,7 @@ def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = Tr
     out_dir.mkdir(parents=True, exist_ok=True)
     ctx = create_context()
     source = open_source(config, ctx)
-    overlay = recorder = exporter = None
+    processor = recorder = exporter = None
     try:
         if "truth" in config.variants and config.source != "sim":
             raise InputError(None, "variants", "'truth' exists only in simulation")
@@ -127,19 +208,17 @@ def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = Tr
         except ValueError as exc:
             raise InputError(None, "variants", str(exc)) from None
         detector = make_detector(config, source.camera.width)
-        finder = FeatureFinder(source.fixture, source.camera, config.holdout_tags)
         latency_info = None
         if config.tracker_latency_s is None:
             latency_info = _prepass_latency(config, source, detector)
             est = latency_info["latency_s"]
             source.tracker = source.tracker.with_latency(est if np.isfinite(est) else 0.0)
-        overlay = Overlay(ctx, source.camera, source.fixture, source.board2world, config.overlay_samples)
-        n_total = config.n_frames
-        stills = set(config.stills) if config.stills else {0, n_total // 3, (2 * n_total) // 3}
+        processor = FrameProcessor(config, source, variants, detector, ctx)
+        n = config.n_frames
+        stills = set(config.stills) if config.stills else {0, n // 3, (2 * n) // 3}
         recorder = ComparisonRecorder(out_dir, config.fps, stills) if config.record else None
         if config.save_source or config.source == "live":
             exporter = SourceExporter(out_dir / "source", source.camera.size, config.fps)
-        first = next((n for n in variants.names if "+" in n or n == "vision"), variants.names[0])
 
         rows: list[dict] = []
         acc = defaultdict(lambda: defaultdict(list))
@@ -147,70 +226,30 @@ def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = Tr
         timing = defaultdict(list)
         latencies = []
         with progress(disable=not show_progress) as bar:
-            task = bar.add_task("see-through pipeline", total=n_total, status="")
+            task = bar.add_task("see-through pipeline", total=n, status="")
             t_src = time.perf_counter()
             for frame, truth in source.frames():
-                t_in = time.perf_counter()
-                timing["source"].append(t_in - t_src)
-                gray = cv2.cvtColor(frame.image, cv2.COLOR_RGB2GRAY)
-                dets = usable_detections(detector.detect(gray, source.camera), source.camera)
-                observed = finder.observe(gray, dets)
-                t1 = time.perf_counter()
-                if source.tracker is not None:
-                    pos, quat, status = source.tracker.poses_at(frame.t_s)
-                else:  # a live source before its second record
-                    pos, quat, status = np.full((1, 3), np.nan), np.full((1, 4), np.nan), ["no_tracker_data"]
-                landmarks = correction_landmarks(dets, source.fixture, source.camera, config.holdout_tags)
-                poses = variants.poses(pos[0], quat[0], status[0], landmarks, truth)
-                t2 = time.perf_counter()
-                stage = dict.fromkeys(STAGES, 0.0)
-                stage["detect"], stage["correct"] = t1 - t_in, t2 - t1
-                tiles = {}
-                for name in variants.names:
-                    vp = poses[name]
-                    ta = time.perf_counter()
-                    if vp.cam2world is not None:
-                        overlay.draw(vp.cam2world)
-                        tb = time.perf_counter()
-                        rgba = overlay.read()
-                        tc = time.perf_counter()
-                        out = composite_sparse(frame.image, rgba)
-                        td = time.perf_counter()
-                        stage["render"] += tb - ta
-                        stage["readback"] += tc - tb
-                        stage["composite"] += td - tc
-                    else:
-                        out, td = frame.image, ta
-                    if name == first:
-                        latencies.append(td - t_in)
-                    te = time.perf_counter()
-                    row, px, mm = measure(observed, vp.cam2world, source.camera, source.board2world, truth)
-                    stage["measure"] += time.perf_counter() - te
-                    row = {"frame": frame.index, "t_s": frame.t_s, "variant": name, "status": vp.status,
-                           "n_landmarks_used": vp.n_landmarks_used, **row}
-                    rows.append(row)
-                    counts[name][vp.status] += 1
-                    a = acc[name]
-                    a["px"].append(px), a["mm"].append(mm)
-                    a["pos"].append(row["pos_err_mm"]), a["ori"].append(row["ori_err_deg"])
-                    if recorder is not None:
-                        tiles[name] = label_tile(out, name, [
-                            f"{vp.status}  landmarks {vp.n_landmarks_used}  features {row['n_features_measured']}",
-                            f"median {_fmt(row['px_median'], 'px')}  max {_fmt(row['px_max'], 'px')}  "
-                            f"{_fmt(row['mm_mean'], 'mm')}"])
+                timing["source"].append(time.perf_counter() - t_src)
+                result = processor.process(frame, truth)
                 t_out = time.perf_counter()
-                for k, v in stage.items():
+                for k, v in result.stage_s.items():
                     timing[k].append(v)
-                timing["total"].append(t_out - t_in)
+                latencies.append(result.latency_s)
+                for r in result.rows:
+                    name = r["variant"]
+                    counts[name][r["status"]] += 1
+                    a = acc[name]
+                    a["px"].append(result.errors[name][0]), a["mm"].append(result.errors[name][1])
+                    a["pos"].append(r["pos_err_mm"]), a["ori"].append(r["ori_err_deg"])
+                rows += result.rows
                 if recorder is not None:
-                    recorder.add(frame.index, tiles)
+                    recorder.add(frame.index, _tiles(result))
                 if exporter is not None:
                     exporter.add(frame.image, frame.t_s)
                 t_src = time.perf_counter()
                 timing["record"].append(t_src - t_out)
-                med = rows[-len(variants.names):]
                 bar.update(task, advance=1, status="  ".join(
-                    f"{r['variant']} {_fmt(r['px_median'], 'px')}" for r in med))
+                    f"{r['variant']} {_fmt(r['px_median'], 'px')}" for r in result.rows))
         if not rows:
             raise InputError(config.video, None, "no frames")
         files = recorder.close() if recorder is not None else {}
@@ -232,8 +271,8 @@ def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = Tr
             recorder.close(keep=False)
         if exporter is not None:
             exporter.video.close(keep=False)
-        if overlay is not None:
-            overlay.release()
+        if processor is not None:
+            processor.release()
         source.close()
         ctx.release()
 
@@ -253,7 +292,7 @@ def _summary(config, names, acc, counts, timing, latencies, latency_info, source
     return {"variants": variants,
             "timing_ms": {**ms, "total_mean": mean_total},
             "fps": fps, "realtime_ratio": fps / REALTIME_FPS,
-            "latency_ms": 1000 * float(np.median(latencies)) if latencies else float("nan"),
+            "latency_ms": 1000 * float(np.nanmedian(latencies)) if np.isfinite(latencies).any() else float("nan"),
             "tracker_latency": {"used_s": float(source.tracker.latency_s),
                                 "estimate": latency_info,
                                 "true_s": config.sim_latency_s if config.source == "sim" else None},

@@ -73,10 +73,6 @@ class Variants:
     def names(self) -> list[str]:
         return [s.name for s in self.specs]
 
-    @property
-    def uses_landmarks(self) -> bool:
-        return any(s.mode or s.base == "vision" for s in self.specs)
-
     def _base_pose(self, base: str, position_m, quat_wxyz, status: str) -> VariantPose:
         if status != OK:
             return VariantPose(None, status)

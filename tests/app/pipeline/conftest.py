@@ -3,6 +3,7 @@ import pytest
 
 from app.pipeline.config import PipelineConfig
 from app.pipeline.run import run_pipeline
+from tests.app.render.conftest import ctx, gl_error_check  # noqa: F401  (one GL context, error checks)
 
 ALL_VARIANTS = ["raw", "lut", "lut+vision", "lut+pnp", "vision", "truth"]
 N_FRAMES = 24
@@ -17,22 +18,3 @@ def sim_run(tmp_path_factory):
     result = run_pipeline(config, out, show_progress=False)
     return config, out, result
 
-
-@pytest.fixture(scope="session")
-def ctx():
-    from app.render.context import create_context
-
-    context = create_context()
-    yield context
-    context.release()
-
-
-@pytest.fixture(autouse=True)
-def gl_error_check(request):
-    if "ctx" not in request.fixturenames:
-        yield
-        return
-    context = request.getfixturevalue("ctx")
-    assert context.error == "GL_NO_ERROR"
-    yield
-    assert context.error == "GL_NO_ERROR"

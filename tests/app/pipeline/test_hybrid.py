@@ -1,5 +1,4 @@
 import numpy as np
-import pytest
 from numpy.testing import assert_allclose
 
 from app.pipeline.hybrid import Landmarks, correction_landmarks, hybrid_pose, pnp_pose, rays_cam, vision_pose
