@@ -122,11 +122,12 @@ def _fmt(v) -> str:
 
 
 def print_table(result: dict, file) -> None:
-    print(f"{'variant':14s} {'px mean':>8s} {'median':>7s} {'max':>7s} {'mm mean':>8s} {'pos mm':>7s} "
+    w = max(14, *(len(n) for n in result["variants"]))
+    print(f"{'variant':{w}s} {'px mean':>8s} {'median':>7s} {'max':>7s} {'mm mean':>8s} {'pos mm':>7s} "
           f"{'ori deg':>7s}  frames", file=file)
     for name, v in result["variants"].items():
         frames = " ".join(f"{k}={n}" for k, n in sorted(v["frames"].items()))
-        print(f"{name:14s} {_fmt(v['pixels']['mean']):>8s} {_fmt(v['pixels']['median']):>7s} "
+        print(f"{name:{w}s} {_fmt(v['pixels']['mean']):>8s} {_fmt(v['pixels']['median']):>7s} "
               f"{_fmt(v['pixels']['max']):>7s} {_fmt(v['mm']['mean']):>8s} "
               f"{_fmt(v['pose']['position_mm']['median']):>7s} {_fmt(v['pose']['orientation_deg']['median']):>7s}"
               f"  {frames}", file=file)

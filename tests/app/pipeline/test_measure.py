@@ -28,12 +28,14 @@ def _refine(gray, seeds, window):
     return cv2.cornerSubPix(gray, seeds.astype(np.float32).reshape(-1, 1, 2), window, (-1, -1), crit).reshape(-1, 2)
 
 
-@pytest.mark.parametrize("size", [(640, 480), (1280, 720)])
-def test_overlay_draws_its_features_where_the_projection_says(ctx, rng, size):
+@pytest.mark.parametrize("size, samples, bound_px", [((640, 480), 4, 0.15), ((1280, 720), 4, 0.15),
+                                                     ((640, 480), 0, 0.4)])
+def test_overlay_draws_its_features_where_the_projection_says(ctx, rng, size, samples, bound_px):
     # The measurement uses the exact projection of the virtual grid as "where it is drawn";
-    # find the drawn crossings in the rendered overlay itself and compare.
+    # find the drawn crossings in the rendered overlay itself and compare. Without MSAA the
+    # drawing snaps to whole pixels (the fast mode trades that for 3-4x cheaper rendering).
     camera = CameraModel.from_fov(*size, 60)
-    overlay = Overlay(ctx, camera, FIXTURE, RIG.board2world)
+    overlay = Overlay(ctx, camera, FIXTURE, RIG.board2world, samples=samples)
     try:
         cam2world = _pose()
         rgba = overlay.render(cam2world)
@@ -45,7 +47,7 @@ def test_overlay_draws_its_features_where_the_projection_says(ctx, rng, size):
     found = _refine(gray, exact[inside] + rng.uniform(-0.8, 0.8, (inside.sum(), 2)), (5, 5))
     err = np.linalg.norm(found - exact[inside], axis=1)
     assert inside.sum() >= 25
-    assert np.median(err) <= 0.15 and np.percentile(err, 90) <= 0.3
+    assert np.median(err) <= bound_px and np.percentile(err, 90) <= 2 * bound_px
 
 
 @pytest.fixture(scope="module")
