@@ -24,6 +24,8 @@ def register(subparsers) -> None:
                      help="simulated lab (default unc-lab when no other source is given)")
     src.add_argument("--video", metavar="FILE", help="recorded video (needs --tracker-log and --calib)")
     src.add_argument("--camera", type=int, metavar="INDEX", help="live camera index (needs --port and --calib)")
+    p.add_argument("--rig", help="--sim head rig: 'pipeline' (default) or 'head' / a head-rig TOML (the rig "
+                                 "'arreg calibrate head-camera --simulate' calibrates)")
     p.add_argument("--tracker-log", metavar="FILE", help="tracker log of the recording ('arreg fob record')")
     p.add_argument("--port", help="live tracker serial port (or sim:// URL)")
     p.add_argument("--calib", metavar="DIR", help="folder with camera.json, head_camera.json and *.npz models")
@@ -70,7 +72,7 @@ def _overrides(args) -> dict:
         o["n_frames"] = args.frames
     if args.size:
         o["size"] = parse_size(args.size, "--size")
-    for key, attr in (("fps", "fps"), ("seed", "seed"), ("sim_latency_s", "sim_latency"),
+    for key, attr in (("fps", "fps"), ("seed", "seed"), ("rig", "rig"), ("sim_latency_s", "sim_latency"),
                       ("motion_blur_samples", "motion_blur")):
         if getattr(args, attr) is not None:
             o[key] = getattr(args, attr)

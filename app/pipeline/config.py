@@ -53,6 +53,9 @@ class PipelineConfig:
         (the pose for frame time t is read at t + latency); ``None`` = estimate from the data.
     sim_latency_s : the simulator's TRUE tracker latency (sim only).
     trajectory : "fixture" (the rig's head motion looking at the board) or a receiver trajectory CSV.
+    rig : the simulated head rig: "pipeline" (:meth:`app.pipeline.rig.Rig.default`), or "head" /
+        a head-rig TOML: the rig ``arreg calibrate head-camera --simulate`` calibrates (its camera,
+        bracket, room and board), so that tool's results can be passed as ``camera`` / ``cam2receiver``.
     holdout_tags : tag ids never used for correction, only measured.
     dropouts : (start_s, duration_s) windows with no tracker records (sim fault injection).
     motion_blur_samples : renders averaged per frame over the exposure (1 = none; sim).
@@ -81,6 +84,7 @@ class PipelineConfig:
     tracker_latency_s: float | None = 0.0
     sim_latency_s: float = 0.0
     trajectory: str = "fixture"
+    rig: str = "pipeline"
     holdout_tags: tuple[int, ...] = DEFAULT_HOLDOUT_TAGS
     dropouts: list[tuple[float, float]] = field(default_factory=list)
     max_tracker_gap_s: float = 0.1

@@ -59,15 +59,34 @@ def default_board2room(fixture_height_m: float = 0.36) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Rig:
-    """TRUE geometry of the simulated set-up (all (4, 4))."""
+    """TRUE geometry of the simulated set-up (all (4, 4)); ``eye_centre_m`` (3,) is where the
+    head's camera sways around (None: 0.5 m below and 0.4 m ahead of the transmitter plus the
+    camera's offset); ``camera`` and ``sensor`` the rig's own camera, if it has one."""
 
     cam2receiver: np.ndarray
     room2world: np.ndarray
     board2room: np.ndarray
+    eye_centre_m: np.ndarray | None = None
+    camera: object = None
+    sensor: object = None
 
     @classmethod
     def default(cls) -> "Rig":
         return cls(default_cam2receiver(), default_room2world(), default_board2room())
+
+    @classmethod
+    def from_head_rig(cls, path=None, view_tilt_deg: float = 30.0) -> "Rig":
+        """The head-camera tool's simulated rig (``assets/fixtures/head_rig.toml``, read by
+        :class:`app.render.head_rig.HeadRig`): same camera, bracket, room and board, so its
+        calibration results can be fed to the pipeline. The head sits ``VIEW_DISTANCE_M`` from
+        the board, ``view_tilt_deg`` off its normal toward the reader's side (board -y)."""
+        from app.render.head_rig import DEFAULT_RIG, HeadRig
+
+        h = HeadRig.from_toml(path or DEFAULT_RIG)
+        board2world = h.room2transmitter @ h.board2room()
+        a = np.radians(view_tilt_deg)
+        eye = board2world[:3, :3] @ (VIEW_DISTANCE_M * np.array([0.0, -np.sin(a), np.cos(a)])) + board2world[:3, 3]
+        return cls(h.cam2receiver, h.room2transmitter, h.board2room(), eye, h.camera, h.sensor)
 
     @property
     def board2world(self) -> np.ndarray:
@@ -79,7 +98,7 @@ class Rig:
         wanders over it), sampled at ``rate_hz`` from t = 0; periodic in ``period_s``."""
         t = np.arange(0.0, duration_s + 0.5 / rate_hz, 1.0 / rate_hz)
         w = 2 * np.pi / period_s
-        cam_centre = HEAD_CENTRE_M + self.cam2receiver[:3, 3]
+        cam_centre = HEAD_CENTRE_M + self.cam2receiver[:3, 3] if self.eye_centre_m is None else self.eye_centre_m
         eye = cam_centre + np.stack([0.3 * sway_m * np.sin(2 * w * t), sway_m * np.sin(w * t),
                                      0.5 * sway_m * np.sin(3 * w * t + 0.3)], axis=-1)
         b = self.board2world

@@ -54,19 +54,22 @@ class SimSource:
 
     def __init__(self, config: PipelineConfig, ctx=None):
         self.config = config
-        self.rig = Rig.default()
+        self.rig = Rig.default() if config.rig == "pipeline" else Rig.from_head_rig(
+            None if config.rig == "head" else config.rig)
         self.fixture = load_fixture()
         w, h = config.size
         # Same horizontal field of view at every size: 1280x720 sees the board with more pixels.
-        self.true_camera = (CameraModel.from_fov(w, h, config.hfov_deg) if config.sim_camera is None
-                            else _camera(config.sim_camera, config.size))
+        self.true_camera = (_camera(config.sim_camera, config.size) if config.sim_camera is not None
+                            else _camera(self.rig.camera, config.size) if self.rig.camera is not None
+                            else CameraModel.from_fov(w, h, config.hfov_deg))
         self.camera = self.true_camera if config.camera is None else _camera(config.camera, config.size)
         self.true_cam2receiver = self.rig.cam2receiver
         self.cam2receiver = self.true_cam2receiver if config.cam2receiver is None else _transform(
             config.cam2receiver, "cam2receiver")
         self.board2world = self.rig.board2world if config.board2world is None else _transform(
             config.board2world, "board2transmitter")
-        self.sim_camera = SimulatedCamera(self.true_camera, self.fixture, DEFAULT_SENSOR, self.rig.room2world,
+        self.sim_camera = SimulatedCamera(self.true_camera, self.fixture, self.rig.sensor or DEFAULT_SENSOR,
+                                          self.rig.room2world,
                                           self.rig.board2room, ctx=ctx, seed=config.seed)
         self.lab = load_lab(config.lab)
         duration = config.n_frames / config.fps + 2 * LEAD_IN_S + abs(config.sim_latency_s) + 1.0

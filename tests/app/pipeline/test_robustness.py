@@ -102,3 +102,14 @@ def test_estimated_calibration_is_used_by_the_pipeline_not_by_the_simulator(ctx)
         np.testing.assert_allclose(truth, transform_from_pq(p, q) @ rig.cam2receiver)
     finally:
         source.close()
+
+
+@pytest.mark.slow
+def test_head_camera_tools_rig_with_lens_distortion(tmp_path):
+    config = PipelineConfig.simulated("unc-lab", models={}, rig="head", n_frames=4,
+                                      variants=["raw", "raw+vision", "truth"], record=False)
+    result = run_pipeline(config, tmp_path, show_progress=False)
+    v = result["variants"]
+    assert result["config"]["rig"] == "head"
+    assert v["truth"]["pixels"]["median"] < 0.3  # distorted render, detection and projection agree
+    assert v["raw+vision"]["pixels"]["median"] < v["raw"]["pixels"]["median"] / 3
