@@ -26,6 +26,10 @@ def register(subparsers) -> None:
     src.add_argument("--camera", type=int, metavar="INDEX", help="live camera index (needs --port and --calib)")
     p.add_argument("--rig", help="--sim head rig: 'pipeline' (default) or 'head' / a head-rig TOML (the rig "
                                  "'arreg calibrate head-camera --simulate' calibrates)")
+    p.add_argument("--intrinsics", metavar="FILE",
+                   help="--sim: camera JSON the pipeline uses ('arreg calibrate camera'; default the simulator's)")
+    p.add_argument("--head-camera", metavar="FILE",
+                   help="--sim: cam2receiver from 'arreg calibrate head-camera' (default the rig's truth)")
     p.add_argument("--tracker-log", metavar="FILE", help="tracker log of the recording ('arreg fob record')")
     p.add_argument("--port", help="live tracker serial port (or sim:// URL)")
     p.add_argument("--calib", metavar="DIR", help="folder with camera.json, head_camera.json and *.npz models")
@@ -81,6 +85,10 @@ def _overrides(args) -> dict:
             o["tracker_latency_s"] = None if args.latency == "auto" else float(args.latency)
         except ValueError:
             raise InputError(None, "--latency", f"expected seconds or 'auto', got {args.latency!r}") from None
+    if args.intrinsics:
+        o["camera"] = args.intrinsics
+    if args.head_camera:
+        o["cam2receiver"] = args.head_camera
     if args.dropout:
         try:
             o["dropouts"] = [tuple(float(x) for x in d.split(":")) for d in args.dropout]
