@@ -9,6 +9,9 @@ UTF-8, ``#`` lines are comments, header ``sample,source,x,y,z,qw,qx,qy,qz``:
   after the transformation loop has been resolved);
 * ``qw, qx, qy, qz``: unit quaternion rotating receiver vectors into the transmitter frame.
 
+Comment lines of the form ``# key: value`` carry metadata (``lab``, ``seed``,
+``receiver_serial``, ...); :func:`comment_fields` reads them. Other comments are free text.
+
 The reader rejects, naming the line and reason, a missing or extra column, a
 non-numeric value, NaN or inf, a quaternion whose norm is off by more than 1e-3, and an
 unknown source. It never renormalises or reorders silently.
@@ -66,6 +69,17 @@ class Readings:
                         np.concatenate([p.position_m for p in parts]),
                         np.concatenate([p.quat_wxyz for p in parts]),
                         [c for p in parts for c in p.comments])
+
+
+def comment_fields(comments: list[str]) -> dict[str, str]:
+    """``key: value`` comment lines as a dict (first occurrence wins; free text is skipped)."""
+    out: dict[str, str] = {}
+    for line in comments:
+        key, sep, value = line.partition(":")
+        key = key.strip()
+        if sep and key and " " not in key and key not in out:
+            out[key] = value.strip()
+    return out
 
 
 def read_readings(path: str | os.PathLike) -> Readings:

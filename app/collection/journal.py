@@ -240,7 +240,7 @@ class Journal:
         meta = self.meta()
         comments = [f"exported from an arreg collection journal: {len(records)} samples"
                     + (" (kept only)" if kept_only else ""),
-                    f"session: {json.dumps({k: meta[k] for k in ('lab', 'seed', 'port') if k in meta})}"]
+                    *(f"{k}: {meta[k]}" for k in ("lab", "seed", "port", "receiver_serial") if k in meta)]
         return Readings(np.asarray(ids, dtype=np.int64), np.asarray(sources, dtype="<U7"),
                         values[:, 1:4], values[:, 4:8], comments)
 

@@ -70,7 +70,9 @@ def _lab_meta(name: str) -> dict:
         digest = hashlib.sha256(path.read_bytes()).hexdigest()
     except OSError as exc:
         raise InputError(path, None, f"cannot read lab: {exc.strerror}") from None
-    return {"lab": name, "lab_path": str(path), "lab_sha256": digest}
+    from tracking.sim.lab import Lab  # only when simulating
+    return {"lab": name, "lab_path": str(path), "lab_sha256": digest,
+            "receiver_serial": Lab.from_toml(path).receiver_serial}
 
 
 def open_session(port: str, lab: str | None, seed: int, n_tracker: int, n_truth: int, total: int,

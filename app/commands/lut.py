@@ -109,7 +109,7 @@ def _apply(args) -> int:
 
 
 def _warn_serial(model, readings: Readings, path: str) -> None:
-    from calib.correction.provenance import comment_fields
+    from calib.readings_csv import comment_fields
     ours = model.metadata.get("receiver_serial", "unknown")
     theirs = comment_fields(readings.comments).get("receiver_serial", "unknown")
     if "unknown" not in (ours, theirs) and ours != theirs:

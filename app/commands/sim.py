@@ -83,8 +83,9 @@ def sim_collect(args) -> int:
                                     on_chunk=lambda n: bar.update(task, advance=n))
     samples = summarize_samples(readings)
     kept = int(samples.quiet_mask().sum())
-    comments = [f"arreg sim collect, arreg {_version()}", f"lab {lab.name} ({path})", f"seed {args.seed}",
-                f"receiver_serial {lab.receiver_serial}", f"samples {args.first_sample}..{args.first_sample + args.samples - 1}",
+    comments = [f"arreg sim collect, arreg {_version()}", f"lab: {lab.name}", f"lab_path: {path}", f"seed: {args.seed}",
+                f"receiver_serial: {lab.receiver_serial}",
+                f"samples: {args.first_sample}..{args.first_sample + args.samples - 1}",
                 "x,y,z metres in the transmitter frame; q receiver2transmitter (w,x,y,z); truth = Faro arm through the loop"]
     try:
         write_readings(args.output, readings, comments)

@@ -4,29 +4,10 @@ from __future__ import annotations
 import hashlib
 import os
 
-from calib.readings_csv import Readings
+from calib.readings_csv import Readings, comment_fields
 
 # Comment keys copied into a model's metadata (the simulator writes at least these).
 PROVENANCE_KEYS = ("lab", "seed", "receiver_serial", "transmitter", "session")
-
-
-def comment_fields(comments: list[str]) -> dict[str, str]:
-    """``key: value`` comment lines as a dict (first occurrence wins).
-
-    ``key value`` (no colon) is accepted too for the keys in PROVENANCE_KEYS, which some
-    writers use.
-    """
-    out: dict[str, str] = {}
-    for line in comments:
-        key, sep, value = line.partition(":")
-        if not sep or " " in key.strip():
-            key, _, value = line.strip().partition(" ")
-            if key not in PROVENANCE_KEYS:
-                continue
-        key = key.strip()
-        if key and key not in out:
-            out[key] = value.strip()
-    return out
 
 
 def file_sha256(path: str | os.PathLike) -> str:

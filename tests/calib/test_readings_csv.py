@@ -86,3 +86,10 @@ def test_summarize_requires_both_sources():
     r = Readings([1], ["tracker"], [[0, 0, 0]], [[1, 0, 0, 0]])
     with pytest.raises(InputError, match="sample 1: has no truth rows"):
         summarize_samples(r)
+
+
+def test_comment_fields_reads_key_value_lines_only():
+    from calib.readings_csv import comment_fields
+    fields = comment_fields(["made by a test", "lab: unc-lab", "receiver_serial: RX-1", "lab: other",
+                             "x,y,z metres: in the transmitter frame"])
+    assert fields == {"lab": "unc-lab", "receiver_serial": "RX-1"}

@@ -12,7 +12,7 @@ from numpy.testing import assert_allclose
 
 from app.cli import main
 from app.collection.journal import Journal
-from calib.readings_csv import read_readings
+from calib.readings_csv import comment_fields, read_readings
 from calib.samples import summarize_samples
 
 ARRREG = [sys.executable, "-m", "app.cli"]
@@ -43,6 +43,8 @@ def test_collect_export_is_paired_and_close_to_truth(tmp_path, capsys):
     assert meta["lab"] == "unc-lab" and meta["seed"] == 11 and meta["fob"]["config"]["ert"] is True
     assert meta["calibrations"]["auxiliary_transforms"]["receiver2tip"]["position_m"]
     assert "exported from an arreg collection journal" in text
+    # the correction tools read the receiver from here, to warn when a table meets another receiver
+    assert comment_fields(readings.comments)["receiver_serial"] == "UNC-RX-0417" == meta["receiver_serial"]
 
 
 def test_resume_equals_uninterrupted_run(tmp_path):

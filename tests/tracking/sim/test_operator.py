@@ -4,7 +4,7 @@ import numpy as np
 from numpy.testing import assert_allclose, assert_array_equal
 
 from app.cli import main
-from calib.readings_csv import read_readings
+from calib.readings_csv import comment_fields, read_readings
 from calib.samples import summarize_samples
 from tracking.sim.operator import collect_readings, generate_session, session_readings
 
@@ -63,8 +63,9 @@ def test_cli_collect_writes_a_valid_interchange_csv(tmp_path, capsys):
     readings = read_readings(out)
     assert len(readings) == summary["rows"] == 40 * 14
     assert (readings.source == "tracker").sum() == 40 * 11
-    text = " ".join(readings.comments)
-    assert "seed 2" in text and "receiver_serial UNC-RX-0417" in text and "unc-lab" in text and "arreg" in text
+    fields = comment_fields(readings.comments)
+    assert fields["seed"] == "2" and fields["receiver_serial"] == "UNC-RX-0417" and fields["lab"] == "unc-lab"
+    assert "arreg" in readings.comments[0]
     assert len(summarize_samples(readings)) == 40
 
 
