@@ -223,18 +223,24 @@ def load_transform(path: str | os.PathLike, key: str) -> np.ndarray:
 
 def resolve_calib_dir(config: PipelineConfig, calib_dir: str | os.PathLike) -> PipelineConfig:
     """Fill camera / cam2receiver / board2world / models from a calibration folder:
-    ``camera.json`` (intrinsics), ``head_camera.json`` (``cam2receiver`` and
-    ``board2transmitter``), and every ``*.npz`` correction model (named by file stem)."""
+    ``head_camera.json`` (``arreg calibrate head-camera``: ``cam2receiver``,
+    ``board2transmitter`` and the camera it used), ``camera.json`` (intrinsics; overrides the
+    one inside ``head_camera.json``), and every ``*.npz`` correction model (named by file stem)."""
     d = Path(calib_dir)
     if not d.is_dir():
         raise InputError(d, None, "no such calibration folder")
     head = d / "head_camera.json"
-    if not (d / "camera.json").is_file():
-        raise InputError(d / "camera.json", None, "missing (camera intrinsics from 'arreg calibrate camera')")
     if not head.is_file():
         raise InputError(head, None, "missing (result of 'arreg calibrate head-camera')")
+    camera = d / "camera.json" if (d / "camera.json").is_file() else head
+    try:
+        has_camera = camera != head or "camera" in json.loads(head.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(head, None, f"not a readable JSON file: {exc}") from None
+    if not has_camera:
+        raise InputError(d / "camera.json", None, "missing (camera intrinsics from 'arreg calibrate camera')")
     models = {p.stem: str(p) for p in sorted(d.glob("*.npz"))}
-    return replace(config, camera=str(d / "camera.json"), cam2receiver=load_transform(head, "cam2receiver"),
+    return replace(config, camera=str(camera), cam2receiver=load_transform(head, "cam2receiver"),
                    board2world=load_transform(head, "board2transmitter"), models=models or config.models)
 
 

@@ -48,8 +48,16 @@ def test_transforms_from_head_camera_json(tmp_path):
 
 
 def test_calib_dir_needs_its_files(tmp_path):
+    with pytest.raises(InputError, match="head_camera.json.*missing"):
+        resolve_calib_dir(PipelineConfig(), tmp_path)
+    m = np.eye(4).tolist()
+    (tmp_path / "head_camera.json").write_text(json.dumps({"cam2receiver": {"matrix": m}, "board2transmitter": m}))
     with pytest.raises(InputError, match="camera.json.*missing"):
         resolve_calib_dir(PipelineConfig(), tmp_path)
+    (tmp_path / "head_camera.json").write_text(json.dumps({"cam2receiver": {"matrix": m}, "board2transmitter": m,
+                                                           "camera": {}}))
+    c = resolve_calib_dir(PipelineConfig(), tmp_path)  # the head-camera result carries its camera
+    assert c.camera == str(tmp_path / "head_camera.json") and c.models == {"lut": None}
     with pytest.raises(InputError, match="no such calibration folder"):
         resolve_calib_dir(PipelineConfig(), tmp_path / "nope")
 

@@ -99,7 +99,7 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
     assert "needs --tracker-log" in capsys.readouterr().err
     assert main(["run", "--video", "x.mkv", "--tracker-log", "y.csv", "--calib", str(tmp_path)]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("arreg: error:") and "camera.json" in err and err.count("\n") == 1
+    assert err.startswith("arreg: error:") and "head_camera.json" in err and err.count("\n") == 1
     with pytest.raises(SystemExit) as e:
         main(["run", "--help"])
     assert e.value.code == 0
