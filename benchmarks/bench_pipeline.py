@@ -6,7 +6,7 @@ millisecond goes, and frame-in to composited-frame-out latency.
 
 Baselines measured in the same run: a 30 fps camera (the real-time ratio), the full-frame
 composite (``app.render.renderer.composite``) against the pipeline's sparse composite, and
-the overlay with 4x MSAA against none. The simulated camera's own rendering of the "video"
+the overlay with 4x MSAA against none (the default). The simulated camera's own rendering of the "video"
 is the source, timed apart (a real camera delivers frames for free). The machine's load
 average is printed: other processes on the 2 cores slow every figure.
 """
@@ -47,8 +47,8 @@ def main() -> dict:
         del first
         runs = {
             "lut+vision 640x480": _run(tmp, "a", models=lut, n_frames=N_FRAMES, variants=["lut+vision"]),
-            "lut+vision 640x480 no MSAA": _run(tmp, "b", models=lut, n_frames=N_FRAMES, variants=["lut+vision"],
-                                               overlay_samples=0),
+            "lut+vision 640x480 4x MSAA": _run(tmp, "b", models=lut, n_frames=N_FRAMES, variants=["lut+vision"],
+                                               overlay_samples=4),
             "lut+vision 1280x720": _run(tmp, "c", models=lut, n_frames=N_FRAMES // 2, variants=["lut+vision"],
                                         size=(1280, 720)),
             "raw,lut,lut+vision,truth 640x480": _run(tmp, "d", models=lut, n_frames=N_FRAMES // 2,
@@ -62,8 +62,8 @@ def main() -> dict:
     sparse = median_seconds(lambda: composite_sparse(frame, over), repeats=20)
     out.update(runs=runs, composite_full_ms=full * 1e3, composite_sparse_ms=sparse * 1e3,
                composite_speedup=full / sparse,
-               msaa_cost_ratio=runs["lut+vision 640x480"]["timing_ms"]["render"]
-               / runs["lut+vision 640x480 no MSAA"]["timing_ms"]["render"])
+               msaa_cost_ratio=runs["lut+vision 640x480 4x MSAA"]["timing_ms"]["render"]
+               / runs["lut+vision 640x480"]["timing_ms"]["render"])
     print(f"load average (1 min) {out['load_average_1min']:.1f} on {os.cpu_count()} cpus")
     print(f"{'configuration':34s} {'fps':>6s} {'x30fps':>6s} {'lat ms':>6s} " + " ".join(f"{s:>8s}" for s in STAGES))
     for name, r in runs.items():

@@ -48,6 +48,8 @@ def register(subparsers) -> None:
     p.add_argument("--dropout", action="append", default=[], metavar="START:DURATION",
                    help="simulated tracker dropout window, s after the first frame (repeatable)")
     p.add_argument("--motion-blur", type=int, metavar="N", help="simulated motion blur: renders per exposure")
+    p.add_argument("--msaa", type=int, metavar="N",
+                   help="overlay anti-aliasing samples (default 0: fastest; 4: smooth lines, ~4x the render cost)")
     p.add_argument("--no-record", action="store_true", help="skip the videos and stills")
     p.add_argument("--save-source", action="store_true",
                    help="also save frames + tracker log + calibration under OUT/source (replay with --video)")
@@ -76,7 +78,7 @@ def _overrides(args) -> dict:
         o["n_frames"] = args.frames
     if args.size:
         o["size"] = parse_size(args.size, "--size")
-    for key, attr in (("fps", "fps"), ("seed", "seed"), ("rig", "rig"), ("sim_latency_s", "sim_latency"),
+    for key, attr in (("fps", "fps"), ("seed", "seed"), ("rig", "rig"), ("overlay_samples", "msaa"), ("sim_latency_s", "sim_latency"),
                       ("motion_blur_samples", "motion_blur")):
         if getattr(args, attr) is not None:
             o[key] = getattr(args, attr)

@@ -61,7 +61,10 @@ class PipelineConfig:
     motion_blur_samples : renders averaged per frame over the exposure (1 = none; sim).
     exposure_s : exposure time for motion blur (sim).
     hfov_deg : the simulated camera's horizontal field of view (sim, when ``camera`` is None).
-    overlay_samples : MSAA samples of the overlay render (0 = none; llvmpipe allows 4).
+    overlay_samples : MSAA samples of the overlay render. 0 (default): lines snap to whole pixels
+        (drawn crossings within 0.3 px median of their projection, which is what is measured) and
+        rendering costs 2.4 ms at 640x480 on llvmpipe; 4: smooth lines within 0.15 px, ~10 ms
+        (the MSAA resolve), which alone drops ``lut+vision`` below 2x real time on 2 cores.
     tag_decimate, tag_threads : AprilTag quad decimation (None = 3 at 640 px wide, scaled) and threads.
     record : write comparison videos and stills; stills : frame indices to save as PNG.
     save_source : also save the frames, tracker log and calibration under ``source/`` in the
@@ -91,7 +94,7 @@ class PipelineConfig:
     motion_blur_samples: int = 1
     exposure_s: float = 1 / 60
     hfov_deg: float = 60.0
-    overlay_samples: int = 4
+    overlay_samples: int = 0
     tag_decimate: float | None = None
     tag_threads: int = 1
     record: bool = True

@@ -49,7 +49,7 @@ class Overlay:
     """Draws the overlay for a camera pose; ``draw`` and ``read`` are split so the pipeline can
     time GL work and read-back separately."""
 
-    def __init__(self, ctx, camera: CameraModel, fixture: Fixture, board2world: np.ndarray, samples: int = 4):
+    def __init__(self, ctx, camera: CameraModel, fixture: Fixture, board2world: np.ndarray, samples: int = 0):
         self.ctx = ctx
         self.renderer = Renderer(ctx, camera, samples=samples)
         self.scene = overlay_scene(fixture, board2world)
