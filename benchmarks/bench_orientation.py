@@ -39,11 +39,15 @@ def main() -> dict:
 
     one_p, one_q = p[:N_SINGLE], q[:N_SINGLE]
     rgi_one = median_seconds(lambda: [rgi(x) for x in one_p], repeats=3) / N_SINGLE
-    single, batch = {}, {}
-    for m, model in models.items():
-        single[m] = median_seconds(lambda: [model.correct_one(x, y) for x, y in zip(one_p, one_q)],
-                                   repeats=5) / N_SINGLE
-        batch[m] = median_seconds(lambda: model.correct(p, q), repeats=3)
+    # single readings first, every method in turn per repeat, so a burst of load on the shared
+    # machine hits them alike; then the batches
+    runs = {m: [] for m in models}
+    for _ in range(5):
+        for m, model in models.items():
+            runs[m].append(median_seconds(lambda: [model.correct_one(x, y) for x, y in zip(one_p, one_q)],
+                                          repeats=1, warmup=1) / N_SINGLE)
+    single = {m: float(np.median(v)) for m, v in runs.items()}
+    batch = {m: median_seconds(lambda: model.correct(p, q), repeats=3) for m, model in models.items()}
 
     res = {"data": "unc-lab still samples", "samples": PAPER_SAMPLES, "rgi_single_us": rgi_one * 1e6}
     print(f"{PAPER_SAMPLES} samples; one reading = median over 5 runs of {N_SINGLE} calls; "
