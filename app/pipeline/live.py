@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 
 from app.pipeline.config import PipelineConfig
-from app.pipeline.sources import _camera, _transform
+from app.pipeline.sources import camera_from, transform_from_value
 from app.pipeline.tracker_stream import TrackerStream
 from calib.errors import InputError
 from tracking.camera.sources import Frame
@@ -37,9 +37,9 @@ class LiveSource:
             raise InputError(None, "--calib", "a live run needs camera.json and head_camera.json")
         self.config = config
         self.fixture = load_fixture()
-        self.camera = _camera(config.camera, config.size)
-        self.cam2receiver = _transform(config.cam2receiver, "cam2receiver")
-        self.board2world = _transform(config.board2world, "board2transmitter")
+        self.camera = camera_from(config.camera, config.size)
+        self.cam2receiver = transform_from_value(config.cam2receiver, "cam2receiver")
+        self.board2world = transform_from_value(config.board2world, "board2transmitter")
         self.capture = capture if capture is not None else cv2.VideoCapture(int(config.camera_index))
         if not self.capture.isOpened():
             raise InputError(f"camera {config.camera_index}", None, "cannot open the camera")

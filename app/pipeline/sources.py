@@ -37,7 +37,8 @@ DEFAULT_SENSOR = SensorModel(blur_sigma_px=0.6, read_noise=2.0, shot_noise=0.3)
 LEAD_IN_S = 0.5  # tracker records before the first frame (interpolation needs a record on each side)
 
 
-def _camera(value, size) -> CameraModel:
+def camera_from(value, size) -> CameraModel:
+    """A CameraModel given as one or as a camera JSON path, checked against the frame size (w, h)."""
     cam = load_camera(value) if isinstance(value, (str, bytes)) or hasattr(value, "__fspath__") else value
     if cam.size != tuple(size):
         raise InputError(str(value) if not isinstance(value, CameraModel) else None, "size",
@@ -45,7 +46,8 @@ def _camera(value, size) -> CameraModel:
     return cam
 
 
-def _transform(value, key: str) -> np.ndarray:
+def transform_from_value(value, key: str) -> np.ndarray:
+    """A (4, 4) given as an array or as a JSON path holding ``key`` (:func:`load_transform`)."""
     return load_transform(value, key) if isinstance(value, str) else np.asarray(value, float)
 
 
@@ -59,14 +61,14 @@ class SimSource:
         self.fixture = load_fixture()
         w, h = config.size
         # Same horizontal field of view at every size: 1280x720 sees the board with more pixels.
-        self.true_camera = (_camera(config.sim_camera, config.size) if config.sim_camera is not None
-                            else _camera(self.rig.camera, config.size) if self.rig.camera is not None
+        self.true_camera = (camera_from(config.sim_camera, config.size) if config.sim_camera is not None
+                            else camera_from(self.rig.camera, config.size) if self.rig.camera is not None
                             else CameraModel.from_fov(w, h, config.hfov_deg))
-        self.camera = self.true_camera if config.camera is None else _camera(config.camera, config.size)
+        self.camera = self.true_camera if config.camera is None else camera_from(config.camera, config.size)
         self.true_cam2receiver = self.rig.cam2receiver
-        self.cam2receiver = self.true_cam2receiver if config.cam2receiver is None else _transform(
+        self.cam2receiver = self.true_cam2receiver if config.cam2receiver is None else transform_from_value(
             config.cam2receiver, "cam2receiver")
-        self.board2world = self.rig.board2world if config.board2world is None else _transform(
+        self.board2world = self.rig.board2world if config.board2world is None else transform_from_value(
             config.board2world, "board2transmitter")
         self.sim_camera = SimulatedCamera(self.true_camera, self.fixture, self.rig.sensor or DEFAULT_SENSOR,
                                           self.rig.room2world,
@@ -149,9 +151,9 @@ class RecordingSource:
         self.frame_times = _frame_times(Path(config.video).with_name("frame_times.csv"))
         if config.camera is None or config.cam2receiver is None or config.board2world is None:
             raise InputError(None, "--calib", "a recording needs camera.json and head_camera.json")
-        self.camera = _camera(config.camera, config.size)
-        self.cam2receiver = _transform(config.cam2receiver, "cam2receiver")
-        self.board2world = _transform(config.board2world, "board2transmitter")
+        self.camera = camera_from(config.camera, config.size)
+        self.cam2receiver = transform_from_value(config.cam2receiver, "cam2receiver")
+        self.board2world = transform_from_value(config.board2world, "board2transmitter")
 
     def frames(self) -> Iterator[tuple[Frame, None]]:
         for frame in self.video:
