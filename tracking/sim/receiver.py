@@ -5,7 +5,12 @@ Coil ``i`` measures the field along its own axis with its own gain, so the recei
 receiver2transmitter rotation and ``C`` the per-receiver coil matrix (row i = gain_i ×
 axis_i in receiver coordinates). ``C = I`` is a perfect receiver. Because ``C`` acts in the
 receiver frame it does not commute with ``R``: an ideal-dipole solver then makes errors that
-depend on the receiver's orientation (the paper's §4.7 finding).
+depend on the receiver's orientation (the paper's §4.7 finding). Split ``C = g (I + S + A)``
+(``S`` symmetric, ``A`` antisymmetric): the solver's position comes from the
+rotation-invariant ``F^T R C^T C R^T F``, so only ``S`` (``C^T C ≈ g² (I + 2S)``) makes the
+POSITION error depend on orientation; the common gain ``g`` only scales range (a
+position-only error) and ``A``, a small rigid rotation of the coil triad, only rotates the
+reported orientation by a fixed receiver-frame rotation.
 
 Noise is white, additive and of constant size on every field element. The signal falls as
 r⁻³, so relative noise grows as r³: orientation noise ∝ r³ and position noise ∝ r⁴
