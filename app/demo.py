@@ -41,6 +41,8 @@ import contextlib
 import importlib.util
 import io
 import json
+import multiprocessing
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
@@ -99,14 +101,20 @@ class DemoResult:
     metrics: dict = field(default_factory=dict)
 
 
-def run_command(argv: list[str], capture: bool = False) -> str:
-    """Run an ``arreg`` sub-command in-process; InputError propagates (no exit codes to lose)."""
+def run_command(argv: list[str], echo: bool = False) -> str:
+    """Run an ``arreg`` sub-command in-process and return its stdout; InputError propagates.
+
+    Its stdout is captured (the demo's own stdout carries only the summary or the JSON);
+    ``echo`` copies it to stderr, where the progress goes.
+    """
     from app.cli import build_parser
 
     args = build_parser().parse_args([str(a) for a in argv])
     out = io.StringIO()
-    with contextlib.redirect_stdout(out) if capture else contextlib.nullcontext():
+    with contextlib.redirect_stdout(out):
         rc = int(args.func(args) or 0)
+    if echo:
+        sys.stderr.write(out.getvalue())
     if rc != 0:
         raise RuntimeError(f"arreg {' '.join(map(str, argv))} exited with {rc}")
     return out.getvalue()
@@ -134,8 +142,8 @@ def step_collect(cfg: DemoConfig, layout: RunLayout, show_progress: bool = True)
         argv.append("--resume")
     if not show_progress:
         argv.append("--no-progress")
-    run_command(argv)
-    run_command(["collect", "export", layout.journal, "-o", layout.samples_csv])
+    run_command(argv, echo=True)
+    run_command(["collect", "export", layout.journal, "-o", layout.samples_csv], echo=True)
 
 
 def step_tests(cfg: DemoConfig, layout: RunLayout) -> None:
@@ -144,13 +152,12 @@ def step_tests(cfg: DemoConfig, layout: RunLayout) -> None:
     jobs = [(cfg.lab, cfg.test_samples, name) for name in TEST_SETS] + [(cfg.outdoor_lab, cfg.outdoor_samples, OUTDOORS)]
     for lab, n, name in jobs:
         run_command(["sim", "collect", "--lab", lab, "--samples", n, "--seed", seeds[name], "--quiet",
-                     "-o", layout.test_set(name)], capture=True)
+                     "-o", layout.test_set(name)])
 
 
 def step_loop(cfg: DemoConfig, layout: RunLayout) -> dict:
     """Loop calibration on the journal's samples; loop.json holds the command's JSON report."""
-    text = run_command(["loop", "calibrate", layout.journal, "--lab", cfg.lab, "-o", layout.aux_json, "--json"],
-                       capture=True)
+    text = run_command(["loop", "calibrate", layout.journal, "--lab", cfg.lab, "-o", layout.aux_json, "--json"])
     report = json.loads(text)
     _write_json(layout.loop_json, report)
     return report
@@ -186,7 +193,7 @@ def step_intrinsics(cfg: DemoConfig, layout: RunLayout) -> None:
     """Camera intrinsics from rendered views of the board (``arreg calibrate camera --simulate``)."""
     layout.intrinsics_json.parent.mkdir(parents=True, exist_ok=True)
     run_command(["calibrate", "camera", "--simulate", "--frames", cfg.camera_views, "--seed", cfg.seeds()["camera"],
-                 "-o", layout.intrinsics_json], capture=True)
+                 "-o", layout.intrinsics_json])
 
 
 def step_head_camera(cfg: DemoConfig, layout: RunLayout) -> None:
@@ -194,7 +201,7 @@ def step_head_camera(cfg: DemoConfig, layout: RunLayout) -> None:
     argv = ["calibrate", "head-camera", "--simulate", "--lab", cfg.lab, "--camera", layout.intrinsics_json,
             "--correction", layout.model("lut"), "--stations", cfg.stations, "--seed", cfg.seeds()["camera"],
             "-o", layout.head_camera_json]
-    run_command(argv + (["--no-loo"] if cfg.quick else []), capture=True)
+    run_command(argv + (["--no-loo"] if cfg.quick else []))
 
 
 def _side_steps(cfg: DemoConfig, layout: RunLayout) -> dict[str, float]:
@@ -242,7 +249,9 @@ def run_demo(cfg: DemoConfig, show_progress: bool = True, log=print) -> DemoResu
         return value
 
     t_start = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=cfg.workers) as pool:
+    # spawn, not fork: the caller may already hold GL contexts and threads (a second run in one
+    # process, a test session) that a forked child would inherit half-locked.
+    with ProcessPoolExecutor(max_workers=cfg.workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         side = pool.submit(_side_steps, cfg, layout)
         timed("collect", step_collect, cfg, layout, show_progress)
         times.update({f"{k} (beside collect)": v for k, v in side.result().items()})

@@ -29,6 +29,15 @@ def print_summary(result, out=sys.stdout) -> None:
     for name, v in m.get("methods", {}).items():
         print(_row(f"{name}: position after", get(v, "position_mm.after.mean"), None, "mm"), file=out)
         print(_row(f"{name}: orientation after", get(v, "orientation_deg.after.mean"), None, "deg"), file=out)
+    for name, e in (get(m, "loop.errors_vs_truth") or {}).items():
+        print(_row(f"loop {name} error vs truth: position", e.get("position_mm"), None, "mm")
+              + f"  {e.get('angle_deg', float('nan')):.2f} deg", file=out)
+    focal = get(m, "intrinsics.truth.focal_error_pct")
+    if focal:
+        print(_row("camera focal length error (fx; target 0.5)", abs(focal[0]), None, "%"), file=out)
+    for label, key, unit in (("head-to-camera rotation error vs truth", "head_camera.truth.rotation_error_deg", "deg"),
+                             ("head-to-camera translation error vs truth", "head_camera.truth.translation_error_mm", "mm")):
+        print(_row(label, get(m, key), None, unit), file=out)
     for name, v in m.get("registration", {}).items():
         print(_row(f"misregistration {name} (median)", get(v, "pixels.median"), None, "px"), file=out)
     print("\ntargets:", file=out)

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from app.cli import main
 from app.demo import DemoConfig
 from app.report.layout import OUTDOORS, TEST_SETS, RunLayout
@@ -14,6 +16,7 @@ def test_seeds_are_distinct_per_step():
     assert DemoConfig(seed=3).seeds() == seeds
 
 
+@pytest.mark.slow
 def test_quick_demo_writes_every_step_and_the_report(tmp_path, capsys):
     out = tmp_path / "demo"
     assert main(["demo", "--quick", "--out", str(out), "--samples", "500", "--frames", "6", "--no-progress"]) == 0
@@ -32,3 +35,16 @@ def test_quick_demo_writes_every_step_and_the_report(tmp_path, capsys):
     assert {"collect", "loop", "correction", "pipeline", "report", "total"} <= set(demo["times_s"])
     assert demo["config"]["samples"] == 500 and demo["seeds"]["collect"] == 1
     assert f"report: {layout.report_html}" in text and "lut+vision_median_px" in text
+    assert "loop receiver2tip error vs truth" in text
+
+
+@pytest.mark.slow
+def test_demo_json_output_is_json_alone_and_resumes_the_journal(tmp_path, capsys):
+    out = tmp_path / "demo"
+    argv = ["demo", "--quick", "--out", str(out), "--samples", "300", "--frames", "3", "--no-progress", "--json"]
+    assert main(argv) == 0
+    first = json.loads(capsys.readouterr().out)  # stdout carries the JSON only
+    assert main(argv) == 0
+    second = json.loads(capsys.readouterr().out)
+    assert second["times_s"]["collect"] < first["times_s"]["collect"]  # nothing left to collect
+    assert json.loads(RunLayout.at(out).metrics_json.read_text())["collection"]["samples"] == 300
