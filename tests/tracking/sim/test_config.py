@@ -33,7 +33,7 @@ def _edit(pattern: str, replacement: str) -> str:
     (_edit(r"^segments = 16$", "segments = 3.5"), "conduit[0].segments", "must be an integer"),
     (_edit(r"^polarizability_m3 = 8.0e-3$", "polarizability_m3 = 8.0e-3\ncolour = 1"), "crt[0].colour", "unknown key"),
     (_edit(r"^min_range_m = 0.3$", "min_range_m = 3.0"), "operator.min_range_m", "less than"),
-    (_edit(r"^(coil_matrix = \[\[1.019)", r"coil_matrix = [[-1.019"), "receiver.coil_matrix", "positive determinant"),
+    (_edit(r"^(coil_matrix = \[\[1.0331)", r"coil_matrix = [[-1.0331"), "receiver.coil_matrix", "positive determinant"),
 ])
 def test_bad_values_name_the_file_and_key(tmp_path, text, key, reason):
     path = _lab_file(tmp_path, text)

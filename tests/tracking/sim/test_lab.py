@@ -58,7 +58,7 @@ def test_true_field_contract(unc_lab, rng):
 
 
 def test_unc_lab_meets_the_survey_targets(unc_lab):
-    for seed in (0, 1):
+    for seed in (0, 1, 2, 3):
         s = run_survey(unc_lab, 720, seed)["ours"]
         assert 20 <= s["mean_position_mm"] <= 40 and 100 <= s["max_position_mm"] <= 250, s
         assert 2.5 <= s["mean_orientation_deg"] <= 4.5 and 6 <= s["max_orientation_deg"] <= 10, s
@@ -66,8 +66,39 @@ def test_unc_lab_meets_the_survey_targets(unc_lab):
 
 def test_outdoors_meets_the_survey_targets(outdoors_lab):
     s = run_survey(outdoors_lab, 720, 0)["ours"]
-    assert 7 <= s["mean_position_mm"] <= 12, s
+    assert 7 <= s["mean_position_mm"] <= 11, s
     assert 1.6 <= s["mean_orientation_deg"] <= 2.8, s
+
+
+def _orientation_spread(lab, rng, n_positions=60, k=16):
+    """Noise-free readings at fixed positions in the volume, each turned through k operator
+    orientations: (mean position spread about its own mean (m), mean orientation-error range (deg))."""
+    lo, hi = lab.config["volume"]["min_m"], lab.config["volume"]["max_m"]
+    p = np.repeat(lo + rng.random((n_positions, 3)) * (hi - lo), k, axis=0)
+    q = human_orientations(rng.random((n_positions * k, 3)), lab.config["operator"])
+    mp, mq = lab.measure_from_normals(p, q, None, quantize=False)
+    mp = mp.reshape(n_positions, k, 3)
+    oe = rot.angle_between_deg(mq, q).reshape(n_positions, k)
+    return np.linalg.norm(mp - mp.mean(axis=1, keepdims=True), axis=2).mean(), np.ptp(oe, axis=1).mean()
+
+
+def test_position_error_barely_depends_on_orientation_but_orientation_error_does(unc_lab, rng):
+    # paper §6: position error depends on orientation "minimally if at all" (a position-indexed
+    # table then removes ~80 % of it); §4.7: orientation error clearly does
+    spread_m, ori_range_deg = _orientation_spread(unc_lab, rng)
+    assert 1e-3 < spread_m < 4e-3, spread_m
+    assert ori_range_deg > 1.0, ori_range_deg
+
+
+def test_a_symmetric_free_receiver_error_is_orientation_independent_in_position(unc_lab, rng):
+    # only the symmetric part S of C = g (I + S + A) moves the reported position with
+    # orientation; the common gain and the triad's rotation A do not
+    c = unc_lab.receiver.coil_matrix
+    g = np.trace(c) / 3
+    no_s = unc_lab.with_receiver(dataclasses.replace(unc_lab.receiver, coil_matrix=g * np.eye(3) + (c - c.T) / 2))
+    spread_m, ori_range_deg = _orientation_spread(no_s, rng)
+    assert spread_m < 0.4e-3, spread_m
+    assert ori_range_deg > 1.0, ori_range_deg
 
 
 def test_error_and_noise_grow_with_distance(unc_lab):
