@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 import time
 from collections import Counter, defaultdict
@@ -43,6 +42,7 @@ from app.render.context import create_context
 
 from calib import rotations as rot
 from calib.atomic_write import atomic_write
+from calib.json_output import write_json
 from calib.correction import load_model, method_names
 from calib.errors import InputError
 from calib.registration_error import ErrorStats
@@ -262,9 +262,7 @@ def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = Tr
             files["source"] = str(out_dir / "source")
         result = _summary(config, variants.names, acc, counts, timing, latencies, latency_info, source, files)
         _write_csv(out_dir / "registration_frames.csv", rows)
-        with atomic_write(out_dir / "registration.json") as f:
-            json.dump(result, f, indent=2, allow_nan=True)
-            f.write("\n")
+        write_json(out_dir / "registration.json", result)
         return result
     finally:
         if recorder is not None:
