@@ -26,7 +26,7 @@ def _strict(path):
     return json.loads(path.read_text(), parse_constant=no_constants)
 
 
-def test_full_report_numbers_match_an_independent_computation(run_copy, fake_pipeline):
+def test_full_report_numbers_and_self_contained_page(run_copy, fake_pipeline):
     summary = fake_pipeline(run_copy)
     report = build_report(run_copy.root)
     m = _strict(report.metrics_path)
@@ -61,11 +61,7 @@ def test_full_report_numbers_match_an_independent_computation(run_copy, fake_pip
     inputs = {f["path"] for f in m["provenance"]["inputs"]}
     assert {"collection/samples.csv", "correction/lut.npz", "pipeline/registration.json"} <= inputs
     assert all(re.fullmatch(r"[0-9a-f]{64}", f["sha256"]) for f in m["provenance"]["inputs"])
-
-
-def test_html_is_self_contained_with_every_section(run_copy, fake_pipeline):
-    fake_pipeline(run_copy)
-    page = build_report(run_copy.root).html_path.read_text()
+    page = report.html_path.read_text()
     for anchor in ("targets", "data", "correction", "methods", "loop", "camera", "registration", "provenance"):
         assert f'<section id="{anchor}">' in page
     # 6 calibration figures + histogram + time series + 1 still, all inline.
@@ -124,12 +120,11 @@ def test_not_a_directory(tmp_path):
         build_report(tmp_path / "nope")
 
 
-def test_cli_json_and_exit_code(run_copy, fake_pipeline, capsys):
-    fake_pipeline(run_copy)
-    assert main(["report", str(run_copy.root), "--json", "--no-progress"]) == 0
+def test_cli_json_and_exit_code(tmp_path, capsys):
+    assert main(["report", str(tmp_path), "--json", "--no-progress"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["report"].endswith("report.html") and "loop" in out["missing"]
-    assert main(["report", str(run_copy.root / "missing"), "--no-progress"]) == 2
+    assert main(["report", str(tmp_path / "missing"), "--no-progress"]) == 2
     assert "arreg: error:" in capsys.readouterr().err
 
 
