@@ -3,7 +3,6 @@ import pytest
 
 from app.pipeline.config import PipelineConfig
 from app.pipeline.run import run_pipeline
-from tests.app.render.conftest import ctx, gl_error_check  # noqa: F401  (one GL context, error checks)
 
 ALL_VARIANTS = ["raw", "lut", "lut+vision", "lut+pnp", "vision", "truth"]
 N_FRAMES = 24
