@@ -71,7 +71,7 @@ class DemoConfig:
     outdoor_lab: str = "outdoors"
     samples: int = 12801
     test_samples: int = 300  # per independent set; three sets
-    outdoor_samples: int = 120
+    outdoor_samples: int = 350  # ~90 of them fall within 1 m of the transmitter (the paper: 87)
     frames: int = 300
     size: tuple[int, int] = (640, 480)
     seed: int = 1
