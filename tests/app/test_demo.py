@@ -34,7 +34,8 @@ def test_quick_demo_writes_every_step_and_the_report(tmp_path, capsys):
     demo = json.loads(layout.demo_json.read_text())
     assert {"collect", "loop", "correction", "pipeline", "report", "total"} <= set(demo["times_s"])
     assert demo["config"]["samples"] == 500 and demo["seeds"]["collect"] == 1
-    assert f"report: {layout.report_html}" in text and "lut+vision_median_px" in text
+    # 500 samples may not cover the head: lut variants then report outside_table frames, not a crash.
+    assert f"report: {layout.report_html}" in text and "misregistration lut+vision" in text and "targets:" in text
     assert "loop receiver2tip error vs truth" in text
 
 
