@@ -23,9 +23,11 @@ def run_report(args) -> int:
             print(f"{label}: {node['before']['mean']:.2f} -> {node['after']['mean']:.2f}", file=out)
     for name, v in m.get("registration", {}).items():
         px = v.get("pixels", {})
-        print(f"registration {name:<11} median {px.get('median', float('nan')):8.2f} px", file=out)
+        median = px.get("median")
+        print(f"registration {name:<24} median " + ("—" if median is None else f"{median:8.2f} px"), file=out)
     for name, t in m["targets"].items():
-        print(f"target {name}: {t['value']} (wanted {t['target']}) {'met' if t['met'] else 'NOT met'}", file=out)
+        value = f"{t['value']:.2f}" if isinstance(t["value"], float) else t["value"]
+        print(f"target {name}: {value} (wanted {t['target']}) {'met' if t['met'] else 'NOT met'}", file=out)
     for name, reason in m["missing"].items():
         print(f"missing {name}: {reason}", file=out)
     print(f"report: {report.html_path}\nmetrics: {report.metrics_path}", file=out)
