@@ -35,8 +35,9 @@ egl:
 demo: install
 	$(BIN)/arreg demo
 
+# One BLAS thread: on 2 shared cores threaded OpenBLAS turns small solves into waits (measured 80 ms -> 1.7 ms).
 test: install
-	$(BIN)/python -m pytest
+	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest
 
 bench: install
 	$(BIN)/python -m benchmarks.run

@@ -11,9 +11,11 @@ def _row(label: str, ours, paper, unit: str = "") -> str:
     return f"  {label:<46}{f(ours):>10} {unit:<4}{f(paper):>10}"
 
 
-def print_summary(result, out=sys.stdout) -> None:
+def print_summary(result, out=None) -> None:
     """The demo's own summary table: our numbers beside the paper's, targets, per-step times."""
     from app.report.metrics import get
+
+    out = sys.stdout if out is None else out  # looked up per call: a default bound at import outlives the stream
 
     m = result.metrics
     print(f"\n{'':48}{'ours':>10}      {'paper':>10}", file=out)

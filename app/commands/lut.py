@@ -63,11 +63,16 @@ def register(subparsers) -> None:
 
 
 def _method_params(args) -> dict:
+    table = {"resolution": args.resolution, "sigma": args.sigma, "cutoff": args.cutoff,
+             "min_samples": args.min_samples, "min_weight": args.min_weight, "corners": args.corners}
     if args.method == "lut":
-        return {"resolution": args.resolution, "sigma": args.sigma, "cutoff": args.cutoff,
-                "min_samples": args.min_samples, "min_weight": args.min_weight, "corners": args.corners}
+        return table
     if args.method == "polynomial":
         return {"degree": args.degree}
+    if args.method.startswith("orientation-"):
+        # orientation-aware methods sit on a 3D table whose options they take prefixed with lut_
+        extra = {"degree": args.degree} if args.method == "orientation-poly" and args.degree is not None else {}
+        return {**{f"lut_{k}": v for k, v in table.items()}, **extra}
     return {}
 
 

@@ -93,3 +93,11 @@ def test_comment_fields_reads_key_value_lines_only():
     fields = comment_fields(["made by a test", "lab: unc-lab", "receiver_serial: RX-1", "lab: other",
                              "x,y,z metres: in the transmitter frame"])
     assert fields == {"lab": "unc-lab", "receiver_serial": "RX-1"}
+
+
+def test_written_files_get_ordinary_permissions(tmp_path):
+    import os
+    write_readings(tmp_path / "p.csv", Readings([0], ["tracker"], [[0, 0, 0]], [[1, 0, 0, 0]]))
+    umask = os.umask(0)
+    os.umask(umask)
+    assert (tmp_path / "p.csv").stat().st_mode & 0o777 == 0o666 & ~umask
