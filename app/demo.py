@@ -10,11 +10,13 @@ Steps, in order (each prints its progress on stderr and its time in the summary)
 2. ``loop``       transformation-loop calibration from the journal, errors vs simulator truth.
 3. ``correction`` the paper's LUT, the baselines (polynomial, RBF) and the orientation-aware
                   table from the same samples (two at a time in a process pool).
-4. ``pipeline``   the see-through pipeline over a head trajectory looking at the fixture;
-                  meanwhile, head-to-camera calibration with LUT-corrected poses. (The camera
-                  step calibrates the head-camera tool's rig, not the pipeline's: see
-                  :data:`PIPELINE_RIG_NOTE`.)
-5. ``report``     ``report.html`` and ``metrics.json`` (:func:`app.report.build.build_report`).
+4. ``head-camera`` head-to-camera calibration of the simulated HMD rig from stations whose
+                  tracker poses are corrected by the orientation-aware table (the paper's point:
+                  a better tracker gives a better auxiliary calibration).
+5. ``pipeline``   the see-through pipeline on that same rig, over a head trajectory looking at
+                  the fixture, using the calibrated intrinsics and cam2receiver (not the
+                  simulator's truth); every variant on the same frames.
+6. ``report``     ``report.html`` and ``metrics.json`` (:func:`app.report.build.build_report`).
 
 Run directory layout (``runs/demo`` by default; :class:`app.report.layout.RunLayout`)::
 
@@ -38,7 +40,6 @@ runs steps that share no state, so results do not depend on scheduling.
 from __future__ import annotations
 
 import contextlib
-import importlib.util
 import io
 import json
 import multiprocessing
@@ -51,15 +52,17 @@ from pathlib import Path
 from calib.atomic_write import atomic_write
 from app.report.layout import OUTDOORS, TEST_SETS, RunLayout
 
-FULL_METHODS = ("lut", "polynomial", "rbf-thin-plate", "orientation-lut")
+FULL_METHODS = ("lut", "polynomial", "rbf-thin-plate", "orientation-lut", "orientation-poly")
 QUICK_METHODS = ("lut", "polynomial")
-# The camera step calibrates the head rig of `arreg calibrate head-camera --simulate`
-# (assets/fixtures/head_rig.toml); the pipeline renders its own rig (app/pipeline/rig.py),
-# another camera on another bracket, so its results are reported, not fed to the pipeline.
-PIPELINE_RIG_NOTE = ("camera/ results describe the head-camera tool's simulated rig (assets/fixtures/head_rig.toml), "
-                     "not the pipeline's (app/pipeline/rig.py): the pipeline used its own rig's camera and cam2receiver")
-NO_CALIBRATE_NOTE = "`arreg calibrate` is not in this build: no camera step; the pipeline used its own rig"
-ORIENTATION_METHOD = "orientation-lut"  # the best orientation-aware method on held-out data (arreg orientation compare)
+# The camera steps calibrate the head rig of `arreg calibrate head-camera --simulate`
+# (assets/fixtures/head_rig.toml); the pipeline renders that rig (rig="head") and is fed the
+# calibrated intrinsics and cam2receiver, as a real HMD would be.
+PIPELINE_RIG_NOTE = ("the pipeline ran on the head-camera tool's rig (assets/fixtures/head_rig.toml) with the "
+                     "calibrated intrinsics (camera/intrinsics.json) and cam2receiver (camera/head_camera.json)")
+# The best orientation-aware method on held-out data (arreg orientation compare) and on the HMD's
+# orientations, which a person holding the Faro arm rarely takes (head-camera stations: 0.29 deg mean
+# tracker error after orientation-poly vs 1.06 deg after orientation-lut).
+ORIENTATION_METHOD = "orientation-poly"
 
 
 @dataclass
@@ -83,7 +86,7 @@ class DemoConfig:
 
     @classmethod
     def quick_config(cls, **changes) -> "DemoConfig":
-        base = {"samples": 1500, "test_samples": 80, "outdoor_samples": 60, "frames": 12, "size": (320, 240),
+        base = {"samples": 1500, "test_samples": 80, "outdoor_samples": 60, "frames": 12,
                 "methods": QUICK_METHODS, "camera_views": 8, "stations": 6, "quick": True}
         return cls(**{**base, **changes})
 
@@ -118,11 +121,6 @@ def run_command(argv: list[str], echo: bool = False) -> str:
     if rc != 0:
         raise RuntimeError(f"arreg {' '.join(map(str, argv))} exited with {rc}")
     return out.getvalue()
-
-
-def has_command(name: str) -> bool:
-    """Whether ``arreg NAME`` exists (app/cli.py registers every module in app/commands)."""
-    return importlib.util.find_spec(f"app.commands.{name}") is not None
 
 
 def _write_json(path: Path, value: dict) -> None:
@@ -197,9 +195,11 @@ def step_intrinsics(cfg: DemoConfig, layout: RunLayout) -> None:
 
 
 def step_head_camera(cfg: DemoConfig, layout: RunLayout) -> None:
-    """Head-to-camera from simulated stations with LUT-corrected tracker poses."""
+    """Head-to-camera from simulated stations, tracker poses corrected by the best model built."""
+    aware = layout.model(ORIENTATION_METHOD)
+    model = aware if aware.is_file() else layout.model("lut")  # --quick builds no orientation-aware table
     argv = ["calibrate", "head-camera", "--simulate", "--lab", cfg.lab, "--camera", layout.intrinsics_json,
-            "--correction", layout.model("lut"), "--stations", cfg.stations, "--seed", cfg.seeds()["camera"],
+            "--correction", model, "--stations", cfg.stations, "--seed", cfg.seeds()["camera"],
             "-o", layout.head_camera_json]
     run_command(argv + (["--no-loo"] if cfg.quick else []))
 
@@ -207,7 +207,7 @@ def step_head_camera(cfg: DemoConfig, layout: RunLayout) -> None:
 def _side_steps(cfg: DemoConfig, layout: RunLayout) -> dict[str, float]:
     """What needs nothing from the collection, run on the other core while it collects."""
     times = {}
-    steps = [("tests", step_tests)] + ([("intrinsics", step_intrinsics)] if has_command("calibrate") else [])
+    steps = [("tests", step_tests), ("intrinsics", step_intrinsics)]
     for name, fn in steps:
         t0 = time.perf_counter()
         fn(cfg, layout)
@@ -225,9 +225,10 @@ def step_pipeline(cfg: DemoConfig, layout: RunLayout, show_progress: bool = True
     models = {m: str(layout.model(m)) for m in ("lut", ORIENTATION_METHOD) if layout.model(m).is_file()}
     aware = [ORIENTATION_METHOD, f"{ORIENTATION_METHOD}+vision"] if ORIENTATION_METHOD in models else []
     variants = ["raw", "raw+vision", "lut", "lut+vision", *aware, "truth"]
-    # camera=None, cam2receiver=None: the pipeline's own simulated rig (see PIPELINE_RIG_NOTE).
-    config = PipelineConfig.simulated(lab=cfg.lab, models=models, variants=variants, n_frames=cfg.frames,
-                                      size=cfg.size, seed=cfg.seeds()["pipeline"])
+    config = PipelineConfig.simulated(lab=cfg.lab, camera=str(layout.intrinsics_json),
+                                      cam2receiver=str(layout.head_camera_json), rig="head", models=models,
+                                      variants=variants, n_frames=cfg.frames, size=cfg.size,
+                                      seed=cfg.seeds()["pipeline"])
     return run_pipeline(config, layout.pipeline, show_progress=show_progress)
 
 
@@ -257,15 +258,9 @@ def run_demo(cfg: DemoConfig, show_progress: bool = True, log=print) -> DemoResu
         times.update({f"{k} (beside collect)": v for k, v in side.result().items()})
         timed("loop", step_loop, cfg, layout)
         timed("correction", step_correction, cfg, layout, pool if cfg.workers > 1 else None)
-        # head-to-camera and the pipeline share nothing (see PIPELINE_RIG_NOTE): run them together.
-        t0 = time.perf_counter()
-        camera = has_command("calibrate")
-        head = pool.submit(step_head_camera, cfg, layout) if camera else None
+        timed("head-camera", step_head_camera, cfg, layout)
         timed("pipeline", step_pipeline, cfg, layout, show_progress)
-        if head is not None:
-            head.result()
-            times["head-camera (beside pipeline)"] = time.perf_counter() - t0
-    result.notes["camera"] = PIPELINE_RIG_NOTE if camera else NO_CALIBRATE_NOTE
+    result.notes["camera"] = PIPELINE_RIG_NOTE
     summary = {"config": asdict(cfg), "seeds": cfg.seeds(), "times_s": times, "notes": result.notes}
     _write_json(layout.demo_json, summary)
     report = timed("report", build_report, layout.root, show_progress)
