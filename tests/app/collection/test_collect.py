@@ -97,10 +97,13 @@ def _committed(journal):
         return j.committed()
 
 
-def _kill_run(journal, extra_delay, samples, seed, timeout_s=90.0):
-    """Start a (resumed) collection, wait until it commits a new sample, wait ``extra_delay``, SIGKILL.
+def _kill_run(journal, kill_at, extra_delay, samples, seed, timeout_s=90.0):
+    """Start a (resumed) collection, wait until ``kill_at`` samples are committed, then ``extra_delay``
+    more (a random moment: mid-sample, mid-commit, between samples), then SIGKILL.
 
-    Returns (return code, the run's stderr) so a run that ended on its own explains itself.
+    The moment is set by progress, not by the clock, so it lands mid-session however loaded
+    the machine is. Returns (return code, the run's stderr) so a run that ended on its own
+    explains itself.
     """
     before = _committed(journal)
     before = 0 if before is None else len(before)
@@ -113,10 +116,10 @@ def _kill_run(journal, extra_delay, samples, seed, timeout_s=90.0):
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline and proc.poll() is None:
         now = _committed(journal)
-        if now is not None and len(now) > before:
+        if now is not None and len(now) >= kill_at:
             break
-        time.sleep(0.05)
-    time.sleep(extra_delay)  # a random moment: mid-sample, mid-commit, between samples
+        time.sleep(0.005)
+    time.sleep(extra_delay)
     proc.send_signal(signal.SIGKILL)
     return proc.wait(), log.read_text()
 
@@ -126,14 +129,16 @@ def test_sigkill_at_random_moments_loses_only_the_sample_in_progress(tmp_path):
     rng = np.random.default_rng(4)
     journal, samples, seed = tmp_path / "k.sqlite", 300, 3
     counts = []
-    for delay in rng.uniform(0.0, 0.7, size=4):
-        rc, stderr = _kill_run(journal, delay, samples, seed)
+    kill_points = np.sort(rng.choice(np.arange(5, samples - 40), size=4, replace=False))
+    for kill_at, delay in zip(kill_points, rng.uniform(0.0, 0.03, size=4)):
+        rc, stderr = _kill_run(journal, int(kill_at), delay, samples, seed)
         assert rc == -signal.SIGKILL, f"the run ended by itself before the kill (rc {rc}): {stderr[-2000:]}"
         committed = _committed(journal)
         with Journal.open(journal, writable=False) as j:
             j.samples()  # every committed sample reads back, CRC-checked
         assert len(np.unique(committed)) == len(committed)
         assert committed.tolist() == list(range(len(committed)))  # nothing lost in between
+        assert len(committed) >= kill_at
         counts.append(len(committed))
     assert counts == sorted(counts) and 0 < counts[-1] < samples
     assert _collect(journal, "--resume", samples=samples, seed=seed) == 0
