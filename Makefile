@@ -33,9 +33,10 @@ egl:
 	fi
 
 demo: install
-	$(BIN)/arreg demo
+	OPENBLAS_NUM_THREADS=1 $(BIN)/arreg demo
 
-# One BLAS thread: on 2 shared cores threaded OpenBLAS turns small solves into waits (measured 80 ms -> 1.7 ms).
+# One BLAS thread (demo and tests): on 2 cores, threaded OpenBLAS turns small solves into waits
+# (measured: a 2000x35 Gram matrix 80 ms -> 1.7 ms); the demo already runs its own process pool.
 test: install
 	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest
 
