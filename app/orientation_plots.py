@@ -9,21 +9,23 @@ import numpy as np
 from calib.atomic_write import atomic_write
 
 
-def _figure():
+def figure():
+    """``matplotlib.pyplot`` on the Agg backend (files only), for every plot of the project."""
     import matplotlib
     matplotlib.use("Agg")  # files only; never a display
     import matplotlib.pyplot as plt
     return plt
 
 
-def _save(fig, path: Path) -> None:
+def save(fig, path: Path) -> None:
+    """Write ``fig`` to ``path`` as a PNG, atomically (never a half-written file)."""
     with atomic_write(path, "wb") as handle:
         fig.savefig(handle, format="png", dpi=110)
 
 
 def plot_error_maps(studies, out_dir: str | os.PathLike) -> list[Path]:
     """Per position: orientation and position error over azimuth × elevation at roll 0 (Figure 11)."""
-    plt = _figure()
+    plt = figure()
     out_dir = Path(out_dir)
     paths = []
     for i, s in enumerate(studies):
@@ -44,7 +46,7 @@ def plot_error_maps(studies, out_dir: str | os.PathLike) -> list[Path]:
         p = np.round(s.position_m, 3).tolist()
         fig.suptitle(f"error vs receiver orientation at {p} m (roll 0)")
         path = out_dir / f"orientation_map_{i}.png"
-        _save(fig, path)
+        save(fig, path)
         plt.close(fig)
         paths.append(path)
     return paths
@@ -52,7 +54,7 @@ def plot_error_maps(studies, out_dir: str | os.PathLike) -> list[Path]:
 
 def plot_error_vs_angles(studies, out_dir: str | os.PathLike) -> Path:
     """Orientation and position error against azimuth, elevation and roll, every position."""
-    plt = _figure()
+    plt = figure()
     fig, axes = plt.subplots(2, 3, figsize=(13, 7), sharex="col", constrained_layout=True)
     for i, s in enumerate(studies):
         for col, name in enumerate(("azimuth", "elevation", "roll")):
@@ -64,14 +66,14 @@ def plot_error_vs_angles(studies, out_dir: str | os.PathLike) -> Path:
     axes[1, 0].set_ylabel("position error (mm)")
     axes[0, 0].legend(fontsize=7, markerscale=3)
     path = Path(out_dir) / "error_vs_angles.png"
-    _save(fig, path)
+    save(fig, path)
     plt.close(fig)
     return path
 
 
 def plot_budget(rows: list[dict], out_dir: str | os.PathLike) -> Path:
     """Mean error after correction against the number of samples, one line per method."""
-    plt = _figure()
+    plt = figure()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
     for method in dict.fromkeys(r["method"] for r in rows):
         mine = [r for r in rows if r["method"] == method]
@@ -85,6 +87,6 @@ def plot_budget(rows: list[dict], out_dir: str | os.PathLike) -> Path:
         ax.grid(True, which="both", alpha=0.3)
     axes[0].legend()
     path = Path(out_dir) / "sample_budget.png"
-    _save(fig, path)
+    save(fig, path)
     plt.close(fig)
     return path

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from calib.samples import MAX_NOISE_ORI, MAX_NOISE_POS_M, SampleSet
-from app.orientation_plots import _figure, _save
+from app.orientation_plots import figure, save
 from app.report.calibration import SampleErrors
 from app.report.registration import FrameTable
 
@@ -22,7 +22,7 @@ def _finish(plt, fig, path: Path, tight: bool = True) -> Path:
     """Lay out, write atomically, free the figure."""
     if tight:
         fig.tight_layout()
-    _save(fig, path)
+    save(fig, path)
     plt.close(fig)
     return path
 
@@ -33,7 +33,7 @@ def _subset(n: int, limit: int) -> np.ndarray:
 
 def error_vectors(training: SampleSet, path: Path) -> Path:
     """Figure 5: every quiet sample's position error (true - measured) as an arrow at the measured position."""
-    plt = _figure()
+    plt = figure()
     s = training.subset(training.quiet_mask())
     idx = _subset(len(s), MAX_ARROWS)
     p, d = s.tracker_position_m[idx], (s.truth_position_m - s.tracker_position_m)[idx]
@@ -51,7 +51,7 @@ def error_vectors(training: SampleSet, path: Path) -> Path:
 
 def noise_vs_distance(training: SampleSet, path: Path) -> Path:
     """Figure 4 analogue: the tracker noise metrics vs distance, with the paper's cut-offs."""
-    plt = _figure()
+    plt = figure()
     dist = np.linalg.norm(training.tracker_position_m, axis=1)
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for ax, values, cut, label in ((axes[0], 1000 * training.tracker_noise_pos_m, 1000 * MAX_NOISE_POS_M, "position noise (mm)"),
@@ -75,7 +75,7 @@ def _plane(model, axis: int):
 
 def lut_slices(model, path: Path) -> Path:
     """Figure 6: the table's position correction magnitude on the y = 0 and x = 0 planes."""
-    plt = _figure()
+    plt = figure()
     g = model.grid
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     for ax, axis, (u, name) in ((axes[0], 1, (0, "x")), (axes[1], 0, (1, "y"))):
@@ -104,7 +104,7 @@ def lut_slices(model, path: Path) -> Path:
 
 def error_vs_distance(errors: SampleErrors, title: str, path: Path) -> Path:
     """Figures 7 and 8: position and orientation error vs distance, before and after correction."""
-    plt = _figure()
+    plt = figure()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     for ax, before, after, unit in ((axes[0], errors.pos_before_mm, errors.pos_after_mm, "position error (mm)"),
                                     (axes[1], errors.ori_before_deg, errors.ori_after_deg, "orientation error (deg)")):
@@ -118,7 +118,7 @@ def error_vs_distance(errors: SampleErrors, title: str, path: Path) -> Path:
 
 def orientation_vs_angles(errors: SampleErrors, path: Path) -> Path:
     """Figure 11 analogue: orientation error over the measured azimuth and elevation."""
-    plt = _figure()
+    plt = figure()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
     vmax = float(max(errors.ori_before_deg.max(), 1e-9))
     for ax, values, label in ((axes[0], errors.ori_before_deg, "before correction"),
@@ -136,7 +136,7 @@ def _finite(a: np.ndarray) -> np.ndarray:
 
 def misregistration_histogram(frames: dict[str, FrameTable], path: Path) -> Path:
     """Per-frame median misregistration (px) per variant, log-spaced bins."""
-    plt = _figure()
+    plt = figure()
     fig, ax = plt.subplots(figsize=(8, 4))
     values = {v: _finite(t["px_median"]) for v, t in frames.items()}
     everything = np.concatenate([a for a in values.values() if len(a)] or [np.ones(1)])
@@ -152,7 +152,7 @@ def misregistration_histogram(frames: dict[str, FrameTable], path: Path) -> Path
 
 def misregistration_over_time(frames: dict[str, FrameTable], path: Path) -> Path:
     """Per-frame median misregistration (px) against video time, one line per variant."""
-    plt = _figure()
+    plt = figure()
     fig, ax = plt.subplots(figsize=(9, 4))
     t0 = min(float(np.nanmin(t["t_s"])) for t in frames.values())
     for v, t in frames.items():
