@@ -56,14 +56,35 @@ def human_orientations(uniforms: np.ndarray, cfg: dict) -> np.ndarray:
     return rot.quat_from_euler_zyx(az, el, ro)
 
 
-def _candidates(lab, u: np.ndarray, cfg: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+ORIENTATION_PROFILES = ("human", "hmd")
+
+
+def sample_orientations(uniforms: np.ndarray, cfg: dict, profile: str | None = None) -> np.ndarray:
+    """Receiver2transmitter quaternions (..., 4) from uniforms (..., 3) under an orientation profile.
+
+    ``profile`` (default: the operator config's ``orientation_profile``, else ``"human"``):
+    ``"human"`` is :func:`human_orientations`; ``"hmd"`` restricts them to the head rig's views of
+    the board (outside-looking-in, :mod:`tracking.sim.hmd_profile`; ``hmd_rig`` and
+    ``hmd_spread_deg`` in the operator config override the rig file and the spread).
+    """
+    profile = profile or cfg.get("orientation_profile", "human")
+    if profile == "human":
+        return human_orientations(uniforms, cfg)
+    if profile == "hmd":
+        from tracking.sim.hmd_profile import DEFAULT_RIG, DEFAULT_SPREAD_DEG, HmdProfile
+        hmd = HmdProfile.from_rig(cfg.get("hmd_rig", DEFAULT_RIG), cfg.get("hmd_spread_deg", DEFAULT_SPREAD_DEG))
+        return hmd.orientations(uniforms)
+    raise ValueError(f"unknown orientation profile {profile!r}: expected one of {', '.join(ORIENTATION_PROFILES)}")
+
+
+def _candidates(lab, u: np.ndarray, cfg: dict, profile: str | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Candidate receiver poses from uniforms (..., 6) and which of them the operator can take.
 
     The orientation is drawn as a person holds the rod, the Faro tip uniformly in the arm's
     reach shell around its base; the receiver sits on the rod. A candidate is kept if it is
     within the operator's range from the ERT and clearly below it.
     """
-    q = human_orientations(u[..., 3:], cfg)
+    q = sample_orientations(u[..., 3:], cfg, profile)
     faro = lab.faro
     r0, r1 = faro.min_reach_m, faro.reach_m
     reach = (r0 ** 3 + u[..., 0] * (r1 ** 3 - r0 ** 3)) ** (1.0 / 3.0)
@@ -94,14 +115,15 @@ def _sample_uniforms(seed: int, ids: np.ndarray, n_tracker: int, n_truth: int):
     return u, zt, zf
 
 
-def generate_session(lab, n_samples: int, seed: int, first_sample: int = 0) -> Session:
-    """Samples ``first_sample .. first_sample + n_samples - 1`` of the session ``seed`` in ``lab``."""
+def generate_session(lab, n_samples: int, seed: int, first_sample: int = 0, profile: str | None = None) -> Session:
+    """Samples ``first_sample .. first_sample + n_samples - 1`` of the session ``seed`` in ``lab``
+    (receiver orientations from ``profile``, see :func:`sample_orientations`)."""
     cfg = lab.config["operator"]
     ids = np.arange(first_sample, first_sample + n_samples)
     n_t, n_u = cfg["tracker_readings"], cfg["truth_readings"]
     u, z_tracker, z_truth = _sample_uniforms(seed, ids, n_t, n_u)
     s = len(ids)
-    cand_p, cand_q, ok = _candidates(lab, u[:, :_CANDIDATES * 6].reshape(s, _CANDIDATES, 6), cfg)
+    cand_p, cand_q, ok = _candidates(lab, u[:, :_CANDIDATES * 6].reshape(s, _CANDIDATES, 6), cfg, profile)
     if not np.all(ok.any(axis=1)):
         raise ValueError("operator range and arm reach do not overlap: no reachable sample poses")
     first = np.argmax(ok, axis=1)
@@ -164,12 +186,13 @@ def session_readings(lab, session: Session, quantize: bool = True) -> Readings:
 
 
 def collect_readings(lab, n_samples: int, seed: int, first_sample: int = 0, chunk: int = 2048,
-                     on_chunk=None) -> Readings:
-    """Generate and measure a session in chunks (``on_chunk(done)`` after each, for a progress bar)."""
+                     on_chunk=None, profile: str | None = None) -> Readings:
+    """Generate and measure a session in chunks (``on_chunk(done)`` after each, for a progress bar);
+    ``profile`` picks the receiver orientations (:func:`sample_orientations`)."""
     parts = []
     for lo in range(first_sample, first_sample + n_samples, chunk):
         n = min(chunk, first_sample + n_samples - lo)
-        parts.append(session_readings(lab, generate_session(lab, n, seed, lo)))
+        parts.append(session_readings(lab, generate_session(lab, n, seed, lo, profile)))
         if on_chunk is not None:
             on_chunk(n)
     return Readings.concatenate(parts) if parts else Readings([], [], np.zeros((0, 3)), np.zeros((0, 4)))
