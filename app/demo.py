@@ -10,13 +10,16 @@ Steps, in order (each prints its progress on stderr and its time in the summary)
 2. ``loop``       transformation-loop calibration from the journal, errors vs simulator truth.
 3. ``correction`` the paper's LUT, the baselines (polynomial, RBF) and the orientation-aware
                   table from the same samples (two at a time in a process pool).
-4. ``head-camera`` head-to-camera calibration of the simulated HMD rig from stations whose
+4. ``orientation`` the paper's §4.7 experiment (one position, many orientations) at the volume's
+                  centre and a 2x2x2 grid, on the run's simulated lab: orientation and position
+                  error against azimuth, elevation and roll, and how much of it orientation explains.
+5. ``head-camera`` head-to-camera calibration of the simulated HMD rig from stations whose
                   tracker poses are corrected by the orientation-aware table (the paper's point:
                   a better tracker gives a better auxiliary calibration).
-5. ``pipeline``   the see-through pipeline on that same rig, over a head trajectory looking at
+6. ``pipeline``   the see-through pipeline on that same rig, over a head trajectory looking at
                   the fixture, using the calibrated intrinsics and cam2receiver (not the
                   simulator's truth); every variant on the same frames.
-6. ``report``     ``report.html`` and ``metrics.json`` (:func:`app.report.build.build_report`).
+7. ``report``     ``report.html`` and ``metrics.json`` (:func:`app.report.build.build_report`).
 
 Run directory layout (``runs/demo`` by default; :class:`app.report.layout.RunLayout`)::
 
@@ -31,6 +34,7 @@ Run directory layout (``runs/demo`` by default; :class:`app.report.layout.RunLay
       loop/aux.json           the estimated auxiliary transforms (arreg collect --aux)
       correction/<method>.npz one model per method (lut, polynomial, rbf-thin-plate, orientation-lut)
       evaluation/test-1.csv .. test-3.csv, outdoors.csv   held-out interchange CSVs
+      orientation/study.json  the §4.7 sweeps at several positions (app.report.orientation)
       camera/intrinsics.json, camera/head_camera.json     (when the camera step ran)
       pipeline/registration_frames.csv, registration.json, comparison.mkv, comparison.mp4, stills/*.png
 
@@ -82,18 +86,25 @@ class DemoConfig:
     camera_views: int = 20
     stations: int = 20
     workers: int = 2
+    # the §4.7 sweep: positions at the [volume] box's centre and quartiles (per_axis³ + 1), a coarse
+    # azimuth x elevation grid at rolls -40, 0, 40 deg (still samples: about a second for all of it)
+    orientation_per_axis: int = 2
+    orientation_az_step_deg: float = 30.0
+    orientation_el_step_deg: float = 20.0
     quick: bool = False
 
     @classmethod
     def quick_config(cls, **changes) -> "DemoConfig":
         base = {"samples": 1500, "test_samples": 80, "outdoor_samples": 60, "frames": 12,
-                "methods": QUICK_METHODS, "camera_views": 8, "stations": 6, "quick": True}
+                "methods": QUICK_METHODS, "camera_views": 8, "stations": 6,
+                "orientation_az_step_deg": 45.0, "orientation_el_step_deg": 30.0, "quick": True}
         return cls(**{**base, **changes})
 
     def seeds(self) -> dict[str, int]:
         s = self.seed
         return {"collect": s, **{name: s + 1000 + k for k, name in enumerate(TEST_SETS)}, OUTDOORS: s + 2000,
-                "pipeline": s + 3000, "camera": s + 4000}
+                "pipeline": s + 3000, "camera": s + 4000,
+                "orientation": s + 5000}
 
 
 @dataclass
@@ -187,6 +198,23 @@ def step_correction(cfg: DemoConfig, layout: RunLayout, pool: ProcessPoolExecuto
             f.result()
 
 
+def step_orientation(cfg: DemoConfig, layout: RunLayout) -> None:
+    """The §4.7 sweeps at several positions on the run's simulated lab, to ``orientation/study.json``."""
+    from app import orientation_study as st
+    from app.report.orientation import write_study
+    from tracking.resources import lab_path
+    from tracking.sim.lab import Lab
+
+    lab = Lab.from_toml(lab_path(cfg.lab))
+    angles = st.orientation_grid(cfg.orientation_az_step_deg, cfg.orientation_el_step_deg)
+    positions = st.study_positions(lab, cfg.orientation_per_axis)
+    seed = cfg.seeds()["orientation"]
+    studies = st.fixed_position_study(lab, positions, angles, seed=seed)
+    settings = {"per_axis": cfg.orientation_per_axis, "az_step_deg": cfg.orientation_az_step_deg,
+                "el_step_deg": cfg.orientation_el_step_deg, "rolls_deg": sorted(set(angles[:, 2].tolist()))}
+    write_study(layout.orientation_study_json, lab, studies, seed, settings)
+
+
 def step_intrinsics(cfg: DemoConfig, layout: RunLayout) -> None:
     """Camera intrinsics from rendered views of the board (``arreg calibrate camera --simulate``)."""
     layout.intrinsics_json.parent.mkdir(parents=True, exist_ok=True)
@@ -258,6 +286,7 @@ def run_demo(cfg: DemoConfig, show_progress: bool = True, log=print) -> DemoResu
         times.update({f"{k} (beside collect)": v for k, v in side.result().items()})
         timed("loop", step_loop, cfg, layout)
         timed("correction", step_correction, cfg, layout, pool if cfg.workers > 1 else None)
+        timed("orientation", step_orientation, cfg, layout)
         timed("head-camera", step_head_camera, cfg, layout)
         timed("pipeline", step_pipeline, cfg, layout, show_progress)
     result.notes["camera"] = PIPELINE_RIG_NOTE

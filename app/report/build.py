@@ -20,6 +20,7 @@ from app.report.calibration import calibration_metrics, load_calibration
 from app.report.calibration_sections import correction_results, data_views, methods_table
 from app.report.layout import RunLayout
 from app.report.metrics import write_metrics
+from app.report.orientation import load_study, orientation_metrics, orientation_section
 from app.report.other_sections import (camera_section, loop_section, provenance_section, registration_section,
                                        targets_section)
 from app.report.provenance import provenance
@@ -56,14 +57,18 @@ def build_report(run_dir: str | os.PathLike, show_progress: bool = False) -> Rep
         head_camera = _optional_json(layout.head_camera_json, inputs)
         summary = load_summary(layout.registration_json) if layout.registration_json.is_file() else None
         frames = load_frames(layout.registration_frames_csv) if layout.registration_frames_csv.is_file() else None
+        study = load_study(layout.orientation_study_json) if layout.orientation_study_json.is_file() else None
         stills = sorted(layout.stills.glob("*.png")) if layout.stills.is_dir() else []
-        inputs += [p for p in (layout.registration_json, layout.registration_frames_csv) if p.is_file()] + stills
+        inputs += [p for p in (layout.orientation_study_json, layout.registration_json,
+                               layout.registration_frames_csv) if p.is_file()] + stills
 
         bar.update(task, advance=1, status="scoring corrections")
         metrics = calibration_metrics(data)
         for key, value in (("loop", loop), ("intrinsics", intrinsics), ("head_camera", head_camera)):
             if value is not None:
                 metrics[key] = value
+        if study is not None:
+            metrics["orientation"] = orientation_metrics(study)
         if summary is not None:
             metrics["registration"] = registration_metrics(summary)
             metrics["pipeline"] = pipeline_metrics(summary)
@@ -75,7 +80,8 @@ def build_report(run_dir: str | os.PathLike, show_progress: bool = False) -> Rep
         views = data_views(data, metrics, fig_dir)
         bar.update(task, advance=1, status="correction figures")
         results = correction_results(data, metrics, fig_dir)
-        bar.update(task, advance=1, status="registration figures")
+        bar.update(task, advance=1, status="orientation and registration figures")
+        orientation = orientation_section(study, metrics, fig_dir)
         registration = registration_section(summary, frames, stills, fig_dir)
         bar.update(task, advance=1, status="provenance (hashing inputs)")
         prov = provenance(inputs, layout.root, config)
@@ -85,6 +91,7 @@ def build_report(run_dir: str | os.PathLike, show_progress: bool = False) -> Rep
             ("data", "Calibration data", views),
             ("correction", "Correction results and the paper's numbers", results),
             ("methods", "Methods on the same held-out data", methods_table(metrics)),
+            ("orientation", "Orientation dependence", orientation),
             ("loop", "Transformation loop", loop_section(loop)),
             ("camera", "Camera and head-to-camera", camera_section(intrinsics, head_camera)),
             ("registration", "Misregistration by variant", registration),
@@ -105,6 +112,7 @@ def _missing(layout: RunLayout, metrics: dict) -> dict[str, str]:
         "correction": (layout.model("lut"), "table_resolution"),
         "calibration": (layout.test_set("test-1"), "calibration"),
         "outdoors": (layout.test_set("outdoors"), "outdoors"),
+        "orientation": (layout.orientation_study_json, "orientation"),
         "loop": (layout.loop_json, "loop"),
         "intrinsics": (layout.intrinsics_json, "intrinsics"),
         "head_camera": (layout.head_camera_json, "head_camera"),

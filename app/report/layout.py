@@ -73,6 +73,11 @@ class RunLayout:
     def head_camera_json(self) -> Path:
         return self.root / "camera" / "head_camera.json"
 
+    # orientation/: the paper's §4.7 experiment at several positions (app.report.orientation)
+    @property
+    def orientation_study_json(self) -> Path:
+        return self.root / "orientation" / "study.json"
+
     # pipeline/: the see-through run (app.pipeline.run.run_pipeline's out_dir)
     @property
     def pipeline(self) -> Path:

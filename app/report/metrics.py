@@ -18,6 +18,17 @@ Top-level keys (each present only when its input exists; ``missing`` lists the o
     ``corrected_lab_better_than_outdoors`` (the paper's headline comparison).
 ``methods``
     ``<method>`` -> the ``calibration`` layout, every model on the same held-out samples.
+``orientation``
+    The paper's §4.7 experiment at several positions (``orientation/study.json``, the demo's
+    ``orientation`` step on the run's simulated lab): ``lab``, ``receiver_serial``, ``settings``
+    (positions per axis, grid steps, rolls, seed) and ``positions``, a list with one entry per
+    position: ``position_m`` (transmitter frame), ``orientations`` (sweep size),
+    ``orientation_deg_mean``/``position_mm_mean`` (mean error over the sweep),
+    ``orientation_deg_rms_left_by_position_model`` and ``position_mm_rms_left_by_position_model``
+    (RMS of the error vector about its mean over orientations: what any position-indexed
+    correction must leave there), ``explained_fraction_orientation`` and
+    ``explained_fraction_position`` (cross-validated share of that variance a model linear in
+    orientation features explains, 0..1; null when undefined).
 ``table_resolution``
     ``position_mm_mean``, ``position_mm_max``, ``orientation_deg_mean``, ``orientation_deg_max``, ``points``
     (paper §4.2).
@@ -49,23 +60,23 @@ from calib.atomic_write import atomic_write
 SCHEMA = "arreg.metrics/1"
 
 
-def _clean(value):
+def json_safe(value):
     """JSON has no NaN/inf: they become null (a missing number, not a fake one)."""
     if isinstance(value, float) and not math.isfinite(value):
         return None
     if isinstance(value, dict):
-        return {str(k): _clean(v) for k, v in value.items()}
+        return {str(k): json_safe(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
+        return [json_safe(v) for v in value]
     if hasattr(value, "item") and callable(value.item):  # numpy scalar
-        return _clean(value.item())
+        return json_safe(value.item())
     return value
 
 
 def write_metrics(path: Path, metrics: dict) -> Path:
     """Write ``{"schema": SCHEMA, **metrics}`` atomically, strict JSON."""
     with atomic_write(path, "w", encoding="utf-8") as handle:
-        json.dump(_clean({"schema": SCHEMA, **metrics}), handle, indent=2, allow_nan=False)
+        json.dump(json_safe({"schema": SCHEMA, **metrics}), handle, indent=2, allow_nan=False)
         handle.write("\n")
     return path
 

@@ -11,7 +11,9 @@ import pytest
 from calib.correction import build_model, save_model
 from calib.readings_csv import write_readings
 from calib.samples import summarize_samples
+from app import orientation_study as st
 from app.report.layout import OUTDOORS, TEST_SETS, RunLayout
+from app.report.orientation import write_study
 from app.report.registration import FRAME_COLUMNS
 from tracking.resources import lab_path
 from tracking.sim.lab import Lab
@@ -84,3 +86,23 @@ def run_copy(calibration_run, tmp_path) -> RunLayout:
     dst = tmp_path / "run"
     shutil.copytree(calibration_run.root, dst)
     return RunLayout.at(dst)
+
+
+STUDY_ANGLES = st.orientation_grid(60.0, 30.0)  # 6 x 5 x 3 = 90 orientations: coarse, still a Figure 11 map
+STUDY_SEED = 4
+
+
+@pytest.fixture(scope="session")
+def studies():
+    """The unc-lab's §4.7 sweeps at three positions: ``(lab, [PositionStudy, ...])``."""
+    lab = Lab.from_toml(lab_path("unc-lab"))
+    return lab, st.fixed_position_study(lab, st.study_positions(lab, 2)[:3], STUDY_ANGLES, seed=STUDY_SEED)
+
+
+@pytest.fixture
+def add_study(studies):
+    """``add_study(layout)`` writes the sweeps as the demo's orientation step does."""
+    def write(layout: RunLayout) -> None:
+        lab, sweeps = studies
+        write_study(layout.orientation_study_json, lab, sweeps, STUDY_SEED, {"per_axis": 2, "az_step_deg": 60.0})
+    return write

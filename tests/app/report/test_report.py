@@ -57,7 +57,7 @@ def test_full_report_numbers_and_self_contained_page(run_copy, fake_pipeline):
     assert m["targets"]["lut+vision_median_px"]["met"] is True
     assert m["targets"]["lut_between_raw_and_lut+vision"]["value"] is True
     assert m["pipeline"]["realtime_ratio"] == pytest.approx(50 / 30)
-    assert set(m["missing"]) == {"loop", "intrinsics", "head_camera"}
+    assert set(m["missing"]) == {"orientation", "loop", "intrinsics", "head_camera"}
     inputs = {f["path"] for f in m["provenance"]["inputs"]}
     assert {"collection/samples.csv", "correction/lut.npz", "pipeline/registration.json"} <= inputs
     assert all(re.fullmatch(r"[0-9a-f]{64}", f["sha256"]) for f in m["provenance"]["inputs"])
@@ -128,8 +128,9 @@ def test_cli_json_and_exit_code(tmp_path, capsys):
     assert "arreg: error:" in capsys.readouterr().err
 
 
-def test_loop_and_camera_results_are_shown_and_checked(run_copy, fake_pipeline):
+def test_loop_and_camera_results_are_shown_and_checked(run_copy, fake_pipeline, add_study):
     fake_pipeline(run_copy)
+    add_study(run_copy)
     run_copy.loop_json.parent.mkdir(parents=True)
     run_copy.loop_json.write_text(json.dumps({"procedure": "hand-eye", "errors_vs_truth": {
         "receiver2tip": {"position_mm": 0.8, "angle_deg": 0.05}}}))
@@ -151,4 +152,6 @@ def test_loop_and_camera_results_are_shown_and_checked(run_copy, fake_pipeline):
     page = report.html_path.read_text()
     assert "<td>fx</td><td>554.000</td><td>1.500</td><td>554.000</td>" in page
     assert "errors_vs_truth.receiver2tip.position_mm" in page
-    assert re.findall(r"Not available: [^<]*", page) == []
+    # the one gap left: this small run built no orientation-aware model (the full demo does)
+    assert [t.split(" (")[0] for t in re.findall(r"Not available: [^<]*", page)] == [
+        "Not available: no orientation-aware model"]

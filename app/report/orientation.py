@@ -1,0 +1,177 @@
+"""The report's orientation-dependence section: the paper's §4.7 experiment at several positions.
+
+The demo's ``orientation`` step runs :func:`app.orientation_study.fixed_position_study` on the
+run's simulated lab and writes ``orientation/study.json`` with :func:`write_study`; the report
+reads it back with :func:`load_study` (a malformed file is an InputError naming the field),
+draws Figure 11 style maps for orientation *and* position error and the error against azimuth,
+elevation and roll, and tabulates how much of what a position-only (3D) correction must leave
+at each position a model of orientation explains.
+
+``study.json`` (schema ``arreg.orientation-study/1``)::
+
+    {"schema", "lab", "receiver_serial", "seed", "settings": {...},
+     "angles_deg": [[azimuth, elevation, roll], ...],          # (K, 3) true orientations, degrees
+     "positions": [{"stats": {...},                              # PositionStudy.stats
+                    "position_error_mm": [...],                  # (K,)
+                    "orientation_error_deg": [...]}, ...]}       # (K,)
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from calib.atomic_write import atomic_write
+from calib.errors import InputError
+from app import orientation_plots
+from app.orientation_study import PositionStudy
+from app.report import html as h
+from app.report.metrics import json_safe
+from app.report.registration import load_json
+
+STUDY_SCHEMA = "arreg.orientation-study/1"
+ORIENTATION_AWARE_PREFIX = "orientation-"  # how the orientation-aware correction methods are named
+STAT_KEYS = ("position_m", "orientation_left_by_3d_deg", "position_left_by_3d_mm",
+             "orientation_explained_by_orientation", "position_explained_by_orientation")
+
+
+@dataclass
+class OrientationStudy:
+    """A study as read from ``study.json``: where it ran and one sweep per position."""
+
+    lab: str
+    receiver_serial: str
+    settings: dict
+    positions: list[PositionStudy]
+
+
+def write_study(path: Path, lab, studies: list[PositionStudy], seed: int, settings: dict) -> Path:
+    """Write ``studies`` (one orientation grid shared by every position) to ``path`` atomically."""
+    data = json_safe({"schema": STUDY_SCHEMA, "lab": lab.name, "receiver_serial": lab.receiver_serial, "seed": int(seed),
+            "settings": settings, "angles_deg": studies[0].angles_deg.tolist(),
+            "positions": [{"stats": s.stats, "position_error_mm": s.position_error_mm.tolist(),
+                           "orientation_error_deg": s.orientation_error_deg.tolist()} for s in studies]})
+    with atomic_write(path, "w", encoding="utf-8") as handle:
+        json.dump(data, handle, indent=2, allow_nan=False)
+        handle.write("\n")
+    return path
+
+
+def _array(path: Path, where: str, value, shape: tuple) -> np.ndarray:
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(path, where, "expected numbers") from None
+    if a.shape != shape or not np.isfinite(a).all():
+        want = " x ".join(map(str, shape))
+        raise InputError(path, where, f"expected {want} finite numbers, got shape {' x '.join(map(str, a.shape))}")
+    return a
+
+
+def load_study(path: Path) -> OrientationStudy:
+    """``study.json`` as written by :func:`write_study`; InputError naming the field when malformed."""
+    data = load_json(path)
+    if data.get("schema") != STUDY_SCHEMA:
+        raise InputError(path, "schema", f"expected {STUDY_SCHEMA!r}, got {data.get('schema')!r}")
+    raw = data.get("angles_deg")
+    if not isinstance(raw, list) or not raw:
+        raise InputError(path, "angles_deg", "missing or empty (expected [[azimuth, elevation, roll], ...])")
+    angles = _array(path, "angles_deg", raw, (len(raw), 3))
+    rows = data.get("positions")
+    if not isinstance(rows, list) or not rows:
+        raise InputError(path, "positions", "missing or empty")
+    out = []
+    for i, row in enumerate(rows):
+        where = f"positions[{i}]"
+        stats = row.get("stats") if isinstance(row, dict) else None
+        if not isinstance(stats, dict) or any(k not in stats for k in STAT_KEYS):
+            missing = [k for k in STAT_KEYS if not isinstance(stats, dict) or k not in stats]
+            raise InputError(path, f"{where}.stats", f"missing {', '.join(missing)}")
+        k = len(angles)
+        out.append(PositionStudy(_array(path, f"{where}.stats.position_m", stats["position_m"], (3,)), angles,
+                                 _array(path, f"{where}.position_error_mm", row.get("position_error_mm"), (k,)),
+                                 _array(path, f"{where}.orientation_error_deg", row.get("orientation_error_deg"), (k,)),
+                                 stats))
+    return OrientationStudy(str(data.get("lab")), str(data.get("receiver_serial")), data.get("settings") or {}, out)
+
+
+def _number(value) -> float | None:
+    return float(value) if isinstance(value, (int, float)) and math.isfinite(value) else None
+
+
+def orientation_metrics(study: OrientationStudy) -> dict:
+    """The ``orientation`` entry of metrics.json (documented in :mod:`app.report.metrics`)."""
+    positions = []
+    for s in study.positions:
+        st = s.stats
+        positions.append({
+            "position_m": s.position_m.tolist(), "orientations": len(s.angles_deg),
+            "orientation_deg_mean": float(s.orientation_error_deg.mean()),
+            "position_mm_mean": float(s.position_error_mm.mean()),
+            "orientation_deg_rms_left_by_position_model": _number(st["orientation_left_by_3d_deg"]),
+            "position_mm_rms_left_by_position_model": _number(st["position_left_by_3d_mm"]),
+            "explained_fraction_orientation": _number(st["orientation_explained_by_orientation"]),
+            "explained_fraction_position": _number(st["position_explained_by_orientation"])})
+    return {"lab": study.lab, "receiver_serial": study.receiver_serial, "settings": study.settings,
+            "positions": positions}
+
+
+def _percent(fraction) -> float | None:
+    return None if fraction is None else 100.0 * fraction
+
+
+def aware_method_rows(metrics: dict) -> tuple[list[list], str | None]:
+    """Orientation-aware methods against the paper's LUT on the held-out samples (the methods table)."""
+    methods = metrics.get("methods") or {}
+    aware = [m for m in methods if m.startswith(ORIENTATION_AWARE_PREFIX)]
+    if "lut" not in methods or not aware:
+        have = ", ".join(methods) or "none"
+        return [], f"no orientation-aware model (orientation-*) beside lut in correction/ (models scored: {have})"
+    ref = methods["lut"]
+    rows = []
+    for name in ["lut", *aware]:
+        m = methods[name]
+        o, p = m["orientation_deg"]["after"]["mean"], m["position_mm"]["after"]["mean"]
+        rows.append([name, o, o / ref["orientation_deg"]["after"]["mean"], o / m["orientation_deg"]["before"]["mean"],
+                     p, p / ref["position_mm"]["after"]["mean"]])
+    return rows, None
+
+
+def orientation_section(study: OrientationStudy | None, metrics: dict, fig_dir: Path) -> str:
+    """§4.7 at several positions: the table of explained variance, Figure 11 maps, error vs angles."""
+    if study is None:
+        return h.missing("no orientation/study.json (the §4.7 experiment at several positions; demo step "
+                         "'orientation')")
+    rows = [[str(np.round(p["position_m"], 3).tolist()), p["orientation_deg_mean"],
+             p["orientation_deg_rms_left_by_position_model"], _percent(p["explained_fraction_orientation"]),
+             p["position_mm_mean"], p["position_mm_rms_left_by_position_model"],
+             _percent(p["explained_fraction_position"])] for p in metrics["orientation"]["positions"]]
+    n = len(study.positions[0].angles_deg)
+    parts = [h.note(f"The paper's §4.7 experiment (one position, many orientations) on the simulated {study.lab} "
+                    f"(receiver {study.receiver_serial}) at {len(study.positions)} positions, {n} true orientations "
+                    "each (azimuth x elevation x roll grid), still samples with the lab's noise. At a fixed "
+                    "position a position-indexed (3D) table can remove only the mean error: the RMS about that mean "
+                    "is what it must leave. 'explained' is the share of that variance a ridge model linear in "
+                    "orientation features explains on held-out orientations (cross-validated, so reading noise does "
+                    "not count). The paper found orientation error depends on orientation and left open whether "
+                    "position error does."),
+             h.table(["position (m)", "ori err mean deg", "left by 3D deg (RMS)", "ori explained %",
+                      "pos err mean mm", "left by 3D mm (RMS)", "pos explained %"], rows)]
+    method_rows, why_not = aware_method_rows(metrics)
+    if method_rows:
+        parts.append(h.note("Orientation-aware corrections on the same held-out samples as the methods table "
+                            "(issue 7 targets: orientation ≤ 0.5 x lut and ≤ 25 % of uncorrected; position ≤ 0.6 x lut)."))
+        parts.append(h.table(["method", "ori mean deg", "x lut", "x uncorrected", "pos mean mm", "x lut"], method_rows))
+    else:
+        parts.append(h.missing(why_not))
+    for path in orientation_plots.plot_error_maps(study.positions, fig_dir):
+        i = int(path.stem.rsplit("_", 1)[1])
+        parts.append(h.image(path, f"Figure 11 analogue at position {i} "
+                                   f"{np.round(study.positions[i].position_m, 3).tolist()} m: orientation and "
+                                   "position error over true azimuth and elevation, roll 0"))
+    parts.append(h.image(orientation_plots.plot_error_vs_angles(study.positions, fig_dir),
+                         "Orientation and position error against azimuth, elevation and roll, every position"))
+    return "".join(parts)
