@@ -24,15 +24,16 @@ def test_quick_demo_writes_every_step_and_the_report(tmp_path, capsys):
     layout = RunLayout.at(out)
     for path in (layout.journal, layout.samples_csv, layout.loop_json, layout.aux_json, layout.model("lut"),
                  layout.model("polynomial"), *(layout.test_set(n) for n in (*TEST_SETS, OUTDOORS)),
-                 layout.registration_json, layout.registration_frames_csv, layout.report_html, layout.metrics_json,
-                 layout.demo_json):
+                 layout.orientation_study_json, layout.registration_json, layout.registration_frames_csv,
+                 layout.report_html, layout.metrics_json, layout.demo_json):
         assert path.is_file(), path
     metrics = json.loads(layout.metrics_json.read_text())
     assert {"raw", "lut", "lut+vision"} <= set(metrics["registration"])
     assert metrics["collection"]["samples"] == 500
+    assert len(metrics["orientation"]["positions"]) == 9  # the volume's centre and a 2x2x2 grid
     assert metrics["loop"]["errors_vs_truth"]["receiver2tip"]["position_mm"] < 20
     demo = json.loads(layout.demo_json.read_text())
-    assert {"collect", "loop", "correction", "pipeline", "report", "total"} <= set(demo["times_s"])
+    assert {"collect", "loop", "correction", "orientation", "pipeline", "report", "total"} <= set(demo["times_s"])
     assert demo["config"]["samples"] == 500 and demo["seeds"]["collect"] == 1
     # 500 samples may not cover the head: lut variants then report outside_table frames, not a crash.
     assert f"report: {layout.report_html}" in text and "misregistration lut+vision" in text and "targets:" in text
