@@ -81,19 +81,20 @@ def sim_collect(args) -> int:
         task = bar.add_task("collect", total=args.samples, status="")
         readings = collect_readings(lab, args.samples, args.seed, args.first_sample,
                                     on_chunk=lambda n: bar.update(task, advance=n), profile=args.orientations)
-    profile = args.orientations or lab.config["operator"].get("orientation_profile", "human")
     samples = summarize_samples(readings)
     kept = int(samples.quiet_mask().sum())
     comments = [f"arreg sim collect, arreg {_version()}", f"lab: {lab.name}", f"lab_path: {path}", f"seed: {args.seed}",
-                f"receiver_serial: {lab.receiver_serial}", f"orientations: {profile}",
+                f"receiver_serial: {lab.receiver_serial}",
                 f"samples: {args.first_sample}..{args.first_sample + args.samples - 1}",
                 "x,y,z metres in the transmitter frame; q receiver2transmitter (w,x,y,z); truth = Faro arm through the loop"]
+    if args.orientations != "human":  # the default file stays as it was
+        comments.insert(5, f"orientations: {args.orientations}")
     try:
         write_readings(args.output, readings, comments)
     except OSError as exc:
         raise InputError(args.output, None, f"cannot write: {exc.strerror or exc}") from None
     summary = {"output": str(args.output), "lab": lab.name, "receiver_serial": lab.receiver_serial, "seed": args.seed,
-               "orientations": profile, "samples": args.samples, "rows": len(readings), "quiet_samples": kept,
+               "orientations": args.orientations, "samples": args.samples, "rows": len(readings), "quiet_samples": kept,
                "rejected_samples": args.samples - kept}
     if args.json:
         print(json.dumps(summary))
@@ -137,10 +138,9 @@ def register(subparsers) -> None:
     collect.add_argument("--samples", type=_positive, required=True, help="number of samples")
     collect.add_argument("--seed", type=_non_negative, default=0, help="session seed; sample k depends only on (seed, k)")
     collect.add_argument("--first-sample", type=_non_negative, default=0, help="id of the first sample (to extend a session)")
-    collect.add_argument("--orientations", choices=ORIENTATION_PROFILES, default=None,
+    collect.add_argument("--orientations", choices=ORIENTATION_PROFILES, default="human",
                          help="receiver orientations: human (held level, any azimuth) or hmd (restricted to the head "
-                              "rig's views of the board, outside-looking-in); default the lab's "
-                              "operator.orientation_profile, else human")
+                              "rig's views of the board, outside-looking-in); default human")
     collect.add_argument("-o", "--output", required=True, help="interchange CSV to write")
     collect.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     collect.add_argument("--quiet", action="store_true", help="no progress bar")

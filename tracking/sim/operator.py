@@ -59,25 +59,22 @@ def human_orientations(uniforms: np.ndarray, cfg: dict) -> np.ndarray:
 ORIENTATION_PROFILES = ("human", "hmd")
 
 
-def sample_orientations(uniforms: np.ndarray, cfg: dict, profile: str | None = None) -> np.ndarray:
+def sample_orientations(uniforms: np.ndarray, cfg: dict, profile: str = "human") -> np.ndarray:
     """Receiver2transmitter quaternions (..., 4) from uniforms (..., 3) under an orientation profile.
 
-    ``profile`` (default: the operator config's ``orientation_profile``, else ``"human"``):
-    ``"human"`` is :func:`human_orientations`; ``"hmd"`` restricts them to the head rig's views of
-    the board (outside-looking-in, :mod:`tracking.sim.hmd_profile`; ``hmd_rig`` and
-    ``hmd_spread_deg`` in the operator config override the rig file and the spread).
+    ``"human"`` is :func:`human_orientations` (the operator config ``cfg``); ``"hmd"`` restricts them
+    to the head rig's views of the board (outside-looking-in, :mod:`tracking.sim.hmd_profile`, the
+    rig of ``assets/fixtures/head_rig.toml``).
     """
-    profile = profile or cfg.get("orientation_profile", "human")
     if profile == "human":
         return human_orientations(uniforms, cfg)
     if profile == "hmd":
-        from tracking.sim.hmd_profile import DEFAULT_RIG, DEFAULT_SPREAD_DEG, HmdProfile
-        hmd = HmdProfile.from_rig(cfg.get("hmd_rig", DEFAULT_RIG), cfg.get("hmd_spread_deg", DEFAULT_SPREAD_DEG))
-        return hmd.orientations(uniforms)
+        from tracking.sim.hmd_profile import HmdProfile
+        return HmdProfile.from_rig().orientations(uniforms)
     raise ValueError(f"unknown orientation profile {profile!r}: expected one of {', '.join(ORIENTATION_PROFILES)}")
 
 
-def _candidates(lab, u: np.ndarray, cfg: dict, profile: str | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _candidates(lab, u: np.ndarray, cfg: dict, profile: str = "human") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Candidate receiver poses from uniforms (..., 6) and which of them the operator can take.
 
     The orientation is drawn as a person holds the rod, the Faro tip uniformly in the arm's
@@ -115,7 +112,7 @@ def _sample_uniforms(seed: int, ids: np.ndarray, n_tracker: int, n_truth: int):
     return u, zt, zf
 
 
-def generate_session(lab, n_samples: int, seed: int, first_sample: int = 0, profile: str | None = None) -> Session:
+def generate_session(lab, n_samples: int, seed: int, first_sample: int = 0, profile: str = "human") -> Session:
     """Samples ``first_sample .. first_sample + n_samples - 1`` of the session ``seed`` in ``lab``
     (receiver orientations from ``profile``, see :func:`sample_orientations`)."""
     cfg = lab.config["operator"]
@@ -186,7 +183,7 @@ def session_readings(lab, session: Session, quantize: bool = True) -> Readings:
 
 
 def collect_readings(lab, n_samples: int, seed: int, first_sample: int = 0, chunk: int = 2048,
-                     on_chunk=None, profile: str | None = None) -> Readings:
+                     on_chunk=None, profile: str = "human") -> Readings:
     """Generate and measure a session in chunks (``on_chunk(done)`` after each, for a progress bar);
     ``profile`` picks the receiver orientations (:func:`sample_orientations`)."""
     parts = []

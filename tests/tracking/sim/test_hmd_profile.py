@@ -58,4 +58,4 @@ def test_bad_profile_and_rig(tmp_path):
     with pytest.raises(InputError, match="bad head rig"):
         HmdProfile.from_rig(bad)
     with pytest.raises(InputError, match="cannot read head rig"):
-        sample_orientations(np.full((2, 3), 0.5), {"hmd_rig": str(tmp_path / "none.toml")}, "hmd")
+        HmdProfile.from_rig(tmp_path / "none.toml")
