@@ -10,6 +10,12 @@ Besides the mean errors, each row gives the *receiver-frame orientation bias*: t
 the mean orientation error over the test samples. Only the tracker sees the receiver's axes,
 so that part of its error goes whole into a head-to-camera calibration's rotation (the floor
 ``arreg calibrate head-camera`` prints).
+
+Measured on unc-lab (12801 training samples per profile, seed 0): on hmd test poses the
+restricted orientation-lut leaves 0.12 deg mean / 0.02 deg bias vs 1.05 / 0.97 deg for the
+general one, and the head-camera calibration (20 stations, seeds 0-2) reaches 0.04 deg /
+0.4 mm vs 0.89 deg / 1.4 mm; on general test poses the restricted tables are worse
+(orientation-lut 1.56 vs 0.15 deg) — the trade-off the paper predicts.
 """
 from __future__ import annotations
 
