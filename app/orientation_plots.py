@@ -23,12 +23,17 @@ def save(fig, path: Path) -> None:
         fig.savefig(handle, format="png", dpi=110)
 
 
-def plot_error_maps(studies, out_dir: str | os.PathLike) -> list[Path]:
-    """Per position: orientation and position error over azimuth × elevation at roll 0 (Figure 11)."""
+def plot_error_maps(studies, out_dir: str | os.PathLike, which=None) -> list[Path]:
+    """Per position: orientation and position error over azimuth × elevation at roll 0 (Figure 11).
+
+    ``which`` picks the studies to map (indices; default every one); the file of study ``i`` is
+    ``orientation_map_<i>.png``. A study whose grid has no roll 0 gets no map.
+    """
     plt = figure()
     out_dir = Path(out_dir)
     paths = []
-    for i, s in enumerate(studies):
+    for i in range(len(studies)) if which is None else which:
+        s = studies[i]
         at_roll0 = np.isclose(s.angles_deg[:, 2], 0.0)
         if not at_roll0.any():
             continue

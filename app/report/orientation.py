@@ -50,10 +50,11 @@ class OrientationStudy:
 
 def write_study(path: Path, lab, studies: list[PositionStudy], seed: int, settings: dict) -> Path:
     """Write ``studies`` (one orientation grid shared by every position) to ``path`` atomically."""
-    data = json_safe({"schema": STUDY_SCHEMA, "lab": lab.name, "receiver_serial": lab.receiver_serial, "seed": int(seed),
-            "settings": settings, "angles_deg": studies[0].angles_deg.tolist(),
-            "positions": [{"stats": s.stats, "position_error_mm": s.position_error_mm.tolist(),
-                           "orientation_error_deg": s.orientation_error_deg.tolist()} for s in studies]})
+    data = json_safe({
+        "schema": STUDY_SCHEMA, "lab": lab.name, "receiver_serial": lab.receiver_serial, "seed": int(seed),
+        "settings": settings, "angles_deg": studies[0].angles_deg.tolist(),
+        "positions": [{"stats": s.stats, "position_error_mm": s.position_error_mm.tolist(),
+                       "orientation_error_deg": s.orientation_error_deg.tolist()} for s in studies]})
     with atomic_write(path, "w", encoding="utf-8") as handle:
         json.dump(data, handle, indent=2, allow_nan=False)
         handle.write("\n")
@@ -140,15 +141,23 @@ def aware_method_rows(metrics: dict) -> tuple[list[list], str | None]:
     return rows, None
 
 
+def mapped_positions(positions: list[PositionStudy]) -> list[int]:
+    """Which sweeps get a Figure 11 map: the first (the volume's centre in the demo), the nearest to
+    and the farthest from the transmitter. Every sweep is in the table and the error-vs-angle plot;
+    a map per position would triple the report's size for little more to see."""
+    ranges = [float(np.linalg.norm(s.position_m)) for s in positions]
+    return list(dict.fromkeys([0, int(np.argmin(ranges)), int(np.argmax(ranges))]))
+
+
 def orientation_section(study: OrientationStudy | None, metrics: dict, fig_dir: Path) -> str:
     """§4.7 at several positions: the table of explained variance, Figure 11 maps, error vs angles."""
     if study is None:
         return h.missing("no orientation/study.json (the §4.7 experiment at several positions; demo step "
                          "'orientation')")
-    rows = [[str(np.round(p["position_m"], 3).tolist()), p["orientation_deg_mean"],
+    rows = [[i, str(np.round(p["position_m"], 3).tolist()), p["orientation_deg_mean"],
              p["orientation_deg_rms_left_by_position_model"], _percent(p["explained_fraction_orientation"]),
              p["position_mm_mean"], p["position_mm_rms_left_by_position_model"],
-             _percent(p["explained_fraction_position"])] for p in metrics["orientation"]["positions"]]
+             _percent(p["explained_fraction_position"])] for i, p in enumerate(metrics["orientation"]["positions"])]
     n = len(study.positions[0].angles_deg)
     parts = [h.note(f"The paper's §4.7 experiment (one position, many orientations) on the simulated {study.lab} "
                     f"(receiver {study.receiver_serial}) at {len(study.positions)} positions, {n} true orientations "
@@ -158,20 +167,23 @@ def orientation_section(study: OrientationStudy | None, metrics: dict, fig_dir: 
                     "orientation features explains on held-out orientations (cross-validated, so reading noise does "
                     "not count). The paper found orientation error depends on orientation and left open whether "
                     "position error does."),
-             h.table(["position (m)", "ori err mean deg", "left by 3D deg (RMS)", "ori explained %",
+             h.table(["#", "position (m)", "ori err mean deg", "left by 3D deg (RMS)", "ori explained %",
                       "pos err mean mm", "left by 3D mm (RMS)", "pos explained %"], rows)]
     method_rows, why_not = aware_method_rows(metrics)
     if method_rows:
         parts.append(h.note("Orientation-aware corrections on the same held-out samples as the methods table "
-                            "(issue 7 targets: orientation ≤ 0.5 x lut and ≤ 25 % of uncorrected; position ≤ 0.6 x lut)."))
-        parts.append(h.table(["method", "ori mean deg", "x lut", "x uncorrected", "pos mean mm", "x lut"], method_rows))
+                            "(issue 7 targets: orientation ≤ 0.5 x lut and ≤ 25 % of uncorrected; "
+                            "position ≤ 0.6 x lut)."))
+        parts.append(h.table(["method", "ori mean deg", "x lut", "x uncorrected", "pos mean mm", "x lut"],
+                             method_rows))
     else:
         parts.append(h.missing(why_not))
-    for path in orientation_plots.plot_error_maps(study.positions, fig_dir):
+    for path in orientation_plots.plot_error_maps(study.positions, fig_dir, mapped_positions(study.positions)):
         i = int(path.stem.rsplit("_", 1)[1])
         parts.append(h.image(path, f"Figure 11 analogue at position {i} "
                                    f"{np.round(study.positions[i].position_m, 3).tolist()} m: orientation and "
                                    "position error over true azimuth and elevation, roll 0"))
     parts.append(h.image(orientation_plots.plot_error_vs_angles(study.positions, fig_dir),
-                         "Orientation and position error against azimuth, elevation and roll, every position"))
+                         "Orientation and position error against true azimuth, elevation and roll, every position "
+                         "(positions numbered as in the table)"))
     return "".join(parts)

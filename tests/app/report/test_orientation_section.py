@@ -15,7 +15,7 @@ from app import orientation_study as st
 from app.demo import DemoConfig, step_orientation
 from app.report.build import build_report
 from app.report.layout import RunLayout
-from app.report.orientation import aware_method_rows, load_study
+from app.report.orientation import aware_method_rows, load_study, mapped_positions
 
 def test_section_metrics_and_figures(run_copy, studies, add_study):
     add_study(run_copy)
@@ -39,7 +39,9 @@ def test_section_metrics_and_figures(run_copy, studies, add_study):
     page = report.html_path.read_text()
     section = page.split('<section id="orientation">', 1)[1].split("</section>", 1)[0]
     assert "<h2>Orientation dependence</h2>" in section
-    assert section.count("data:image/png;base64,") == 3 + 1  # a map per position and error vs angles
+    mapped = mapped_positions(sweeps)
+    assert 2 <= len(mapped) <= 3 and 0 in mapped
+    assert section.count("data:image/png;base64,") == len(mapped) + 1  # the maps and error vs angles
     assert section.count("<tr>") == 1 + 3  # header and one row per position
     # this run has lut and polynomial only: the section says the orientation-aware rows are absent
     assert "Not available: no orientation-aware model" in section and "lut, polynomial" in section
@@ -70,7 +72,8 @@ def test_missing_study_is_said(run_copy):
 
 @pytest.mark.parametrize("edit, match", [
     (lambda d: d.update(schema="other/1"), "schema: expected 'arreg.orientation-study/1'"),
-    (lambda d: d["positions"][1]["orientation_error_deg"].pop(), r"positions\[1\].orientation_error_deg: expected 90"),  # the fixture's 90 orientations
+    # the fixture's sweeps have 90 orientations
+    (lambda d: d["positions"][1]["orientation_error_deg"].pop(), r"positions\[1\].orientation_error_deg: expected 90"),
     (lambda d: d["positions"][0]["stats"].pop("orientation_left_by_3d_deg"),
      r"positions\[0\].stats: missing orientation_left_by_3d_deg"),
     (lambda d: d.update(angles_deg=[[0, 0]]), "angles_deg: expected 1 x 3"),
