@@ -11,10 +11,11 @@ are offered: ``svd`` (SVD average of the corners' rotations with trilinear weigh
 ``gaussian`` (positions and rotations averaged with Gaussian weights of the distance to
 each corner; note this one is *not* C0 across cell faces).
 
-The batch path works on structure-of-arrays chunks that stay in cache, in float32 (the
-gather of 8 corners dominates its cost; results agree with float64 to < 1 µm and
-< 1e-5°); the single-reading path is plain Python ``math`` in float64 on the 8 corners
-(numpy's per-call overhead would dominate on one point).
+The batch path with slerp corners runs a jitted per-reading loop in float64
+(:mod:`lut_kernel`); :meth:`CellTable.interpolate_numpy` is the same computation in
+vectorised numpy, kept as its reference. The single-reading path is plain Python ``math``
+in float64 on the 8 corners (numpy's and numba's per-call overhead would dominate on one
+point).
 """
 from __future__ import annotations
 
@@ -24,14 +25,11 @@ import numpy as np
 
 from calib import rotations as rot
 from calib.averaging import project_to_rotation
+from calib.correction import lut_kernel
+from calib.correction.lut_kernel import _TINY, SERIES_MAX_U
 
 CORNER_MODES = ("slerp", "svd", "gaussian")
 CHUNK = 1 << 14
-_TINY = 1e-30  # keeps sin(t·θ)/sin(θ) finite (= t) when two corners are equal
-# Below this angle between two blended quaternions the slerp weights come from a series
-# (relative error < 1e-11, see _blend); wider pairs use the trig formula.
-_SERIES_MAX_RAD = 0.1
-_SERIES_MAX_U = 1.0 - math.cos(_SERIES_MAX_RAD)
 
 
 class CellTable:
@@ -62,13 +60,7 @@ class CellTable:
         self._flat = memoryview(self.values.reshape(-1))  # slices -> lists without numpy indexing
         self._hi = np.array(self.shape, dtype=float) - 1.0
         self._hi_cell = np.array(self.shape, dtype=np.intp) - 2
-        # Each grid point's row holds the 8 corners of the cell it is the (0,0,0) corner of,
-        # so a batch lookup is one contiguous gather (rows past the last cell are unused).
-        n_pts = len(self.values)
-        idx = np.minimum(np.arange(n_pts)[:, None] + self.offsets, n_pts - 1)
-        # float32: half the memory traffic of the gather, which dominates the batch cost;
-        # it limits the batch path to ~1e-7 relative (< 1 µm, < 1e-5 degree).
-        self.packed = np.ascontiguousarray(self.values[idx].reshape(n_pts, 56), dtype=np.float32)
+        self._kernel_args = (self.values, np.array(self.shape, dtype=np.int64), self.origin_m, self._inv)
 
     # --- locating -------------------------------------------------------------------------
     def locate(self, position_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -93,12 +85,20 @@ class CellTable:
         if mode not in CORNER_MODES:
             raise ValueError(f"corner mode must be one of {', '.join(CORNER_MODES)}, got {mode!r}")
         out = np.empty((len(p), 7))
+        if mode == "slerp":
+            lut_kernel.interpolate_slerp(*self._kernel_args, np.ascontiguousarray(p), out)
+        else:
+            for start in range(0, len(p), CHUNK):
+                out[start:start + CHUNK] = self._averaged_chunk(p[start:start + CHUNK], mode,
+                                                                sigma_m or self.resolution_m)
+        return out[:, :3], out[:, 3:]
+
+    def interpolate_numpy(self, position_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`interpolate` with slerp corners in vectorised numpy (the kernel's reference)."""
+        p = np.asarray(position_m, dtype=float).reshape(-1, 3)
+        out = np.empty((len(p), 7))
         for start in range(0, len(p), CHUNK):
-            chunk = p[start:start + CHUNK]
-            if mode == "slerp":
-                out[start:start + CHUNK] = self._slerp_chunk(chunk).T
-            else:
-                out[start:start + CHUNK] = self._averaged_chunk(chunk, mode, sigma_m or self.resolution_m)
+            out[start:start + CHUNK] = self._slerp_chunk(p[start:start + CHUNK]).T
         return out[:, :3], out[:, 3:]
 
     def _slerp_chunk(self, p: np.ndarray) -> np.ndarray:
@@ -110,8 +110,7 @@ class CellTable:
         np.minimum(i, self._hi_cell[:, None], out=i)
         f -= i
         base = i[0] * self.strides[0] + i[1] * self.strides[1] + i[2]
-        c = np.ascontiguousarray(self.packed.take(base, axis=0).T).reshape(8, 7, -1)  # corner, value, point
-        f = f.astype(np.float32)
+        c = np.ascontiguousarray(self.values[base[:, None] + self.offsets].transpose(1, 2, 0))  # corner, value, point
         # Corner order bx*4 + by*2 + bz, so each stage's pairs are the two contiguous halves:
         # x blends corners 0-3 with 4-7, y blends the results' 0-1 with 2-3, z 0 with 1.
         cx = _blend(c[:4], c[4:], _SlerpWeights(f[0]))
@@ -119,19 +118,14 @@ class CellTable:
         return _blend(cy[0], cy[1], _SlerpWeights(f[2]))
 
     def correct(self, position_m: np.ndarray, quat_wxyz: np.ndarray, local: bool) -> tuple[np.ndarray, np.ndarray]:
-        """Corrected (N, 3) positions and (N, 4) quaternions (slerp corners), fused per chunk.
+        """Corrected (N, 3) positions and (N, 4) quaternions (slerp corners), fused per reading.
 
         ``local``: the error multiplies on the right (measured × error), else on the left.
         """
-        p = np.asarray(position_m, dtype=float).reshape(-1, 3)
-        q = np.asarray(quat_wxyz, dtype=float).reshape(-1, 4)
+        p = np.ascontiguousarray(position_m, dtype=float).reshape(-1, 3)
+        q = np.ascontiguousarray(quat_wxyz, dtype=float).reshape(-1, 4)
         out_p, out_q = np.empty_like(p), np.empty_like(q)
-        for start in range(0, len(p), CHUNK):
-            sl = slice(start, start + CHUNK)
-            v = self._slerp_chunk(p[sl])
-            np.add(p[sl], v[:3].T, out=out_p[sl])
-            m, e = np.ascontiguousarray(q[sl].T), v[3:].astype(float)
-            out_q[sl] = (_multiply_soa(m, e) if local else _multiply_soa(e, m)).T
+        lut_kernel.correct_slerp(*self._kernel_args, p, q, bool(local), out_p, out_q)
         return out_p, out_q
 
     def _averaged_chunk(self, p: np.ndarray, mode: str, sigma_m: float) -> np.ndarray:
@@ -186,8 +180,8 @@ class _SlerpWeights:
 def _blend(a: np.ndarray, b: np.ndarray, w: _SlerpWeights) -> np.ndarray:
     """Lerp values 0-2 (positions) and slerp values 3-6 (quaternions) of (..., 7, n) arrays.
 
-    θ² comes from u = 1 - |cos θ| as ``u(2 + u/3)`` (acos series; good to 1e-6 relative
-    at 0.1 rad, which moves the weights by < 1e-8), the weights from the series in
+    θ² comes from u = 1 - |cos θ| by the acos² series to u⁴ (< 1e-10 relative at
+    0.1 rad), the weights from the series in
     :class:`_SlerpWeights`. Pairs wider than 0.1 rad are recomputed with the trig formula.
     """
     out = np.empty_like(a)
@@ -199,13 +193,13 @@ def _blend(a: np.ndarray, b: np.ndarray, w: _SlerpWeights) -> np.ndarray:
     d = qa[..., 0, :] * qb[..., 0, :]
     for j in (1, 2, 3):
         d += qa[..., j, :] * qb[..., j, :]
-    sign = np.copysign(np.float32(1.0), d)  # shorter arc
+    sign = np.copysign(1.0, d)  # shorter arc
     u = 1.0 - np.abs(d)
-    x = u * (2.0 + u * np.float32(1.0 / 3.0))
+    x = u * (2.0 + u * (1.0 / 3.0 + u * (8.0 / 45.0 + u * (4.0 / 35.0))))
     w0 = w.s + x * (w.s1 + x * w.s2)
     w1 = t + x * (w.t1 + x * w.t2)
     w1 *= sign
-    wide = u > _SERIES_MAX_U
+    wide = u > SERIES_MAX_U
     if wide.any():
         s_full, t_full = np.broadcast_to(w.s, u.shape), np.broadcast_to(t, u.shape)
         theta = np.arccos(np.minimum(np.abs(d[wide]), 1.0)) + _TINY
@@ -215,14 +209,6 @@ def _blend(a: np.ndarray, b: np.ndarray, w: _SlerpWeights) -> np.ndarray:
     np.multiply(qa, w0[..., None, :], out=out[..., 3:, :])
     out[..., 3:, :] += qb * w1[..., None, :]
     return out
-
-
-def _multiply_soa(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton products of (4, n) quaternion columns ``a * b``."""
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
 
 
 def _blend_one(a: list[float], b: list[float], t: float) -> list[float]:

@@ -1,0 +1,79 @@
+"""The jitted LUT kernel against the vectorised numpy path and the single-reading path."""
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from calib import rotations as rot
+from calib.correction.lut_apply import CellTable
+
+SHAPE = (7, 6, 5)
+RES_M = 0.05
+ORIGIN_M = np.array([-0.1, 0.2, -0.05])
+
+
+def _table(rng, spread_rad):
+    """Random table; neighbouring error quaternions are ~spread_rad apart."""
+    delta = rng.normal(0, 0.01, SHAPE + (3,))
+    quat = rot.quat_from_rotvec(rng.normal(0, spread_rad, SHAPE + (3,)))
+    quat *= rng.choice([-1.0, 1.0], SHAPE)[..., None]  # either hemisphere: the kernel must take the short arc
+    return CellTable(ORIGIN_M, RES_M, delta, quat)
+
+
+def _positions(rng, n):
+    """Inside the grid and up to half a box beyond it on every side."""
+    span = RES_M * (np.array(SHAPE) - 1)
+    return rng.uniform(ORIGIN_M - 0.5 * span, ORIGIN_M + 1.5 * span, (n, 3))
+
+
+@pytest.mark.parametrize("spread_rad", [0.005, 0.05, 0.6])  # series branch only, both, mostly trig
+def test_kernel_matches_numpy_path(rng, spread_rad):
+    table = _table(rng, spread_rad)
+    p = _positions(rng, 5000)
+    d_k, q_k = table.interpolate(p)
+    d_n, q_n = table.interpolate_numpy(p)
+    # same formulas in the same order: far inside the 1e-9 m / 1e-7 degree budget
+    assert_allclose(d_k, d_n, rtol=0, atol=1e-12)
+    assert_allclose(rot.angle_between_deg(q_k, q_n), 0, atol=1e-10)
+    assert_allclose(np.linalg.norm(q_k, axis=1), 1, atol=1e-9)
+
+
+def test_kernel_matches_single_reading_path(rng):
+    table = _table(rng, 0.05)
+    p = _positions(rng, 300)
+    d_k, q_k = table.interpolate(p)
+    one = np.array([table.interpolate_one(*x) for x in p.tolist()])  # trig slerp, no series
+    assert_allclose(d_k, one[:, :3], rtol=0, atol=1e-9)
+    assert_allclose(rot.angle_between_deg(q_k, one[:, 3:]), 0, atol=1e-7)
+
+
+def test_outside_the_grid_is_clamped_to_its_box(rng):
+    table = _table(rng, 0.05)
+    p = _positions(rng, 2000)
+    lo, hi = ORIGIN_M, ORIGIN_M + RES_M * (np.array(SHAPE) - 1)
+    outside = np.any((p < lo) | (p > hi), axis=1)
+    assert outside.sum() > 500
+    d_out, q_out = table.interpolate(p[outside])
+    d_box, q_box = table.interpolate(np.clip(p[outside], lo, hi))
+    assert_allclose(d_out, d_box, rtol=0, atol=0)
+    assert_allclose(q_out, q_box, rtol=0, atol=0)
+    # a grid point reproduces its own table entry
+    d_pt, _ = table.interpolate(ORIGIN_M + RES_M * np.array([[3, 2, 4]]))
+    assert_allclose(d_pt[0], table.values[3 * 30 + 2 * 5 + 4, :3], atol=1e-15)
+
+
+@pytest.mark.parametrize("local", [True, False])
+def test_fused_correct_matches_composing_the_interpolated_error(rng, local):
+    table = _table(rng, 0.05)
+    p = _positions(rng, 3000)
+    q = rot.normalize(rng.normal(size=(3000, 4)))
+    cp, cq = table.correct(p[:, ::-1][:, ::-1], q, local)  # a non-contiguous view is accepted
+    d_n, e_n = table.interpolate_numpy(p)
+    expect_q = rot.quat_multiply(q, e_n) if local else rot.quat_multiply(e_n, q)
+    assert_allclose(cp, p + d_n, rtol=0, atol=1e-9)
+    assert_allclose(rot.angle_between_deg(cq, expect_q), 0, atol=1e-7)
+
+
+def test_empty_batch(rng):
+    table = _table(rng, 0.05)
+    cp, cq = table.correct(np.empty((0, 3)), np.empty((0, 4)), True)
+    assert cp.shape == (0, 3) and cq.shape == (0, 4)
