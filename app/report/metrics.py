@@ -20,8 +20,8 @@ Top-level keys (each present only when its input exists; ``missing`` lists the o
     ``<method>`` -> the ``calibration`` layout, every model on the same held-out samples.
 ``orientation``
     The paper's §4.7 experiment at several positions (``orientation/study.json``, the demo's
-    ``orientation`` step on the run's simulated lab): ``lab``, ``receiver_serial``, ``settings``
-    (positions per axis, grid steps, rolls, seed) and ``positions``, a list with one entry per
+    ``orientation`` step on the run's simulated lab): ``lab``, ``receiver_serial``, ``seed``,
+    ``settings`` (positions per axis, grid steps, rolls) and ``positions``, a list with one entry per
     position: ``position_m`` (transmitter frame), ``orientations`` (sweep size),
     ``orientation_deg_mean``/``position_mm_mean`` (mean error over the sweep),
     ``orientation_deg_rms_left_by_position_model`` and ``position_mm_rms_left_by_position_model``

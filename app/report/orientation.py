@@ -44,6 +44,7 @@ class OrientationStudy:
 
     lab: str
     receiver_serial: str
+    seed: int | None
     settings: dict
     positions: list[PositionStudy]
 
@@ -96,7 +97,9 @@ def load_study(path: Path) -> OrientationStudy:
                                  _array(path, f"{where}.position_error_mm", row.get("position_error_mm"), (k,)),
                                  _array(path, f"{where}.orientation_error_deg", row.get("orientation_error_deg"), (k,)),
                                  stats))
-    return OrientationStudy(str(data.get("lab")), str(data.get("receiver_serial")), data.get("settings") or {}, out)
+    seed = data.get("seed")
+    return OrientationStudy(str(data.get("lab")), str(data.get("receiver_serial")),
+                            seed if isinstance(seed, int) else None, data.get("settings") or {}, out)
 
 
 def _number(value) -> float | None:
@@ -116,8 +119,8 @@ def orientation_metrics(study: OrientationStudy) -> dict:
             "position_mm_rms_left_by_position_model": _number(st["position_left_by_3d_mm"]),
             "explained_fraction_orientation": _number(st["orientation_explained_by_orientation"]),
             "explained_fraction_position": _number(st["position_explained_by_orientation"])})
-    return {"lab": study.lab, "receiver_serial": study.receiver_serial, "settings": study.settings,
-            "positions": positions}
+    return {"lab": study.lab, "receiver_serial": study.receiver_serial, "seed": study.seed,
+            "settings": study.settings, "positions": positions}
 
 
 def _percent(fraction) -> float | None:

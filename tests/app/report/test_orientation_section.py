@@ -34,7 +34,7 @@ def test_section_metrics_and_figures(run_copy, studies, add_study):
         # the RMS about the mean, recomputed from the sweep's own errors, bounds the left-over error's size
         assert 0 < row["orientation_deg_rms_left_by_position_model"] <= np.sqrt((s.orientation_error_deg ** 2).mean())
         assert 0.5 < row["explained_fraction_orientation"] <= 1.0  # the simulated receiver's coils are imperfect
-    assert m["orientation"]["lab"] == "unc-lab"
+    assert m["orientation"]["lab"] == "unc-lab" and m["orientation"]["seed"] == 4
     assert "orientation/study.json" in {f["path"] for f in m["provenance"]["inputs"]}
     page = report.html_path.read_text()
     section = page.split('<section id="orientation">', 1)[1].split("</section>", 1)[0]
