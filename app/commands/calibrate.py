@@ -187,7 +187,8 @@ def run_camera(args) -> int:
            "frames_read": n_frames, "provenance": _provenance(args, {"video": args.video, "fixture": args.fixture})}
     k, s = res.K, res.std
     print(f"intrinsics from {len(res.per_view_rms_px)} of {n_frames} frames ({res.n_points} corners, "
-          f"{args.passes} passes): RMS {res.rms_px:.3f} px",
+          f"{args.passes} passes): RMS {res.rms_px:.3f} px"
+          + (f"; {len(res.views_rejected)} outlier views dropped" if res.views_rejected else ""),
           file=sys.stderr)
     for name, value in (("fx", k[0, 0]), ("fy", k[1, 1]), ("cx", k[0, 2]), ("cy", k[1, 2])):
         line = f"  {name} {value:9.3f} +- {s[name]:.3f} px"

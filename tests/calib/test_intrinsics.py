@@ -81,3 +81,15 @@ def test_recovers_simulator_intrinsics_from_rendered_frames():
           f"std fx {res.std['fx']:.2f} px")
     assert err.max() < 0.005
     assert abs(res.K[0, 2] - 318) < 2 and abs(res.K[1, 2] - 243) < 2
+
+
+def test_a_view_with_mis_detected_corners_is_dropped(rng):
+    cam = CameraModel(np.array([[600, 0, 320], [0, 600, 240], [0, 0, 1]]), np.array([-0.1, 0.02, 0, 0, 0.0]))
+    obj, img = synthetic_views(rng, cam, 15, 0.05)
+    img[4] = img[4].copy()
+    img[4][:6] += 3.0  # six corners of one view 3 px off, as a mis-detected tag gives
+    kept = calibrate_intrinsics(obj, img, cam.size)
+    assert kept.views_rejected == (4,) and 4 not in kept.views_used
+    assert abs(kept.K[0, 2] - 320) < 0.3 and kept.rms_px < 0.1
+    everything = calibrate_intrinsics(obj, img, cam.size, outlier_ratio=None)
+    assert everything.views_rejected == () and everything.rms_px > 3 * kept.rms_px
