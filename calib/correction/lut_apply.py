@@ -26,7 +26,7 @@ import numpy as np
 from calib import rotations as rot
 from calib.averaging import project_to_rotation
 from calib.correction import lut_kernel
-from calib.correction.lut_kernel import _TINY, SERIES_MAX_U
+from calib.correction.lut_kernel import SERIES_MAX_U, TINY
 
 CORNER_MODES = ("slerp", "svd", "gaussian")
 CHUNK = 1 << 14
@@ -124,6 +124,8 @@ class CellTable:
         """
         p = np.ascontiguousarray(position_m, dtype=float).reshape(-1, 3)
         q = np.ascontiguousarray(quat_wxyz, dtype=float).reshape(-1, 4)
+        if len(p) != len(q):  # the kernel does not check bounds
+            raise ValueError(f"{len(p)} positions but {len(q)} quaternions")
         out_p, out_q = np.empty_like(p), np.empty_like(q)
         lut_kernel.correct_slerp(*self._kernel_args, p, q, bool(local), out_p, out_q)
         return out_p, out_q
@@ -202,7 +204,7 @@ def _blend(a: np.ndarray, b: np.ndarray, w: _SlerpWeights) -> np.ndarray:
     wide = u > SERIES_MAX_U
     if wide.any():
         s_full, t_full = np.broadcast_to(w.s, u.shape), np.broadcast_to(t, u.shape)
-        theta = np.arccos(np.minimum(np.abs(d[wide]), 1.0)) + _TINY
+        theta = np.arccos(np.minimum(np.abs(d[wide]), 1.0)) + TINY
         inv = 1.0 / np.sin(theta)
         w0[wide] = np.sin(s_full[wide] * theta) * inv
         w1[wide] = np.sin(t_full[wide] * theta) * inv * sign[wide]
@@ -215,7 +217,7 @@ def _blend_one(a: list[float], b: list[float], t: float) -> list[float]:
     """:func:`_blend` for one 7-vector, in plain Python."""
     d = a[3] * b[3] + a[4] * b[4] + a[5] * b[5] + a[6] * b[6]
     sign = 1.0 if d >= 0 else -1.0
-    theta = math.acos(min(abs(d), 1.0)) + _TINY
+    theta = math.acos(min(abs(d), 1.0)) + TINY
     inv = 1.0 / math.sin(theta)
     w0 = math.sin((1.0 - t) * theta) * inv
     w1 = math.sin(t * theta) * inv * sign

@@ -16,7 +16,7 @@ import math
 
 import numba
 
-_TINY = 1e-30  # keeps sin(t·θ)/sin(θ) finite (= t) when two corners are equal
+TINY = 1e-30  # keeps sin(t·θ)/sin(θ) finite (= t) when two corners are equal
 # Below this angle between two blended quaternions the slerp weights come from a series
 # (relative error < 1e-11); wider pairs use the trig formula.
 SERIES_MAX_RAD = 0.1
@@ -47,7 +47,7 @@ def _blend(a, b, wt, ws):
         w0 = ws[0] + x * (ws[1] + x * ws[2])
         w1 = t + x * (wt[1] + x * wt[2])
     else:
-        theta = math.acos(min(abs(d), 1.0)) + _TINY
+        theta = math.acos(min(abs(d), 1.0)) + TINY
         inv = 1.0 / math.sin(theta)
         w0 = math.sin(ws[0] * theta) * inv
         w1 = math.sin(t * theta) * inv
@@ -63,9 +63,17 @@ def _row(values, i):
 
 @numba.njit(inline="always", **_JIT)
 def _cell_fraction(v, origin, inv_res, n):
-    """Cell index along one axis and the fraction in it; outside the grid, clamped to its box."""
-    f = min(max((v - origin) * inv_res, 0.0), n - 1.0)
-    i = min(int(f), n - 2)  # f >= 0, so truncation is floor
+    """Cell index along one axis and the fraction in it; outside the grid, clamped to its box.
+
+    A NaN coordinate gives cell 0 and a NaN fraction, so the result is NaN, never a read
+    outside the table (numba does not check bounds).
+    """
+    f = (v - origin) * inv_res
+    if f < 0.0:
+        f = 0.0
+    elif f > n - 1.0:
+        f = n - 1.0
+    i = min(int(f), n - 2) if f == f else 0  # f >= 0, so truncation is floor
     return i, f - i
 
 

@@ -77,3 +77,18 @@ def test_empty_batch(rng):
     table = _table(rng, 0.05)
     cp, cq = table.correct(np.empty((0, 3)), np.empty((0, 4)), True)
     assert cp.shape == (0, 3) and cq.shape == (0, 4)
+
+
+def test_nan_position_gives_nan_not_a_stray_read(rng):
+    table = _table(rng, 0.05)
+    p = np.array([[np.nan, 0.3, 0.0], [0.0, 0.3, np.nan], [np.inf, -np.inf, 0.0]])
+    d, q = table.interpolate(p)
+    assert np.isnan(d[:2]).all() and np.isnan(q[:2]).all()
+    d_box, q_box = table.interpolate(np.clip(p[2:], ORIGIN_M, ORIGIN_M + RES_M * (np.array(SHAPE) - 1)))
+    assert_allclose(d[2:], d_box, atol=0)  # infinities clamp like any far reading
+    assert_allclose(q[2:], q_box, atol=0)
+
+
+def test_mismatched_lengths_are_refused(rng):
+    with pytest.raises(ValueError, match="3 positions but 2 quaternions"):
+        _table(rng, 0.05).correct(np.zeros((3, 3)), np.tile([1.0, 0, 0, 0], (2, 1)), True)
