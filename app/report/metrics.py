@@ -51,33 +51,16 @@ Top-level keys (each present only when its input exists; ``missing`` lists the o
 """
 from __future__ import annotations
 
-import json
-import math
 from pathlib import Path
 
-from calib.atomic_write import atomic_write
+from calib.json_output import write_json
 
 SCHEMA = "arreg.metrics/1"
 
 
-def json_safe(value):
-    """JSON has no NaN/inf: they become null (a missing number, not a fake one)."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {str(k): json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [json_safe(v) for v in value]
-    if hasattr(value, "item") and callable(value.item):  # numpy scalar
-        return json_safe(value.item())
-    return value
-
-
 def write_metrics(path: Path, metrics: dict) -> Path:
     """Write ``{"schema": SCHEMA, **metrics}`` atomically, strict JSON."""
-    with atomic_write(path, "w", encoding="utf-8") as handle:
-        json.dump(json_safe({"schema": SCHEMA, **metrics}), handle, indent=2, allow_nan=False)
-        handle.write("\n")
+    write_json(path, {"schema": SCHEMA, **metrics})
     return path
 
 

@@ -17,19 +17,17 @@ at each position a model of orientation explains.
 """
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from calib.atomic_write import atomic_write
 from calib.errors import InputError
 from app import orientation_plots
 from app.orientation_study import PositionStudy
 from app.report import html as h
-from app.report.metrics import json_safe
+from calib.json_output import write_json
 from app.report.registration import load_json
 
 STUDY_SCHEMA = "arreg.orientation-study/1"
@@ -51,14 +49,11 @@ class OrientationStudy:
 
 def write_study(path: Path, lab, studies: list[PositionStudy], seed: int, settings: dict) -> Path:
     """Write ``studies`` (one orientation grid shared by every position) to ``path`` atomically."""
-    data = json_safe({
+    write_json(path, {
         "schema": STUDY_SCHEMA, "lab": lab.name, "receiver_serial": lab.receiver_serial, "seed": int(seed),
         "settings": settings, "angles_deg": studies[0].angles_deg.tolist(),
         "positions": [{"stats": s.stats, "position_error_mm": s.position_error_mm.tolist(),
                        "orientation_error_deg": s.orientation_error_deg.tolist()} for s in studies]})
-    with atomic_write(path, "w", encoding="utf-8") as handle:
-        json.dump(data, handle, indent=2, allow_nan=False)
-        handle.write("\n")
     return path
 
 
