@@ -42,7 +42,7 @@ def test_batch_matches_single_and_generic_slerp(lut, rng):
     cp, cq = lut.correct(p, q)
     for i in range(0, 300, 37):
         p1, q1 = lut.correct_one(p[i], q[i])
-        assert_allclose(p1, cp[i], rtol=0, atol=1e-6)  # batch path is float32 inside
+        assert_allclose(p1, cp[i], rtol=0, atol=1e-6)  # batch path is a float64 numba kernel
         assert_allclose(rot.angle_between_deg(q1, cq[i]), 0, atol=1e-5)
     # the paper's slerp sequence, written with the generic slerp
     vals, t = lut.table.corners(p)
