@@ -28,15 +28,17 @@ from tracking.resources import lab_path
 from tracking.sim.lab import Lab
 from tracking.sim.operator import collect_readings
 
+from app.report.paper import PAPER as PAPER_NUMBERS
+
+# The paper's numbers live in one place (app/report/paper.py); the experiments keep their own
+# shapes: outdoor figures without the before/after level, the resolution metric under "resolution".
 PAPER = {
-    "dependent": {"samples": 5334, "position_mm": {"before": {"mean": 38.1, "max": 238.0}, "after": {"mean": 5.0, "max": 149.0}},
-                  "orientation_deg": {"before": {"mean": 3.1, "max": 8.1}, "after": {"mean": 1.3, "max": 7.1}}},
-    "independent": {"samples": 720, "position_mm": {"before": {"mean": 28.7, "max": 108.0}, "after": {"mean": 6.1, "max": 23.1}},
-                    "orientation_deg": {"before": {"mean": 3.5, "max": 6.64}, "after": {"mean": 2.1, "max": 6.55}},
-                    "reduction_percent": {"position": 79.0, "orientation": 40.0},
-                    "worse": {"position": 23, "orientation": 105, "both": 1}},
-    "outdoor": {"samples": 87, "position_mm": {"mean": 9.1, "max": 17.8}, "orientation_deg": {"mean": 2.3, "max": 4.4}},
-    "resolution": {"position_mm_mean": 4.7, "orientation_deg_mean": 0.56},
+    "dependent": PAPER_NUMBERS["dependent"],
+    "independent": PAPER_NUMBERS["independent"],
+    "outdoor": {"samples": PAPER_NUMBERS["outdoors"]["samples"],
+                "position_mm": PAPER_NUMBERS["outdoors"]["position_mm"]["before"],
+                "orientation_deg": PAPER_NUMBERS["outdoors"]["orientation_deg"]["before"]},
+    "resolution": PAPER_NUMBERS["table_resolution"],
 }
 TARGETS = {"position_reduction_percent": 75.0, "orientation_reduction_percent": 40.0}
 BASELINES = ("polynomial", "rbf-thin-plate", "rbf-multiquadric")
