@@ -21,10 +21,9 @@ from __future__ import annotations
 
 import numpy as np
 
-# the head-camera command's floor, computed the same way here
-from app.commands.calibrate import _orientation_bias_deg as orientation_bias_deg
 from app.orientation_study import score
 from calib.correction import build_model
+from calib.metrics import orientation_bias_deg  # the head-camera floor, as calibrate reports it
 from calib.samples import SampleSet, summarize_samples
 from tracking.sim.operator import ORIENTATION_PROFILES, collect_readings
 

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from calib import rotations as rot
+from calib.averaging import average_rotation_matrices
 
 NOISE_UNIT_VECTOR = np.array([1.0, 0.0, 0.0])
 
@@ -43,3 +44,15 @@ def orientation_noise(quats_wxyz: ArrayLike) -> np.ndarray:
     """Noise metric (unit-vector lengths) of one sample's readings, (..., N, 4) -> (...)."""
     tips = rot.rotate(quats_wxyz, NOISE_UNIT_VECTOR)
     return bounding_box_diagonal(tips)
+
+
+def orientation_bias_deg(true_wxyz: ArrayLike, measured_wxyz: ArrayLike) -> float:
+    """Angle (degrees) of the mean receiver-frame orientation error over (N, 4) poses.
+
+    Nothing but the tracker sees the receiver's axes, so this part of its error goes into a
+    head-to-camera calibration whole: it is the floor of the rotation error any hand-eye
+    method reaches.
+    """
+    err = np.swapaxes(rot.matrix_from_quat(true_wxyz), -1, -2) @ rot.matrix_from_quat(measured_wxyz)
+    mean = rot.quat_from_matrix(average_rotation_matrices(err))
+    return float(np.degrees(np.linalg.norm(rot.rotvec_from_quat(mean))))

@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 
 from calib import rotations as rot
+from calib.metrics import orientation_bias_deg
 from calib.atomic_write import atomic_write
 from calib.errors import InputError
 from calib.transforms import pq_from_transform
@@ -214,17 +215,6 @@ def _correct(args, position_m: np.ndarray, quat_wxyz: np.ndarray):
     return model.correct(position_m, quat_wxyz)
 
 
-def _orientation_bias_deg(true_wxyz: np.ndarray, measured_wxyz: np.ndarray) -> float:
-    """Angle of the mean receiver-frame orientation error over the stations.
-
-    Nothing but the tracker sees the receiver's axes, so this part of its error goes into
-    cam2receiver whole: it is the floor of the rotation error any hand-eye method reaches.
-    """
-    from calib.averaging import average_rotation_matrices
-    err = np.swapaxes(rot.matrix_from_quat(true_wxyz), -1, -2) @ rot.matrix_from_quat(measured_wxyz)
-    return float(np.degrees(np.linalg.norm(rot.rotvec_from_quat(rot.quat_from_matrix(average_rotation_matrices(err))))))
-
-
 def _stations_simulated(args, fixture):
     from app.render.head_rig import DEFAULT_RIG, HeadRig, simulate_stations
     from calib.transforms import transform_from_pq
@@ -253,7 +243,7 @@ def _stations_simulated(args, fixture):
         stations = [station_from_frame(f, t[i], fixture, camera, detector) for i, f in enumerate(ss.frames)]
         tracker_err = {"position_mm_mean": float(1000 * np.mean(np.linalg.norm(vp - p, axis=1))),
                        "orientation_deg_mean": float(np.mean(rot.angle_between_deg(vq, q))),
-                       "orientation_bias_deg": _orientation_bias_deg(q, vq)}
+                       "orientation_bias_deg": orientation_bias_deg(q, vq)}
         out[name] = ([s for s in stations if s is not None], tracker_err)
     truth = {"cam2receiver": rig.cam2receiver, "board2transmitter": sim.board2world}
     return out, camera, truth, {"lab": lab.name, "rig": str(args.rig or DEFAULT_RIG)}

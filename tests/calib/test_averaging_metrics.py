@@ -48,3 +48,13 @@ def test_noise_metrics_are_bounding_box_diagonals():
     # rotations about z move the x-axis tip in the xy plane; 2.9° ≈ the paper's 0.05 cut-off
     qs = rot.quat_from_rotvec(np.array([[0, 0, 0], [0, 0, np.radians(2.9)]]))
     assert orientation_noise(qs) == pytest.approx(0.0506, abs=2e-4)
+
+
+def test_orientation_bias_is_the_mean_error_not_its_spread(rng):
+    from calib.metrics import orientation_bias_deg
+    truth = rot.normalize(rng.normal(size=(400, 4)))
+    bias = rot.quat_from_rotvec([0, 0, np.radians(0.5)])
+    jitter = rot.quat_from_rotvec(rng.normal(scale=np.radians(0.5), size=(400, 3)))
+    measured = rot.quat_multiply(truth, rot.quat_multiply(bias, jitter))  # receiver-frame error
+    assert orientation_bias_deg(truth, measured) == pytest.approx(0.5, abs=0.05)
+    assert orientation_bias_deg(truth, truth) == pytest.approx(0.0, abs=1e-9)
