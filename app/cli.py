@@ -7,9 +7,9 @@ import importlib
 import pkgutil
 import sys
 
-from calib.errors import InputError
+from arreg.calib.errors import InputError
 
-import app.commands
+import arreg.app.commands
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -18,8 +18,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="AR registration toolkit: calibrate a magnetic tracker against a truth tracker, "
                     "correct its readings, and measure overlay misregistration.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for info in sorted(pkgutil.iter_modules(app.commands.__path__), key=lambda m: m.name):
-        module = importlib.import_module(f"app.commands.{info.name}")
+    for info in sorted(pkgutil.iter_modules(arreg.app.commands.__path__), key=lambda m: m.name):
+        module = importlib.import_module(f"arreg.app.commands.{info.name}")
         module.register(sub)
     return parser
 

@@ -22,14 +22,14 @@ Steps, in order (each prints its progress on stderr and its time in the summary)
 7. ``throughput`` the issue's throughput figure: ``lut+vision`` alone with rendering and
                   measurement, no recording, on the same rig and calibration (the ``pipeline``
                   step's fps is that of every variant plus the recordings).
-8. ``report``     ``report.html`` and ``metrics.json`` (:func:`app.report.build.build_report`).
+8. ``report``     ``report.html`` and ``metrics.json`` (:func:`arreg.app.report.build.build_report`).
 
-Run directory layout (``runs/demo`` by default; :class:`app.report.layout.RunLayout`)::
+Run directory layout (``runs/demo`` by default; :class:`arreg.app.report.layout.RunLayout`)::
 
     RUN_DIR/
       demo.json               settings, seeds, per-step wall times, notes (what was skipped and why)
       report.html             self-contained report (figures embedded)
-      metrics.json            stable keys, see app.report.metrics
+      metrics.json            stable keys, see arreg.app.report.metrics
       figures/*.png           the report's figures
       collection/journal.sqlite  SQLite (WAL) journal, one transaction per sample
       collection/samples.csv  interchange CSV of every committed sample
@@ -37,7 +37,7 @@ Run directory layout (``runs/demo`` by default; :class:`app.report.layout.RunLay
       loop/aux.json           the estimated auxiliary transforms (arreg collect --aux)
       correction/<method>.npz one model per method (lut, polynomial, rbf-thin-plate, orientation-lut)
       evaluation/test-1.csv .. test-3.csv, outdoors.csv   held-out interchange CSVs
-      orientation/study.json  the §4.7 sweeps at several positions (app.report.orientation)
+      orientation/study.json  the §4.7 sweeps at several positions (arreg.app.report.orientation)
       camera/intrinsics.json, camera/head_camera.json     (when the camera step ran)
       pipeline/registration_frames.csv, registration.json, comparison.mkv, comparison.mp4, stills/*.png
       throughput/registration.json   lut+vision alone, for the throughput figure
@@ -57,8 +57,8 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from calib.atomic_write import atomic_write
-from app.report.layout import OUTDOORS, TEST_SETS, RunLayout
+from arreg.calib.atomic_write import atomic_write
+from arreg.app.report.layout import OUTDOORS, TEST_SETS, RunLayout
 
 FULL_METHODS = ("lut", "polynomial", "rbf-thin-plate", "orientation-lut", "orientation-poly")
 QUICK_METHODS = ("lut", "polynomial")
@@ -125,7 +125,7 @@ def run_command(argv: list[str], echo: bool = False) -> str:
     Its stdout is captured (the demo's own stdout carries only the summary or the JSON);
     ``echo`` copies it to stderr, where the progress goes.
     """
-    from app.cli import build_parser
+    from arreg.app.cli import build_parser
 
     args = build_parser().parse_args([str(a) for a in argv])
     out = io.StringIO()
@@ -177,7 +177,7 @@ def step_loop(cfg: DemoConfig, layout: RunLayout) -> dict:
 
 
 def _build_one(method: str, samples, provenance: dict, out: str) -> str:
-    from calib.correction import build_model, save_model
+    from arreg.calib.correction import build_model, save_model
 
     save_model(build_model(method, samples, provenance=provenance), out)
     return method
@@ -191,9 +191,9 @@ def _one_numba_thread() -> None:
 
 def step_correction(cfg: DemoConfig, layout: RunLayout, pool: ProcessPoolExecutor | None) -> None:
     """Every method from the same samples; the CSV is read once, models are built in parallel."""
-    from calib.correction.provenance import provenance_of
-    from calib.readings_csv import read_readings
-    from calib.samples import summarize_samples
+    from arreg.calib.correction.provenance import provenance_of
+    from arreg.calib.readings_csv import read_readings
+    from arreg.calib.samples import summarize_samples
 
     readings = read_readings(layout.samples_csv)
     samples = summarize_samples(readings, str(layout.samples_csv))
@@ -210,10 +210,10 @@ def step_correction(cfg: DemoConfig, layout: RunLayout, pool: ProcessPoolExecuto
 
 def step_orientation(cfg: DemoConfig, layout: RunLayout) -> None:
     """The §4.7 sweeps at several positions on the run's simulated lab, to ``orientation/study.json``."""
-    from app import orientation_study as st
-    from app.report.orientation import write_study
-    from tracking.resources import lab_path
-    from tracking.sim.lab import Lab
+    from arreg.app import orientation_study as st
+    from arreg.app.report.orientation import write_study
+    from arreg.tracking.resources import lab_path
+    from arreg.tracking.sim.lab import Lab
 
     lab = Lab.from_toml(lab_path(cfg.lab))
     angles = st.orientation_grid(cfg.orientation_az_step_deg, cfg.orientation_el_step_deg)
@@ -257,7 +257,7 @@ THROUGHPUT_FRAMES = 90
 
 
 def _pipeline_config(cfg: DemoConfig, layout: RunLayout, variants: list[str], n_frames: int, **kw):
-    from app.pipeline.config import PipelineConfig
+    from arreg.app.pipeline.config import PipelineConfig
 
     models = {m: str(layout.model(m)) for m in ("lut", ORIENTATION_METHOD) if layout.model(m).is_file()}
     return PipelineConfig.simulated(lab=cfg.lab, camera=str(layout.intrinsics_json),
@@ -268,7 +268,7 @@ def _pipeline_config(cfg: DemoConfig, layout: RunLayout, variants: list[str], n_
 
 def step_throughput(cfg: DemoConfig, layout: RunLayout) -> dict:
     """``lut+vision`` alone (rendering and measurement, no recording): issue 6's throughput figure."""
-    from app.pipeline.run import run_pipeline
+    from arreg.app.pipeline.run import run_pipeline
 
     config = _pipeline_config(cfg, layout, ["lut+vision"], min(THROUGHPUT_FRAMES, cfg.frames), record=False)
     return run_pipeline(config, layout.throughput, show_progress=False)
@@ -276,7 +276,7 @@ def step_throughput(cfg: DemoConfig, layout: RunLayout) -> dict:
 
 def step_pipeline(cfg: DemoConfig, layout: RunLayout, show_progress: bool = True) -> dict:
     """The see-through pipeline over the rig's head trajectory, every variant on the same frames."""
-    from app.pipeline.run import run_pipeline
+    from arreg.app.pipeline.run import run_pipeline
 
     # raw+vision is the paper's Figure 2a (FOB position, landmark orientation), lut+vision its 2b;
     # the orientation-aware table runs alone to show what it does without landmarks.
@@ -287,7 +287,7 @@ def step_pipeline(cfg: DemoConfig, layout: RunLayout, show_progress: bool = True
 
 def run_demo(cfg: DemoConfig, show_progress: bool = True, log=print) -> DemoResult:
     """Every step in order, timed; writes ``demo.json`` and the report; returns times and metrics."""
-    from app.report.build import build_report
+    from arreg.app.report.build import build_report
 
     layout = RunLayout.at(cfg.out)
     layout.root.mkdir(parents=True, exist_ok=True)

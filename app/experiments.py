@@ -17,18 +17,18 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from calib import rotations as rot
-from calib.averaging import average_positions, average_quaternions
-from calib.correction import build_model
-from calib.correction.evaluate import evaluate, reduction_percent
-from calib.correction.resolution import table_resolution_error
-from calib.metrics import orientation_error_deg, position_error_m
-from calib.samples import SampleSet, summarize_samples
-from tracking.resources import lab_path
-from tracking.sim.lab import Lab
-from tracking.sim.operator import collect_readings
+from arreg.calib import rotations as rot
+from arreg.calib.averaging import average_positions, average_quaternions
+from arreg.calib.correction import build_model
+from arreg.calib.correction.evaluate import evaluate, reduction_percent
+from arreg.calib.correction.resolution import table_resolution_error
+from arreg.calib.metrics import orientation_error_deg, position_error_m
+from arreg.calib.samples import SampleSet, summarize_samples
+from arreg.tracking.resources import lab_path
+from arreg.tracking.sim.lab import Lab
+from arreg.tracking.sim.operator import collect_readings
 
-from app.report.paper import PAPER as PAPER_NUMBERS
+from arreg.app.report.paper import PAPER as PAPER_NUMBERS
 
 # The paper's numbers live in one place (app/report/paper.py); the experiments keep their own
 # shapes: outdoor figures without the before/after level, the resolution metric under "resolution".
@@ -129,7 +129,7 @@ def orientation_dependent_position_mm(ctx: Context, test: SampleSet, n_positions
     distance of those measurements from their own mean is the part of the position error
     that changes with orientation alone.
     """
-    from tracking.sim.operator import human_orientations
+    from arreg.tracking.sim.operator import human_orientations
     lab = ctx.lab_model(ctx.lab)
     rng = np.random.default_rng(ctx.seed + 4000)
     pos = test.truth_position_m[:n_positions]

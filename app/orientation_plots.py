@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from calib.atomic_write import atomic_write
+from arreg.calib.atomic_write import atomic_write
 
 
 def figure():

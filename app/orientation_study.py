@@ -1,6 +1,6 @@
 """How tracker error depends on orientation, measured with the simulated lab (paper §4.7, issue 7).
 
-Three experiments, all on :class:`tracking.sim.lab.Lab` physics:
+Three experiments, all on :class:`arreg.tracking.sim.lab.Lab` physics:
 
 * :func:`fixed_position_study` — the paper's §4.7 experiment (one position, many
   orientations) at several positions across the volume, for orientation *and* position
@@ -22,13 +22,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from calib import rotations as rot
-from calib.correction import build_model
-from calib.correction.evaluate import evaluate
-from calib.orientation_features import orientation_design
-from calib.readings_csv import Readings
-from calib.samples import SampleSet, summarize_samples
-from tracking.sim.operator import Session, human_orientations, session_readings
+from arreg.calib import rotations as rot
+from arreg.calib.correction import build_model
+from arreg.calib.correction.evaluate import evaluate
+from arreg.calib.orientation_features import orientation_design
+from arreg.calib.readings_csv import Readings
+from arreg.calib.samples import SampleSet, summarize_samples
+from arreg.tracking.sim.operator import Session, human_orientations, session_readings
 
 PAPER_SAMPLES = 12801  # the paper's table (§4.1)
 PAPER_6D_FACTOR = 26  # §4.7: samples every 45° at each point multiply the budget by 26
@@ -74,13 +74,13 @@ SOURCES = ("operator", "still")
 
 def collected_samples(lab, n: int, seed: int, source: str = "operator") -> SampleSet:
     """``n`` samples of session ``seed``: ``operator`` — the simulated operator's collection
-    (:mod:`tracking.sim.operator`: arm reach, hand motion; noisy samples are there to be
+    (:mod:`arreg.tracking.sim.operator`: arm reach, hand motion; noisy samples are there to be
     rejected) — or ``still`` — :func:`random_samples`."""
     if source == "still":
         return random_samples(lab, n, seed)
     if source != "operator":
         raise ValueError(f"sample source must be one of {', '.join(SOURCES)}, got {source!r}")
-    from tracking.sim.operator import collect_readings
+    from arreg.tracking.sim.operator import collect_readings
     return summarize_samples(collect_readings(lab, n, seed))
 
 

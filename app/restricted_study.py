@@ -2,7 +2,7 @@
 
 Every correction method is built twice on the simulated lab — from a collection with the
 operator's ``human`` orientations and from one restricted to the head rig's ``hmd`` views of
-the board (:mod:`tracking.sim.hmd_profile`) — and each model is scored on independent test
+the board (:mod:`arreg.tracking.sim.hmd_profile`) — and each model is scored on independent test
 samples of both profiles. The paper predicts the restricted table is better at the
 orientations it was built for and worse elsewhere.
 
@@ -21,11 +21,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.orientation_study import score
-from calib.correction import build_model
-from calib.metrics import orientation_bias_deg  # the head-camera floor, as calibrate reports it
-from calib.samples import SampleSet, summarize_samples
-from tracking.sim.operator import ORIENTATION_PROFILES, collect_readings
+from arreg.app.orientation_study import score
+from arreg.calib.correction import build_model
+from arreg.calib.metrics import orientation_bias_deg  # the head-camera floor, as calibrate reports it
+from arreg.calib.samples import SampleSet, summarize_samples
+from arreg.tracking.sim.operator import ORIENTATION_PROFILES, collect_readings
 
 DEFAULT_METHODS = ("lut", "orientation-poly", "orientation-lut")
 

@@ -12,10 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
-from app.collection.collector import CutOffs, collect
-from app.collection.journal import Journal
-from app.collection.session import open_session
-from app.collection.sim_operator import SimOperator
+from arreg.app.collection.collector import CutOffs, collect
+from arreg.app.collection.journal import Journal
+from arreg.app.collection.session import open_session
+from arreg.app.collection.sim_operator import SimOperator
 from benchmarks.timing import median_seconds
 
 SAMPLES = 150

@@ -2,7 +2,7 @@
 
 Both turn the same 20000 group-mode POSITION/QUATERNION records (15 bytes each, two
 birds, fed in 4 KiB chunks, a typical serial read) into signed words; the baseline is
-:func:`tracking.fob.parser.naive_parse`, a per-byte state machine with the same framing
+:func:`arreg.tracking.fob.parser.naive_parse`, a per-byte state machine with the same framing
 rules. The parser is also timed through to metres and quaternions. Also: latency from the last byte of a record to a :class:`FobReading`-ready pose
 (parser feed of one record + decode to metres/quaternion), and in-process emulator
 throughput (driver POINT and STREAM through the protocol bytes on the UNC lab).
@@ -15,9 +15,9 @@ import time
 import numpy as np
 
 from benchmarks.timing import median_seconds
-from tracking.fob.driver import FobConfig, FobDriver
-from tracking.fob.parser import StreamParser, naive_parse
-from tracking.fob.records import Format, Layout, decode_pose, encode_record
+from arreg.tracking.fob.driver import FobConfig, FobDriver
+from arreg.tracking.fob.parser import StreamParser, naive_parse
+from arreg.tracking.fob.records import Format, Layout, decode_pose, encode_record
 
 N_RECORDS = 20000
 CHUNK = 4096

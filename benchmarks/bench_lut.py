@@ -13,7 +13,7 @@ contraction) and so is the vectorised numpy path (float64, the kernels' test ref
 Compile time is measured separately, in a fresh process with an empty numba cache.
 
 Data: 12801 samples collected in the simulated UNC lab (the paper's table size), or, if
-the simulator is not importable, 12801 synthetic samples (calib.correction.synthetic) in a
+the simulator is not importable, 12801 synthetic samples (arreg.calib.correction.synthetic) in a
 1.5 m ball. Ratios are medians measured in the same run.
 """
 from __future__ import annotations
@@ -32,12 +32,12 @@ import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
 from benchmarks.timing import median_seconds
-from calib import rotations as rot
-from calib.correction import build_model
-from calib.correction import lut_kernel
-from calib.correction.base import TrainingData
-from calib.correction.lut_build import Grid, resample, resample_loop
-from calib.correction.synthetic import make_samples
+from arreg.calib import rotations as rot
+from arreg.calib.correction import build_model
+from arreg.calib.correction import lut_kernel
+from arreg.calib.correction.base import TrainingData
+from arreg.calib.correction.lut_build import Grid, resample, resample_loop
+from arreg.calib.correction.synthetic import make_samples
 
 N_BATCH = 10 ** 6
 N_SINGLE = 2000
@@ -48,18 +48,18 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 
 def _samples():
     try:
-        from tracking.resources import lab_path
-        from tracking.sim.lab import Lab
-        from tracking.sim.operator import collect_readings
+        from arreg.tracking.resources import lab_path
+        from arreg.tracking.sim.lab import Lab
+        from arreg.tracking.sim.operator import collect_readings
     except ImportError:
         return "synthetic", make_samples(12801, seed=1, radius_m=1.5)
-    from calib.samples import summarize_samples
+    from arreg.calib.samples import summarize_samples
     return "unc-lab", summarize_samples(collect_readings(Lab.from_toml(lab_path("unc-lab")), 12801, 1))
 
 
 _COMPILE = """
 import time, numpy as np
-from calib.correction.lut_apply import CellTable
+from arreg.calib.correction.lut_apply import CellTable
 t = CellTable(np.zeros(3), 0.05, np.zeros((3, 3, 3, 3)), np.tile([1.0, 0, 0, 0], (3, 3, 3, 1)))
 for n in (1, {n}):  # serial kernel, then the threaded one
     p, q = np.zeros((n, 3)), np.tile([1.0, 0, 0, 0], (n, 1))

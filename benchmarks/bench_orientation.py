@@ -4,7 +4,7 @@ and scipy's RegularGridInterpolator (position only) measured in the same run.
 
     python -m benchmarks.run orientation
 
-Data: 12801 still samples from the simulated UNC lab (``app.orientation_study``).
+Data: 12801 still samples from the simulated UNC lab (``arreg.app.orientation_study``).
 """
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
 from benchmarks.timing import median_seconds
-from calib import rotations as rot
-from calib.correction import build_model
+from arreg.calib import rotations as rot
+from arreg.calib.correction import build_model
 
 METHODS = ("lut", "orientation-lut", "orientation-poly")
 N_BATCH = 10 ** 6
@@ -21,9 +21,9 @@ N_SINGLE = 2000
 
 
 def main() -> dict:
-    from app.orientation_study import PAPER_SAMPLES, random_samples
-    from tracking.resources import lab_path
-    from tracking.sim.lab import Lab
+    from arreg.app.orientation_study import PAPER_SAMPLES, random_samples
+    from arreg.tracking.resources import lab_path
+    from arreg.tracking.sim.lab import Lab
 
     samples = random_samples(Lab.from_toml(lab_path("unc-lab")), PAPER_SAMPLES, seed=1)
     models, build_s = {}, {}

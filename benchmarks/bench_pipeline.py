@@ -5,7 +5,7 @@ millisecond goes, and frame-in to composited-frame-out latency.
     python -m benchmarks.run pipeline
 
 Baselines measured in the same run: a 30 fps camera (the real-time ratio), the full-frame
-composite (``app.render.renderer.composite``) against the pipeline's sparse composite, the
+composite (``arreg.app.render.renderer.composite``) against the pipeline's sparse composite, the
 overlay with 4x MSAA against none (the default), tag detection in the tracker-predicted crop
 against the whole frame (``tag_roi``), and the overlay's draw + read-back with its ribbons
 uploaded once (the renderer's cache) against re-uploaded every frame (the renderer before the
@@ -24,10 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-from app.pipeline.config import PipelineConfig
-from app.pipeline.overlay import composite_sparse
-from app.pipeline.run import run_pipeline
-from app.render.renderer import composite
+from arreg.app.pipeline.config import PipelineConfig
+from arreg.app.pipeline.overlay import composite_sparse
+from arreg.app.pipeline.run import run_pipeline
+from arreg.app.render.renderer import composite
 from benchmarks.timing import median_seconds
 
 N_FRAMES = 90
@@ -47,11 +47,11 @@ def _overlay_upload_ms() -> tuple[float, float]:
     """Overlay draw + read-back (ms, medians) with the ribbons cached vs re-uploaded per draw."""
     from dataclasses import replace
 
-    from app.pipeline.overlay import Overlay
-    from app.pipeline.rig import Rig
-    from app.render.context import create_context
-    from tracking.camera.model import CameraModel
-    from tracking.landmarks.layout import load_fixture
+    from arreg.app.pipeline.overlay import Overlay
+    from arreg.app.pipeline.rig import Rig
+    from arreg.app.render.context import create_context
+    from arreg.tracking.camera.model import CameraModel
+    from arreg.tracking.landmarks.layout import load_fixture
 
     rig, ctx = Rig.default(), create_context()
     overlay = Overlay(ctx, CameraModel.from_fov(640, 480, 60), load_fixture(), rig.board2world)
@@ -79,11 +79,11 @@ def _roi_detect_ms(n_frames: int = 30, repeats: int = 3) -> tuple[float, float]:
 
     import cv2
 
-    from app.pipeline.roi import RoiDetector
-    from app.pipeline.run import make_detector
-    from app.pipeline.sources import SimSource
-    from app.render.context import create_context
-    from calib.transforms import transform_from_pq
+    from arreg.app.pipeline.roi import RoiDetector
+    from arreg.app.pipeline.run import make_detector
+    from arreg.app.pipeline.sources import SimSource
+    from arreg.app.render.context import create_context
+    from arreg.calib.transforms import transform_from_pq
 
     ctx = create_context()
     config = PipelineConfig.simulated("unc-lab", n_frames=n_frames)

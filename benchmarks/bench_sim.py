@@ -9,10 +9,10 @@ from __future__ import annotations
 import numpy as np
 
 from benchmarks.timing import median_seconds
-from tracking.resources import lab_path
-from tracking.sim.lab import Lab
-from tracking.sim.operator import collect_readings, human_orientations
-from tracking.sim.survey import survey_positions_in_shell
+from arreg.tracking.resources import lab_path
+from arreg.tracking.sim.lab import Lab
+from arreg.tracking.sim.operator import collect_readings, human_orientations
+from arreg.tracking.sim.survey import survey_positions_in_shell
 
 BATCH = 20000
 LOOP = 300

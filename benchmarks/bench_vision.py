@@ -13,10 +13,10 @@ SOURCE_FPS = 30.0
 
 
 def _render_rates(ctx) -> dict:
-    from app.render.lab_scene import look_at
-    from app.render.sim_camera import SimulatedCamera
-    from tracking.camera.model import CameraModel
-    from tracking.landmarks.layout import load_fixture
+    from arreg.app.render.lab_scene import look_at
+    from arreg.app.render.sim_camera import SimulatedCamera
+    from arreg.tracking.camera.model import CameraModel
+    from arreg.tracking.landmarks.layout import load_fixture
 
     fixture = load_fixture()
     world2cam = look_at([0.1, -0.35, 1.3], [0, 0, 0.75])
@@ -31,12 +31,12 @@ def _render_rates(ctx) -> dict:
 
 
 def _detection(ctx) -> dict:
-    from app.render.lab_scene import look_at
-    from app.render.sensor import SensorModel
-    from app.render.sim_camera import SimulatedCamera
-    from tracking.camera.model import CameraModel
-    from tracking.landmarks.apriltags import TagDetector
-    from tracking.landmarks.layout import load_fixture
+    from arreg.app.render.lab_scene import look_at
+    from arreg.app.render.sensor import SensorModel
+    from arreg.app.render.sim_camera import SimulatedCamera
+    from arreg.tracking.camera.model import CameraModel
+    from arreg.tracking.landmarks.apriltags import TagDetector
+    from arreg.tracking.landmarks.layout import load_fixture
 
     cam = CameraModel.from_fov(640, 480, 60, dist=(-0.1, 0.02, 0, 0, 0))
     sim = SimulatedCamera(cam, load_fixture(), SensorModel(blur_sigma_px=0.5, read_noise=1.5), ctx=ctx)
@@ -50,9 +50,9 @@ def _detection(ctx) -> dict:
 
 
 def _hand_eye() -> dict:
-    from calib import rotations as rot
-    from calib.hand_eye import AX_XB_METHODS, AX_YB_CHOICES, calibrate_hand_eye, solve_ax_yb
-    from calib.transforms import invert_transform, transform_from_pq
+    from arreg.calib import rotations as rot
+    from arreg.calib.hand_eye import AX_XB_METHODS, AX_YB_CHOICES, calibrate_hand_eye, solve_ax_yb
+    from arreg.calib.transforms import invert_transform, transform_from_pq
 
     rng = np.random.default_rng(0)
     n = 20
@@ -68,7 +68,7 @@ def _hand_eye() -> dict:
 
 
 def main() -> dict:
-    from app.render.context import create_context
+    from arreg.app.render.context import create_context
 
     ctx = create_context()
     results = {"render": _render_rates(ctx), "detection_640x480": _detection(ctx), "hand_eye_20_stations": _hand_eye()}

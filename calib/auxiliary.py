@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from calib import rotations as rot
-from calib.transforms import Pose, pq_from_transform, transform_from_pq
+from arreg.calib import rotations as rot
+from arreg.calib.transforms import Pose, pq_from_transform, transform_from_pq
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from calib import rotations as rot
+from arreg.calib import rotations as rot
 
 
 def project_to_rotation(matrix: ArrayLike) -> np.ndarray:

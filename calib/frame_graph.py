@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from calib import rotations as rot
-from calib.transforms import Pose, invert_transform
+from arreg.calib import rotations as rot
+from arreg.calib.transforms import Pose, invert_transform
 
 
 @dataclass(frozen=True)

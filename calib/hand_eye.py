@@ -29,8 +29,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import least_squares
 
-from calib import rotations as rot
-from calib.transforms import invert_transform, transform_from
+from arreg.calib import rotations as rot
+from arreg.calib.transforms import invert_transform, transform_from
 
 AX_XB_METHODS = {
     "tsai": cv2.CALIB_HAND_EYE_TSAI,

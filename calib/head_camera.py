@@ -7,7 +7,7 @@ sees a board fixed in the transmitter frame (pixels of known board points). Unkn
 .. math:: Z = T_i \\, X \\, C_i, \\qquad C_i = \\mathrm{board2cam}_i.
 
 1. Closed forms: every ``cv2.calibrateHandEye`` method on (T_i, C_i) and
-   ``cv2.calibrateRobotWorldHandEye`` (Shah, Li) on (C_i, T_i^-1) (:mod:`calib.hand_eye`).
+   ``cv2.calibrateRobotWorldHandEye`` (Shah, Li) on (C_i, T_i^-1) (:mod:`arreg.calib.hand_eye`).
 2. Refinement by the board's reprojection error (Bajura & Neumann's iterative fit, made a
    maximum-likelihood problem): ``joint`` estimates X, Z and a small correction of every
    tracker pose, each weighted by its noise (pixels, tracker rotation, tracker position),
@@ -32,10 +32,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import least_squares
 
-from calib import rotations as rot
-from calib.averaging import average_positions, average_rotation_matrices
-from calib.hand_eye import AX_XB_METHODS, AX_YB_METHODS, calibrate_hand_eye, solve_ax_yb
-from calib.transforms import invert_transform, transform_from
+from arreg.calib import rotations as rot
+from arreg.calib.averaging import average_positions, average_rotation_matrices
+from arreg.calib.hand_eye import AX_XB_METHODS, AX_YB_METHODS, calibrate_hand_eye, solve_ax_yb
+from arreg.calib.transforms import invert_transform, transform_from
 
 REFINEMENTS = ("joint", "pose", "reprojection", "none")
 

@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from calib import rotations as rot
-from calib.head_camera import (NoiseModel, Station, board_from_stations, mean_transform, predicted_board2cam,
+from arreg.calib import rotations as rot
+from arreg.calib.head_camera import (NoiseModel, Station, board_from_stations, mean_transform, predicted_board2cam,
                                project_board, solve_head_camera)
-from calib.transforms import invert_transform
+from arreg.calib.transforms import invert_transform
 
 MIN_MEDIAN_ROTATION_DEG = 15.0
 MIN_AXIS_SPREAD = 0.05

@@ -12,7 +12,7 @@ import os
 import re
 import tomllib
 
-from calib.errors import InputError
+from arreg.calib.errors import InputError
 
 # Python 3.11's TOMLDecodeError has no position attributes (3.14 adds them); its message
 # ends "(at line L, column C)".

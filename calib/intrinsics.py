@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from calib.transforms import transform_from
+from arreg.calib.transforms import transform_from
 
 # Order of OpenCV's stdDeviationsIntrinsics.
 _STD_NAMES = ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6",

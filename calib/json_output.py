@@ -7,7 +7,7 @@ import os
 
 import numpy as np
 
-from calib.atomic_write import atomic_write
+from arreg.calib.atomic_write import atomic_write
 
 
 def to_jsonable(value):

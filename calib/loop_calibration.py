@@ -7,9 +7,9 @@ least so near the transmitter). Two procedures estimate ``receiver2tip`` and
 
 * ``"hand-eye"`` (default): solve ``A_i X = Y B_i`` with ``A_i = tip2base_i``,
   ``X = receiver2tip``, ``Y = transmitter2base``, ``B_i = receiver2transmitter_i``
-  (:func:`calib.hand_eye.solve_ax_yb`) on the poses nearest the transmitter;
+  (:func:`arreg.calib.hand_eye.solve_ax_yb`) on the poses nearest the transmitter;
 * ``"paper"``: the paper's route — ``frame2base`` from touching a known square with the arm
-  tip (:func:`calib.point_registration.register_points`), ``frame2transmitter`` from FOB
+  tip (:func:`arreg.calib.point_registration.register_points`), ``frame2transmitter`` from FOB
   readings of the same square, so ``base2transmitter = frame2transmitter · base2frame``;
   then ``receiver2tip`` is the average of the per-pose loop closures near the transmitter.
 
@@ -24,12 +24,12 @@ from typing import Callable
 import numpy as np
 from numpy.typing import ArrayLike
 
-from calib.auxiliary import AuxiliaryTransforms
-from calib.averaging import average_rotation_matrices
-from calib.frame_graph import FrameGraph
-from calib.hand_eye import Residuals, residuals_between, solve_ax_yb
-from calib.point_registration import PointRegistration, register_points
-from calib.transforms import Pose, invert_transform, transform_from
+from arreg.calib.auxiliary import AuxiliaryTransforms
+from arreg.calib.averaging import average_rotation_matrices
+from arreg.calib.frame_graph import FrameGraph
+from arreg.calib.hand_eye import Residuals, residuals_between, solve_ax_yb
+from arreg.calib.point_registration import PointRegistration, register_points
+from arreg.calib.transforms import Pose, invert_transform, transform_from
 
 PROCEDURES = ("hand-eye", "paper")
 LOOP = ("receiver", "tip", "base", "transmitter")
@@ -104,7 +104,7 @@ def calibrate_hand_eye_loop(tip2base: ArrayLike, receiver2transmitter: ArrayLike
     tip2base : shape (N, 4, 4), truth tracker readings (averaged per sample), metres.
     receiver2transmitter : shape (N, 4, 4), FOB readings of the same samples, metres.
     count, max_distance_m : which poses to use (see :func:`nearest_to_transmitter`).
-    method : passed to :func:`calib.hand_eye.solve_ax_yb` (``shah``, ``li``, ``lsq``, ``auto``).
+    method : passed to :func:`arreg.calib.hand_eye.solve_ax_yb` (``shah``, ``li``, ``lsq``, ``auto``).
     """
     a, b = _checked(tip2base, receiver2transmitter)
     used = nearest_to_transmitter(b, count, max_distance_m)

@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from calib import rotations as rot
-from calib.averaging import average_rotation_matrices
+from arreg.calib import rotations as rot
+from arreg.calib.averaging import average_rotation_matrices
 
 NOISE_UNIT_VECTOR = np.array([1.0, 0.0, 0.0])
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from calib import rotations as rot
+from arreg.calib import rotations as rot
 
 
 def _symmetric_traceless_basis() -> np.ndarray:

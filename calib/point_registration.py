@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from calib.transforms import transform_from, transform_points
+from arreg.calib.transforms import transform_from, transform_points
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from calib.averaging import project_to_rotation
+from arreg.calib.averaging import project_to_rotation
 
 
 def unit(v: ArrayLike) -> np.ndarray:

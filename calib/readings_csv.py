@@ -41,8 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
-from calib.atomic_write import atomic_write
-from calib.errors import InputError
+from arreg.calib.atomic_write import atomic_write
+from arreg.calib.errors import InputError
 
 HEADER = ("sample", "source", "x", "y", "z", "qw", "qx", "qy", "qz")
 SOURCES = ("tracker", "truth")

@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike
 
-from calib.transforms import invert_transform, transform_from
+from arreg.calib.transforms import invert_transform, transform_from
 
 
 @dataclass(frozen=True)

@@ -10,11 +10,11 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from calib import rotations as rot
-from calib.averaging import project_to_rotation
-from calib.errors import InputError
-from calib.metrics import NOISE_UNIT_VECTOR
-from calib.readings_csv import Readings
+from arreg.calib import rotations as rot
+from arreg.calib.averaging import project_to_rotation
+from arreg.calib.errors import InputError
+from arreg.calib.metrics import NOISE_UNIT_VECTOR
+from arreg.calib.readings_csv import Readings
 
 # The paper's §3.2 cut-offs: FOB 20 mm / 0.05 (≈2.9°), Faro 7.5 mm / 0.018 (≈1.0°).
 MAX_NOISE_POS_M = 0.020

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from calib import rotations as rot
+from arreg.calib import rotations as rot
 
 
 def transform_from(rotation_a2b: ArrayLike, translation_a2b: ArrayLike) -> np.ndarray:

@@ -10,7 +10,7 @@ def rng():
 @pytest.fixture(scope="session")
 def ctx():
     """One GL context for the whole session (moderngl's own test pattern)."""
-    from app.render.context import create_context
+    from arreg.app.render.context import create_context
 
     context = create_context()
     yield context

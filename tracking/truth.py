@@ -19,9 +19,9 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike
 
-from calib import rotations as rot
-from calib.auxiliary import AuxiliaryTransforms
-from calib.importers.auxiliary_json import pose_json
+from arreg.calib import rotations as rot
+from arreg.calib.auxiliary import AuxiliaryTransforms
+from arreg.calib.importers.auxiliary_json import pose_json
 
 
 @dataclass(frozen=True)
@@ -58,7 +58,7 @@ def describe_aux(aux: AuxiliaryTransforms) -> dict:
 
 
 class SimFaroTruth:
-    """The simulated Faro arm (``tracking.sim.faro.SimFaroArm``) as a truth tracker.
+    """The simulated Faro arm (``arreg.tracking.sim.faro.SimFaroArm``) as a truth tracker.
 
     ``aux`` defaults to the simulator's true transforms; pass estimated ones to collect with a
     calibrated loop (the realistic case). The host clock is the caller's (``clock()``).

@@ -14,10 +14,10 @@ from typing import Callable, Iterable, Protocol
 
 import numpy as np
 
-from calib.metrics import orientation_noise, position_noise_m
-from calib.samples import MAX_NOISE_ORI, MAX_NOISE_POS_M, TRUTH_MAX_NOISE_ORI, TRUTH_MAX_NOISE_POS_M
-from app.collection.journal import Journal, SampleRecord
-from tracking.truth import TruthReadings, TruthTracker
+from arreg.calib.metrics import orientation_noise, position_noise_m
+from arreg.calib.samples import MAX_NOISE_ORI, MAX_NOISE_POS_M, TRUTH_MAX_NOISE_ORI, TRUTH_MAX_NOISE_POS_M
+from arreg.app.collection.journal import Journal, SampleRecord
+from arreg.tracking.truth import TruthReadings, TruthTracker
 
 
 class Operator(Protocol):

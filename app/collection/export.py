@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import os
 
-from calib.readings_csv import write_readings
-from app.collection.journal import Journal
+from arreg.calib.readings_csv import write_readings
+from arreg.app.collection.journal import Journal
 
 
 def export_journal(journal_path: str | os.PathLike, out_csv: str | os.PathLike, kept_only: bool = False) -> int:

@@ -30,8 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from calib.errors import InputError
-from calib.readings_csv import Readings
+from arreg.calib.errors import InputError
+from arreg.calib.readings_csv import Readings
 
 SCHEMA_VERSION = 1
 APPLICATION_ID = 0x61727267  # "arrg": marks the file as an arreg journal

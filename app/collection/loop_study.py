@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from calib import rotations as rot
-from calib.auxiliary import AuxiliaryTransforms
-from calib.loop_calibration import LOOP, LoopCalibration, calibrate_hand_eye_loop, calibrate_paper_loop
-from calib.transforms import Pose, invert_transform, pq_from_transform, transform_from_pq
-from app.collection.paired import PairedSamples
+from arreg.calib import rotations as rot
+from arreg.calib.auxiliary import AuxiliaryTransforms
+from arreg.calib.loop_calibration import LOOP, LoopCalibration, calibrate_hand_eye_loop, calibrate_paper_loop
+from arreg.calib.transforms import Pose, invert_transform, pq_from_transform, transform_from_pq
+from arreg.app.collection.paired import PairedSamples
 
 
 def quiet(samples: PairedSamples, aux: AuxiliaryTransforms) -> np.ndarray:
@@ -79,7 +79,7 @@ def recalibration_study(samples: PairedSamples, faro, build, count: int | None, 
     Pass 2: re-run the hand-eye calibration on pass-1-corrected readings, rebuild the table.
     Both tables (and one built with the true loop, the bound) are judged on the test samples
     against the simulator's TRUE loop.
-    ``build(sample_set) -> CorrectionModel`` builds a table (e.g. ``calib.correction.build_model``).
+    ``build(sample_set) -> CorrectionModel`` builds a table (e.g. ``arreg.calib.correction.build_model``).
     """
     train, test = samples.subset(samples.sample_id % 2 == 0), samples.subset(samples.sample_id % 2 == 1)
     true_aux = AuxiliaryTransforms(faro.receiver2tip, faro.base2transmitter)

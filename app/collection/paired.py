@@ -11,14 +11,14 @@ from pathlib import Path
 
 import numpy as np
 
-from calib.auxiliary import AuxiliaryTransforms
-from calib.averaging import average_quaternions
-from calib.errors import InputError
-from calib.readings_csv import Readings
-from calib.rotations import quat_from_euler_zyx
-from calib.samples import SampleSet, summarize_samples
-from calib.transforms import transform_from_pq
-from app.collection.journal import Journal
+from arreg.calib.auxiliary import AuxiliaryTransforms
+from arreg.calib.averaging import average_quaternions
+from arreg.calib.errors import InputError
+from arreg.calib.readings_csv import Readings
+from arreg.calib.rotations import quat_from_euler_zyx
+from arreg.calib.samples import SampleSet, summarize_samples
+from arreg.calib.transforms import transform_from_pq
+from arreg.app.collection.journal import Journal
 
 
 @dataclass
@@ -57,7 +57,7 @@ class PairedSamples:
 
         Samples the simulated person cannot reach are left out (see ``reachable_sessions``).
         """
-        from app.collection.sim_operator import CHUNK, reachable_sessions
+        from arreg.app.collection.sim_operator import CHUNK, reachable_sessions
 
         parts = []
         for lo in range(first_sample, first_sample + n_samples, CHUNK):

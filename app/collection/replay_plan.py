@@ -31,9 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
-from calib.atomic_write import atomic_write
-from calib.errors import InputError
-from calib.readings_csv import Readings, write_readings
+from arreg.calib.atomic_write import atomic_write
+from arreg.calib.errors import InputError
+from arreg.calib.readings_csv import Readings, write_readings
 
 TRANSITION_S = 0.02  # the receiver moves from one sample's pose to the next in this time
 LATE_S = 0.02  # a sample reached this late is still read in its window, later waits a cycle
@@ -82,14 +82,14 @@ def write_plan(lab_name: str, samples: int, seed: int, out_dir: str | os.PathLik
                settle_s: float = 0.08, n_tracker: int = 11, n_truth: int = 3) -> ReplayPlan:
     """Write trajectory.csv, truth.csv and plan.json for the simulated operator's session ``seed``.
 
-    Unreachable samples (see :func:`app.collection.sim_operator.reachable_sessions`) have no
+    Unreachable samples (see :func:`arreg.app.collection.sim_operator.reachable_sessions`) have no
     truth rows; the host skips them as the in-process path does.
     """
     from dataclasses import replace
 
-    from app.collection.sim_operator import CHUNK, reachable_sessions
-    from tracking.resources import lab_path
-    from tracking.sim.lab import Lab
+    from arreg.app.collection.sim_operator import CHUNK, reachable_sessions
+    from arreg.tracking.resources import lab_path
+    from arreg.tracking.sim.lab import Lab
 
     lab = Lab.from_toml(lab_path(lab_name))
     read_s = settle_s + (n_tracker - 1) / lab.measurement_rate_hz

@@ -1,10 +1,10 @@
 """Opening a collection session: the FOB port, the truth tracker, the operator, the journal meta.
 
 ``--port sim://[LAB]`` is the in-process emulator driven by the simulated operator (the
-readings still travel as protocol bytes through :class:`tracking.fob.driver.FobDriver`);
+readings still travel as protocol bytes through :class:`arreg.tracking.fob.driver.FobDriver`);
 any other port is a real device (or a pty emulator) read by the driver, with the truth
 replayed from a log since no real arm driver exists yet — on the schedule of a plan the
-emulator replays (:mod:`app.collection.replay_plan`), or sample by sample from the log.
+emulator replays (:mod:`arreg.app.collection.replay_plan`), or sample by sample from the log.
 """
 from __future__ import annotations
 
@@ -16,18 +16,18 @@ from urllib.parse import urlparse
 
 import numpy as np
 
-from calib.auxiliary import AuxiliaryTransforms
-from calib.errors import InputError
-from calib.readings_csv import read_readings
-from app.collection.collector import CutOffs
-from app.collection.replay_plan import ReplayOperator, ReplayPlan, ScheduledOperator, link_clock_origin
-from app.collection.sim_operator import OrientationPlan, QueuedPoseSource, SimOperator
-from tracking.fob.driver import FobConfig, FobDriver
-from tracking.fob.emulator import FobEmulator
-from tracking.fob.transport import InProcessSerial
-from tracking.fob.units import EmulatorConfig
-from tracking.resources import lab_path
-from tracking.truth import ReplayTruth, SimFaroTruth
+from arreg.calib.auxiliary import AuxiliaryTransforms
+from arreg.calib.errors import InputError
+from arreg.calib.readings_csv import read_readings
+from arreg.app.collection.collector import CutOffs
+from arreg.app.collection.replay_plan import ReplayOperator, ReplayPlan, ScheduledOperator, link_clock_origin
+from arreg.app.collection.sim_operator import OrientationPlan, QueuedPoseSource, SimOperator
+from arreg.tracking.fob.driver import FobConfig, FobDriver
+from arreg.tracking.fob.emulator import FobEmulator
+from arreg.tracking.fob.transport import InProcessSerial
+from arreg.tracking.fob.units import EmulatorConfig
+from arreg.tracking.resources import lab_path
+from arreg.tracking.truth import ReplayTruth, SimFaroTruth
 
 
 @dataclass
@@ -63,7 +63,7 @@ def _lab_meta(name: str) -> dict:
         digest = hashlib.sha256(path.read_bytes()).hexdigest()
     except OSError as exc:
         raise InputError(path, None, f"cannot read lab: {exc.strerror}") from None
-    from tracking.sim.lab import Lab  # only when simulating
+    from arreg.tracking.sim.lab import Lab  # only when simulating
     return {"lab": name, "lab_path": str(path), "lab_sha256": digest,
             "receiver_serial": Lab.from_toml(path).receiver_serial}
 
@@ -77,11 +77,11 @@ def open_session(port: str, lab: str | None, seed: int, n_tracker: int, n_truth:
 
     ``orientations`` (simulated lab only) makes the operator hold the receiver at one position
     through a grid of orientations (paper §4.7) instead of collecting the lab's session.
-    ``replay`` (a real port) is a plan (:mod:`app.collection.replay_plan`) and its folder that
+    ``replay`` (a real port) is a plan (:mod:`arreg.app.collection.replay_plan`) and its folder that
     an emulator on the port replays: samples are read on its schedule, whose clock origin is
     ``clock_origin_s`` (default: when the port's link was created).
     """
-    from tracking.sim.lab import Lab  # only when simulating
+    from arreg.tracking.sim.lab import Lab  # only when simulating
 
     meta: dict = {"port": port, "seed": int(seed), "samples": int(total), "tracker_readings": int(n_tracker),
                   "truth_readings": int(n_truth), "cutoffs": asdict(cutoffs),

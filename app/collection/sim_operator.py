@@ -1,6 +1,6 @@
 """The simulated operator: for sample k, places the receiver where the session says.
 
-The session (``tracking.sim.operator``) gives sample ``k``'s true poses and noise draws from
+The session (``arreg.tracking.sim.operator``) gives sample ``k``'s true poses and noise draws from
 ``(seed, k)`` alone. The operator measures the sample's FOB readings through the lab (in
 batches of :data:`CHUNK` samples aligned on multiples of it, so a resumed run computes
 exactly the same numbers) and queues them in :class:`QueuedPoseSource`, which the FOB
@@ -14,9 +14,9 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from calib import rotations as rot
-from tracking.sim.operator import Session, generate_session
-from tracking.truth import SimFaroTruth
+from arreg.calib import rotations as rot
+from arreg.tracking.sim.operator import Session, generate_session
+from arreg.tracking.truth import SimFaroTruth
 
 CHUNK = 256
 
@@ -46,7 +46,7 @@ class OrientationPlan:
     """Paper §4.7: the receiver held at one position and turned through a grid of orientations.
 
     Sample ``k`` is the ``k``-th (azimuth, elevation, roll) of
-    :func:`app.orientation_study.orientation_grid` (azimuth -180..180 by ``az_step_deg``,
+    :func:`arreg.app.orientation_study.orientation_grid` (azimuth -180..180 by ``az_step_deg``,
     elevation ±60 by ``el_step_deg``, each roll), at ``position_m`` in the transmitter frame
     (None: the centre of the lab's ``[volume]``, fixed when the session opens).
     """
@@ -58,7 +58,7 @@ class OrientationPlan:
 
     def angles_deg(self) -> np.ndarray:
         """(K, 3) azimuth, elevation, roll in degrees, sample order."""
-        from app.orientation_study import orientation_grid
+        from arreg.app.orientation_study import orientation_grid
 
         return orientation_grid(self.az_step_deg, self.el_step_deg, rolls_deg=self.rolls_deg)
 
@@ -196,8 +196,8 @@ def touch_square(lab, side_m: float, rng: np.random.Generator, fob_readings: int
     transmitter frame (mean of ``fob_readings`` distorted readings each). The Frame is above
     the ERT, so the FOB is read in the upper hemisphere there.
     """
-    from calib.point_registration import square_corners
-    from calib.transforms import invert_transform, transform_points
+    from arreg.calib.point_registration import square_corners
+    from arreg.calib.transforms import invert_transform, transform_points
 
     corners = square_corners(side_m, center_m=(side_m / 2 + 0.1, side_m / 2 + 0.1, 0.0))
     faro = lab.faro

@@ -1,4 +1,4 @@
 """One module per top-level sub-command; each defines ``register(subparsers)``.
 
-``app.cli`` imports every module here, so adding a command is adding a file.
+``arreg.app.cli`` imports every module here, so adding a command is adding a file.
 """

@@ -16,11 +16,11 @@ from importlib.metadata import PackageNotFoundError, version
 import cv2
 import numpy as np
 
-from calib import rotations as rot
-from calib.metrics import orientation_bias_deg
-from calib.atomic_write import atomic_write
-from calib.errors import InputError
-from calib.transforms import pq_from_transform
+from arreg.calib import rotations as rot
+from arreg.calib.metrics import orientation_bias_deg
+from arreg.calib.atomic_write import atomic_write
+from arreg.calib.errors import InputError
+from arreg.calib.transforms import pq_from_transform
 
 
 def register(subparsers) -> None:
@@ -115,7 +115,7 @@ def _emit(args, result: dict) -> None:
 
 
 def _fixture(args):
-    from tracking.landmarks.layout import DEFAULT_FIXTURE, load_fixture
+    from arreg.tracking.landmarks.layout import DEFAULT_FIXTURE, load_fixture
     return load_fixture(args.fixture or DEFAULT_FIXTURE)
 
 
@@ -129,24 +129,24 @@ def _check_positive(name: str, value: int) -> None:
 def _camera_frames(args, fixture):
     """(frames iterable, truth CameraModel or None, image size or None)."""
     if args.simulate:
-        from app.render.head_rig import HeadRig
-        from app.render.sim_camera import SimulatedCamera
+        from arreg.app.render.head_rig import HeadRig
+        from arreg.app.render.sim_camera import SimulatedCamera
         rig = HeadRig.from_toml()
         sim = SimulatedCamera(rig.camera, fixture, rig.sensor)
         rng = np.random.default_rng(args.seed)
         views = sim.board_views(args.frames, rng, distance_m=(0.35, 0.75), max_tilt_deg=50)
         return (sim.capture(v, rng) for v in views), rig.camera
-    from tracking.camera.sources import ImageFolderSource, VideoFileSource
+    from arreg.tracking.camera.sources import ImageFolderSource, VideoFileSource
     src = VideoFileSource(args.video) if args.video else ImageFolderSource(args.images)
     return (f.image for f in src if f.index % args.every == 0), None
 
 
 def run_camera(args) -> int:
-    from app.progress import progress
-    from calib.intrinsics import DIST_MODELS, calibrate_intrinsics
-    from tracking.camera.model import CameraModel
-    from tracking.landmarks.apriltags import TagDetector
-    from tracking.landmarks.board_pose import correspondences
+    from arreg.app.progress import progress
+    from arreg.calib.intrinsics import DIST_MODELS, calibrate_intrinsics
+    from arreg.tracking.camera.model import CameraModel
+    from arreg.tracking.landmarks.apriltags import TagDetector
+    from arreg.tracking.landmarks.board_pose import correspondences
 
     _check_positive("--frames", args.frames)
     _check_positive("--every", args.every)
@@ -210,19 +210,19 @@ def run_camera(args) -> int:
 
 def _correct(args, position_m: np.ndarray, quat_wxyz: np.ndarray):
     """Apply ``--correction TABLE`` through the correction API (``load_model(path).correct``)."""
-    from calib.correction import load_model
+    from arreg.calib.correction import load_model
     model = load_model(args.correction)
     return model.correct(position_m, quat_wxyz)
 
 
 def _stations_simulated(args, fixture):
-    from app.render.head_rig import DEFAULT_RIG, HeadRig, simulate_stations
-    from calib.transforms import transform_from_pq
-    from tracking.camera.model import load_camera
-    from tracking.camera.stations import station_from_frame
-    from tracking.landmarks.apriltags import TagDetector
-    from tracking.resources import lab_path
-    from tracking.sim.lab import Lab
+    from arreg.app.render.head_rig import DEFAULT_RIG, HeadRig, simulate_stations
+    from arreg.calib.transforms import transform_from_pq
+    from arreg.tracking.camera.model import load_camera
+    from arreg.tracking.camera.stations import station_from_frame
+    from arreg.tracking.landmarks.apriltags import TagDetector
+    from arreg.tracking.resources import lab_path
+    from arreg.tracking.sim.lab import Lab
 
     _check_positive("--stations", args.stations)
     rig = HeadRig.from_toml(args.rig or DEFAULT_RIG)
@@ -250,10 +250,10 @@ def _stations_simulated(args, fixture):
 
 
 def _stations_recorded(args, fixture):
-    from tracking.camera.model import load_camera
-    from tracking.camera.sources import open_source
-    from tracking.camera.stations import stations_from_recording
-    from tracking.fob.log import read_log
+    from arreg.tracking.camera.model import load_camera
+    from arreg.tracking.camera.sources import open_source
+    from arreg.tracking.camera.stations import stations_from_recording
+    from arreg.tracking.fob.log import read_log
 
     if not args.tracker_log:
         raise InputError(None, "--tracker-log", "required with --video")
@@ -273,9 +273,9 @@ def _stations_recorded(args, fixture):
 
 
 def _solve(stations, camera, args, truth) -> dict:
-    from calib.hand_eye import residuals_between
-    from calib.head_camera import NoiseModel, board2cam_pnp, solve_head_camera
-    from calib.head_camera_checks import board_consistency, leave_one_out, station_warnings
+    from arreg.calib.hand_eye import residuals_between
+    from arreg.calib.head_camera import NoiseModel, board2cam_pnp, solve_head_camera
+    from arreg.calib.head_camera_checks import board_consistency, leave_one_out, station_warnings
 
     if len(stations) < 3:
         raise InputError(args.video, None, f"only {len(stations)} stations see >= 2 tags: need at least 3")

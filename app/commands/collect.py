@@ -8,12 +8,12 @@ from pathlib import Path
 
 import numpy as np
 
-from calib.errors import InputError
-from calib.importers.auxiliary_json import load_auxiliary, parse_auxiliary
-from app.collection.collector import CutOffs, collect, remaining
-from app.collection.export import export_journal
-from app.collection.journal import Journal
-from app.progress import progress
+from arreg.calib.errors import InputError
+from arreg.calib.importers.auxiliary_json import load_auxiliary, parse_auxiliary
+from arreg.app.collection.collector import CutOffs, collect, remaining
+from arreg.app.collection.export import export_journal
+from arreg.app.collection.journal import Journal
+from arreg.app.progress import progress
 
 # Options a resumed session must keep (the journal's values are used when they are omitted).
 SESSION_KEYS = ("lab", "port", "seed", "tracker_readings", "truth_readings")
@@ -39,7 +39,7 @@ def _numbers(text: str, option: str) -> tuple[float, ...]:
 
 def _orientation_plan(args, stored: dict | None):
     """The §4.7 plan of ``--orientations`` (a resumed session keeps its own), or None."""
-    from app.collection.sim_operator import OrientationPlan
+    from arreg.app.collection.sim_operator import OrientationPlan
 
     if stored is not None and "orientations" in stored:
         return OrientationPlan.from_meta(stored["orientations"])
@@ -58,7 +58,7 @@ def _orientation_plan(args, stored: dict | None):
 def _replay_plan(args, stored: dict | None):
     """``--plan`` (a resumed session keeps its own): the plan and its folder; for a new session
     its lab, seed, sample count and readings per sample are the defaults of omitted options."""
-    from app.collection.replay_plan import load_plan
+    from arreg.app.collection.replay_plan import load_plan
 
     path = args.plan
     if path is None and stored is not None and "plan" in stored:
@@ -98,7 +98,7 @@ def run_collect(args) -> int:
                                 or not np.allclose(aux.base2transmitter.as_matrix(), used.base2transmitter.as_matrix())):
             raise InputError(args.aux, None, "--resume with other auxiliary transforms than the session's")
         aux = used
-    from app.collection.session import open_session  # devices (and the simulated lab) load only here
+    from arreg.app.collection.session import open_session  # devices (and the simulated lab) load only here
 
     with contextlib.ExitStack() as stack:
         # The journal must be able to take the whole session before any device is touched.
@@ -147,7 +147,7 @@ def run_collect(args) -> int:
 
 
 def run_plan(args) -> int:
-    from app.collection.replay_plan import write_plan
+    from arreg.app.collection.replay_plan import write_plan
 
     plan = write_plan(args.lab, args.samples, args.seed, args.output, args.dwell, args.settle,
                       args.tracker_readings, args.truth_readings)

@@ -13,7 +13,7 @@ def _row(label: str, ours, paper, unit: str = "") -> str:
 
 def print_summary(result, out=None) -> None:
     """The demo's own summary table: our numbers beside the paper's, targets, per-step times."""
-    from app.report.metrics import get
+    from arreg.app.report.metrics import get
 
     out = sys.stdout if out is None else out  # looked up per call: a default bound at import outlives the stream
 
@@ -55,7 +55,7 @@ def print_summary(result, out=None) -> None:
 
 
 def run_demo_command(args) -> int:
-    from app.demo import DemoConfig, run_demo
+    from arreg.app.demo import DemoConfig, run_demo
 
     changes = {k: v for k, v in (("out", args.out), ("samples", args.samples), ("frames", args.frames),
                                  ("seed", args.seed), ("workers", args.workers)) if v is not None}

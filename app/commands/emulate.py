@@ -8,13 +8,13 @@ import threading
 
 import numpy as np
 
-from calib.errors import InputError
-from tracking.fob.emulator import FobEmulator
-from tracking.fob.faults import Faults
-from tracking.fob.pty_link import PtyLink
-from tracking.fob.sources import TrajectorySource, load_lab
-from tracking.fob.trajectory import load_trajectory
-from tracking.fob.units import EmulatorConfig
+from arreg.calib.errors import InputError
+from arreg.tracking.fob.emulator import FobEmulator
+from arreg.tracking.fob.faults import Faults
+from arreg.tracking.fob.pty_link import PtyLink
+from arreg.tracking.fob.sources import TrajectorySource, load_lab
+from arreg.tracking.fob.trajectory import load_trajectory
+from arreg.tracking.fob.units import EmulatorConfig
 
 
 def _build(args) -> FobEmulator:

@@ -2,9 +2,9 @@
 
 ``--port`` takes a device path (``/dev/ttyUSB0``), a pty symlink made by
 ``arreg emulate fob``, a pyserial URL (``rfc2217://host:port``) or ``sim://LAB?birds=N&ert=1``
-for the in-process emulator (see :mod:`tracking.fob.transport`).
+for the in-process emulator (see :mod:`arreg.tracking.fob.transport`).
 
-Nothing about the hardware has to be given: :mod:`tracking.fob.detect` asks the unit for
+Nothing about the hardware has to be given: :mod:`arreg.tracking.fob.detect` asks the unit for
 its address, model id and flock status before configuring (``6DERC`` means an ERT
 system; the sensors listed are the birds) and measures the wait after AUTO-CONFIG by
 polling the flock status, so ``arreg fob info --port P`` works against a standalone bird,
@@ -18,14 +18,14 @@ import json
 import signal
 import sys
 
-from calib.atomic_write import atomic_write
-from calib.errors import InputError
-from tracking.fob.detect import open_detected
-from tracking.fob.driver import FobDriver, FobError
-from tracking.fob.log import LogWriter
-from tracking.fob.records import Format
+from arreg.calib.atomic_write import atomic_write
+from arreg.calib.errors import InputError
+from arreg.tracking.fob.detect import open_detected
+from arreg.tracking.fob.driver import FobDriver, FobError
+from arreg.tracking.fob.log import LogWriter
+from arreg.tracking.fob.records import Format
 
-from app.progress import progress
+from arreg.app.progress import progress
 
 
 def _port_options(p) -> None:

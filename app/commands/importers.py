@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import json
 
-from calib.auxiliary import AuxiliaryTransforms
-from calib.importers import load_auxiliary, read_ndi_tsv, read_unc
-from calib.readings_csv import write_readings
+from arreg.calib.auxiliary import AuxiliaryTransforms
+from arreg.calib.importers import load_auxiliary, read_ndi_tsv, read_unc
+from arreg.calib.readings_csv import write_readings
 
 
 def _report(args, readings, kind: str) -> int:

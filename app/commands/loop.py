@@ -6,17 +6,17 @@ import sys
 
 import numpy as np
 
-from calib import rotations as rot
-from calib.errors import InputError
-from calib.importers.auxiliary_json import pose_json, save_auxiliary
-from calib.loop_calibration import PROCEDURES
-from calib.transforms import Pose
+from arreg.calib import rotations as rot
+from arreg.calib.errors import InputError
+from arreg.calib.importers.auxiliary_json import pose_json, save_auxiliary
+from arreg.calib.loop_calibration import PROCEDURES
+from arreg.calib.transforms import Pose
 
 
 def _load(args):
     """(PairedSamples, lab or None, provenance) from a journal or a direct simulation."""
-    from app.collection.paired import PairedSamples
-    from tracking.resources import lab_path
+    from arreg.app.collection.paired import PairedSamples
+    from arreg.tracking.resources import lab_path
 
     lab_name = args.lab
     if args.journal:
@@ -31,7 +31,7 @@ def _load(args):
         raise InputError(None, "arguments", "give a JOURNAL (arreg collect) or --lab to simulate a session")
     lab = None
     if lab_name:
-        from tracking.sim.lab import Lab
+        from arreg.tracking.sim.lab import Lab
         lab = Lab.from_toml(lab_path(lab_name))
     if samples is None:
         samples = PairedSamples.simulate(lab, args.samples, args.seed)
@@ -45,13 +45,13 @@ def _fmt_pose(pose: Pose) -> str:
 
 
 def run_calibrate(args) -> int:
-    from app.collection import loop_study as study
-    from app.collection.sim_operator import touch_square
+    from arreg.app.collection import loop_study as study
+    from arreg.app.collection.sim_operator import touch_square
 
     samples, lab, provenance = _load(args)
     truth_aux = None
     if lab is not None:
-        from calib.auxiliary import AuxiliaryTransforms
+        from arreg.calib.auxiliary import AuxiliaryTransforms
         truth_aux = AuxiliaryTransforms(lab.faro.receiver2tip, lab.faro.base2transmitter)
     # Noise cut-offs need the truth closed by *some* loop; the tracker's share does not depend on it.
     quiet = samples.subset(study.quiet(samples, truth_aux or _identity()))
@@ -80,7 +80,7 @@ def run_calibrate(args) -> int:
     if args.recalibrate:
         if lab is None:
             raise InputError(None, "--recalibrate", "measuring the effect needs the simulator's truth (--lab)")
-        from calib.correction import build_model
+        from arreg.calib.correction import build_model
         effect = study.recalibration_study(quiet, lab.faro, lambda s: build_model("lut", s), args.count,
                                            args.max_distance, args.method)
         effect.pop("aux_recalibrated")
@@ -95,7 +95,7 @@ def run_calibrate(args) -> int:
 
 
 def _identity():
-    from calib.auxiliary import AuxiliaryTransforms
+    from arreg.calib.auxiliary import AuxiliaryTransforms
     return AuxiliaryTransforms.identity()
 
 

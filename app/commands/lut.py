@@ -7,14 +7,14 @@ import sys
 
 import numpy as np
 
-from calib.correction import build_model, load_model, method_names, save_model
-from calib.correction.base import DEFAULT_ERROR_FRAME
-from calib.correction.error_frame import ERROR_FRAMES
-from calib.correction.evaluate import evaluate
-from calib.correction.provenance import provenance_of
-from calib.errors import InputError
-from calib.readings_csv import Readings, read_readings, write_readings
-from calib.samples import summarize_samples
+from arreg.calib.correction import build_model, load_model, method_names, save_model
+from arreg.calib.correction.base import DEFAULT_ERROR_FRAME
+from arreg.calib.correction.error_frame import ERROR_FRAMES
+from arreg.calib.correction.evaluate import evaluate
+from arreg.calib.correction.provenance import provenance_of
+from arreg.calib.errors import InputError
+from arreg.calib.readings_csv import Readings, read_readings, write_readings
+from arreg.calib.samples import summarize_samples
 
 
 def register(subparsers) -> None:
@@ -114,7 +114,7 @@ def _apply(args) -> int:
 
 
 def _warn_serial(model, readings: Readings, path: str) -> None:
-    from calib.readings_csv import comment_fields
+    from arreg.calib.readings_csv import comment_fields
     ours = model.metadata.get("receiver_serial", "unknown")
     theirs = comment_fields(readings.comments).get("receiver_serial", "unknown")
     if "unknown" not in (ours, theirs) and ours != theirs:

@@ -5,9 +5,9 @@ import json
 import sys
 from pathlib import Path
 
-from calib.atomic_write import atomic_write
-from calib.errors import InputError
-from tracking.resources import lab_path
+from arreg.calib.atomic_write import atomic_write
+from arreg.calib.errors import InputError
+from arreg.tracking.resources import lab_path
 
 NEW_METHODS = ["orientation-lut", "orientation-poly"]
 DEFAULT_BUDGETS = "1000,2000,4000,8000,12801,25000"
@@ -69,7 +69,7 @@ def _source(p) -> None:
 
 
 def _load_lab(name: str):
-    from tracking.sim.lab import Lab
+    from arreg.tracking.sim.lab import Lab
     path = lab_path(name)
     if not path.exists():
         raise InputError(str(path), None, "no such lab file")
@@ -87,7 +87,7 @@ def _numbers(text: str, what: str, kind=float) -> list:
 
 
 def _methods(text: str) -> list[str]:
-    from calib.correction import method_names
+    from arreg.calib.correction import method_names
     names = [m.strip() for m in text.split(",") if m.strip()]
     unknown = [m for m in names if m not in method_names()]
     if unknown or not names:
@@ -119,7 +119,7 @@ def _emit(args, data, table_lines: list[str]) -> None:
 
 
 def _study(args) -> int:
-    from app import orientation_study as st
+    from arreg.app import orientation_study as st
     lab = _load_lab(args.lab)
     if args.per_axis < 1 or args.az_step <= 0 or args.el_step <= 0:
         raise InputError(None, "--per-axis/--az-step/--el-step", "must be positive")
@@ -142,7 +142,7 @@ def _study(args) -> int:
     lines.append("3D left: RMS about the mean over orientations (what a position-only correction must leave); "
                  "expl.: share of it a model of orientation explains (held-out); left: what that model leaves.")
     if out is not None:
-        from app.orientation_plots import plot_error_maps, plot_error_vs_angles
+        from arreg.app.orientation_plots import plot_error_maps, plot_error_vs_angles
         _write_json(out / "study.json", data)
         plots = plot_error_maps(studies, out) + [plot_error_vs_angles(studies, out)]
         lines.append(f"wrote {out / 'study.json'} and {len(plots)} plots in {out}")
@@ -163,7 +163,7 @@ def _compare_lines(rows: list[dict]) -> list[str]:
 
 
 def _compare(args) -> int:
-    from app import orientation_study as st
+    from arreg.app import orientation_study as st
     lab = _load_lab(args.lab)
     test_lab = _load_lab(args.test_lab) if args.test_lab else lab
     methods = _methods(args.methods)
@@ -186,8 +186,8 @@ def _compare(args) -> int:
 
 
 def _budget(args) -> int:
-    from app import orientation_study as st
-    from app.progress import progress
+    from arreg.app import orientation_study as st
+    from arreg.app.progress import progress
     lab = _load_lab(args.lab)
     budgets = sorted(set(_numbers(args.budgets, "--budgets", int)))
     if budgets[0] < 10:
@@ -220,7 +220,7 @@ def _budget(args) -> int:
                      f"{ref[0]['orientation_deg']:.3f} deg at {ref[0]['samples']}: "
                      + ", ".join(f"{m} {n if n is not None else '>' + str(budgets[-1])}" for m, n in matches.items()))
     if out is not None:
-        from app.orientation_plots import plot_budget
+        from arreg.app.orientation_plots import plot_budget
         _write_json(out / "budget.json", data)
         lines.append(f"wrote {out / 'budget.json'} and {plot_budget(rows, out)}")
     _emit(args, data, lines)

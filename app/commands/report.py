@@ -6,8 +6,8 @@ import sys
 
 
 def run_report(args) -> int:
-    from app.report.build import build_report
-    from app.report.metrics import get
+    from arreg.app.report.build import build_report
+    from arreg.app.report.metrics import get
 
     report = build_report(args.run_dir, show_progress=not args.no_progress)
     m = report.metrics

@@ -4,8 +4,8 @@ from __future__ import annotations
 import json
 import sys
 
-from calib.errors import InputError
-from tracking.resources import lab_path
+from arreg.calib.errors import InputError
+from arreg.tracking.resources import lab_path
 
 
 def register(subparsers) -> None:
@@ -38,11 +38,11 @@ def _lines(rows: list[dict]) -> list[str]:
 
 
 def run(args) -> int:
-    from app.progress import progress
-    from app.restricted_study import restricted_tradeoff
-    from calib.correction import method_names
-    from tracking.sim.lab import Lab
-    from tracking.sim.operator import ORIENTATION_PROFILES
+    from arreg.app.progress import progress
+    from arreg.app.restricted_study import restricted_tradeoff
+    from arreg.calib.correction import method_names
+    from arreg.tracking.sim.lab import Lab
+    from arreg.tracking.sim.operator import ORIENTATION_PROFILES
 
     path = lab_path(args.lab)
     if not path.exists():

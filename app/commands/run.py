@@ -7,9 +7,9 @@ import math
 import sys
 from pathlib import Path
 
-from app.pipeline.config import PipelineConfig, load_config, parse_size, resolve_calib_dir
-from app.pipeline.run import run_pipeline
-from calib.errors import InputError
+from arreg.app.pipeline.config import PipelineConfig, load_config, parse_size, resolve_calib_dir
+from arreg.app.pipeline.run import run_pipeline
+from arreg.calib.errors import InputError
 
 
 def register(subparsers) -> None:
@@ -167,7 +167,7 @@ def print_table(result: dict, file) -> None:
 
 
 def print_faults(faults: dict | None, file) -> None:
-    """One line of fault counts (registration.json ``faults``; app.pipeline.faults)."""
+    """One line of fault counts (registration.json ``faults``; arreg.app.pipeline.faults)."""
     if not faults:
         return
     kinds = " ".join(f"{k}={n}" for k, n in faults["frames_flagged"].items())

@@ -7,14 +7,14 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
-from calib.errors import InputError
-from calib.readings_csv import write_readings
-from calib.samples import summarize_samples
-from tracking.resources import lab_path
-from tracking.sim.lab import Lab
-from tracking.sim.operator import ORIENTATION_PROFILES, collect_readings
-from tracking.sim.survey import run_survey
-from app.progress import progress
+from arreg.calib.errors import InputError
+from arreg.calib.readings_csv import write_readings
+from arreg.calib.samples import summarize_samples
+from arreg.tracking.resources import lab_path
+from arreg.tracking.sim.lab import Lab
+from arreg.tracking.sim.operator import ORIENTATION_PROFILES, collect_readings
+from arreg.tracking.sim.survey import run_survey
+from arreg.app.progress import progress
 
 
 def _version() -> str:

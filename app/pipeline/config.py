@@ -3,10 +3,10 @@
 A configuration names the source (simulated lab, recording, live devices), the camera
 intrinsics, ``cam2receiver`` (from head-camera calibration), ``board2world`` (where the
 fixture is in the transmitter frame), correction models by name, the variants to compare
-and the frame count/size/rate. Paths stay paths until :mod:`app.pipeline.run` loads them,
+and the frame count/size/rate. Paths stay paths until :mod:`arreg.app.pipeline.run` loads them,
 so a configuration is cheap to build, print and store with the results.
 
-Variant names (see :mod:`app.pipeline.variants`): ``raw``, ``truth`` (simulation only),
+Variant names (see :mod:`arreg.app.pipeline.variants`): ``raw``, ``truth`` (simulation only),
 ``vision`` (pose from the landmarks alone), ``<model>`` for any key of ``models``, and
 ``<base>+vision`` (the paper's hybrid: orientation from landmarks, position from the base)
 or ``<base>+pnp`` (full pose refined by PnP seeded by the base), with base ``raw`` or a model.
@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from calib.errors import InputError
-from calib.input_files import load_json, load_toml
-from tracking.camera.model import CameraModel
+from arreg.calib.errors import InputError
+from arreg.calib.input_files import load_json, load_toml
+from arreg.tracking.camera.model import CameraModel
 
 SOURCES = ("sim", "recording", "live")
 DEFAULT_VARIANTS = ("raw", "lut", "lut+vision", "truth")
@@ -43,17 +43,17 @@ class PipelineConfig:
         ``arreg calibrate camera``); None in sim = the simulator's own camera.
     sim_camera : the simulator's TRUE intrinsics (sim; None = ``hfov_deg`` pinhole at ``size``).
     cam2receiver : (4, 4) or a head-camera JSON path; None in sim = the rig's truth
-        (:class:`app.pipeline.rig.Rig`; calibrate against that rig for an estimate).
+        (:class:`arreg.app.pipeline.rig.Rig`; calibrate against that rig for an estimate).
     board2world : (4, 4) fixture pose in the transmitter frame, or a JSON path; None in sim = truth.
     models : correction model files by name, e.g. ``{"lut": "lut.npz", "orient": "o.npz"}``;
-        in sim, a name without a file gets a quick model of that method (:mod:`app.pipeline.sim_models`).
+        in sim, a name without a file gets a quick model of that method (:mod:`arreg.app.pipeline.sim_models`).
     variants : what to compare, in display order.
     n_frames, size, fps : frames to process, (width, height) pixels, frame rate.
     tracker_latency_s : how much later the tracker's clock stamps a pose than the video's
         (the pose for frame time t is read at t + latency); ``None`` = estimate from the data.
     sim_latency_s : the simulator's TRUE tracker latency (sim only).
     trajectory : "fixture" (the rig's head motion looking at the board) or a receiver trajectory CSV.
-    rig : the simulated head rig: "pipeline" (:meth:`app.pipeline.rig.Rig.default`), or "head" /
+    rig : the simulated head rig: "pipeline" (:meth:`arreg.app.pipeline.rig.Rig.default`), or "head" /
         a head-rig TOML: the rig ``arreg calibrate head-camera --simulate`` calibrates (its camera,
         bracket, room and board), so that tool's results can be passed as ``camera`` / ``cam2receiver``.
     holdout_tags : tag ids never used for correction, only measured.
@@ -69,13 +69,13 @@ class PipelineConfig:
         (the MSAA resolve), which alone drops ``lut+vision`` below 2x real time on 2 cores.
     tag_decimate, tag_threads : AprilTag quad decimation (None = 3 at 640 px wide, scaled) and threads.
     tag_roi : detect tags in the crop the raw tracker pose predicts, whole frame as fallback
-        whenever a tag could be lost (:mod:`app.pipeline.roi`; never used with lens distortion).
+        whenever a tag could be lost (:mod:`arreg.app.pipeline.roi`; never used with lens distortion).
         On the pipeline rig the tags plus the raw tracker's error margin span ~77 % of the frame:
         measured 1.13-1.17x faster detection (whole frame 3.6-3.8 ms, crop 3.2 ms, alternated
         on the same frames, ``python -m benchmarks.run pipeline``); more when the fixture is
         small in the frame. False: always the whole frame.
     overlap : detect the tags of frame k+1 on a worker thread while the main thread (which owns
-        the GL context) corrects, renders, composites and measures frame k (:mod:`app.pipeline.run`).
+        the GL context) corrects, renders, composites and measures frame k (:mod:`arreg.app.pipeline.run`).
         The results are bit-identical to ``False`` (one frame after another on one thread).
         Off by default: in see-through AR latency is registration error, and overlap finishes
         frame k only after frame k+1 has arrived (measured 9.7 -> 17.1 ms frame-in to
@@ -83,7 +83,7 @@ class PipelineConfig:
         idle second core (3.23x vs 2.88x a 30 fps source; nothing on a loaded machine). Turn it
         on to process recordings faster.
     record : write comparison videos and stills; stills : frame indices to save as PNG.
-    lossless : what the lossless ``comparison.mkv`` holds (:mod:`app.pipeline.recording`):
+    lossless : what the lossless ``comparison.mkv`` holds (:mod:`arreg.app.pipeline.recording`):
         "auto" (the first ``+vision`` / vision variant's composited frames, unlabelled, at the
         camera's size), a variant name, "grid" (every variant, labelled: ~7x the bytes with
         7 variants) or "none".

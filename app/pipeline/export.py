@@ -18,12 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
-from app.pipeline.recording import VideoWriter
-from calib.atomic_write import atomic_write
-from calib.correction import save_model
-from tracking.camera.model import save_camera
-from tracking.fob.driver import FobReading
-from tracking.fob.log import LogWriter
+from arreg.app.pipeline.recording import VideoWriter
+from arreg.calib.atomic_write import atomic_write
+from arreg.calib.correction import save_model
+from arreg.tracking.camera.model import save_camera
+from arreg.tracking.fob.driver import FobReading
+from arreg.tracking.fob.log import LogWriter
 
 
 def write_calib(calib_dir: Path, camera, cam2receiver: np.ndarray, board2world: np.ndarray, models: dict) -> None:

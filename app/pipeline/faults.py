@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from collections import Counter
 
-from app.pipeline.tracker_stream import DROPOUT, OK, OUT_OF_SPAN
+from arreg.app.pipeline.tracker_stream import DROPOUT, OK, OUT_OF_SPAN
 
 FRAME_GAP, OUTSIDE_TABLE, NO_LANDMARKS = "frame_gap", "outside_table", "no_landmarks"
 FAULT_KINDS = (FRAME_GAP, DROPOUT, OUT_OF_SPAN, OUTSIDE_TABLE, NO_LANDMARKS)

@@ -2,13 +2,13 @@
 
 Which features do what (fixed here, once): the corners of every detected tag whose id is
 NOT in ``holdout_tags`` are correction landmarks; the held-out tags' corners and every grid
-intersection are never used for correction, only for measuring (:mod:`app.pipeline.measure`).
+intersection are never used for correction, only for measuring (:mod:`arreg.app.pipeline.measure`).
 A tag whose corners come within ``EDGE_MARGIN_PX`` of the image border is not used at all
 (:func:`usable_detections`, applied before correction and measurement): a tag cut by the
 border still decodes, with the cut corner snapped to the wrong place (measured at 1280x720:
 corners 5-6 px inside the border, 4-22 px from the truth).
 
-* :func:`hybrid_pose`: the paper's hybrid, via :func:`calib.ray_alignment.correct_orientation`:
+* :func:`hybrid_pose`: the paper's hybrid, via :func:`arreg.calib.ray_alignment.correct_orientation`:
   position from the (corrected) tracker, orientation turned so the rays to 1 landmark
   (smallest rotation) or >= 2 landmarks (Wahba/Kabsch) pass through them;
 * :func:`pnp_pose`: full 6-DOF pose by iterative PnP seeded by the tracker pose;
@@ -21,12 +21,12 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from calib.ray_alignment import correct_orientation
-from calib.transforms import invert_transform, transform_from, transform_points
-from tracking.camera.model import CameraModel
-from tracking.landmarks.apriltags import TagDetection
-from tracking.landmarks.board_pose import board_pose, correspondences
-from tracking.landmarks.layout import Fixture
+from arreg.calib.ray_alignment import correct_orientation
+from arreg.calib.transforms import invert_transform, transform_from, transform_points
+from arreg.tracking.camera.model import CameraModel
+from arreg.tracking.landmarks.apriltags import TagDetection
+from arreg.tracking.landmarks.board_pose import board_pose, correspondences
+from arreg.tracking.landmarks.layout import Fixture
 
 EDGE_MARGIN_PX = 10.0
 

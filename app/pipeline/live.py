@@ -17,13 +17,13 @@ from typing import Iterator
 import cv2
 import numpy as np
 
-from app.pipeline.config import PipelineConfig
-from app.pipeline.sources import camera_from, transform_from_value
-from app.pipeline.tracker_stream import TrackerStream
-from calib.errors import InputError
-from tracking.camera.sources import Frame
-from tracking.fob.driver import FobConfig, FobDriver, open_port
-from tracking.landmarks.layout import load_fixture
+from arreg.app.pipeline.config import PipelineConfig
+from arreg.app.pipeline.sources import camera_from, transform_from_value
+from arreg.app.pipeline.tracker_stream import TrackerStream
+from arreg.calib.errors import InputError
+from arreg.tracking.camera.sources import Frame
+from arreg.tracking.fob.driver import FobConfig, FobDriver, open_port
+from arreg.tracking.landmarks.layout import load_fixture
 
 WINDOW_S = 2.0  # tracker history kept for interpolation
 

@@ -24,12 +24,12 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from calib.registration_error import ErrorStats, holloway_decomposition, pixel_displacement, plane_displacement_m
-from calib import rotations as rot
-from calib.transforms import invert_transform, transform_points
-from tracking.camera.model import CameraModel
-from tracking.landmarks.board_pose import board_pose
-from tracking.landmarks.layout import Fixture
+from arreg.calib.registration_error import ErrorStats, holloway_decomposition, pixel_displacement, plane_displacement_m
+from arreg.calib import rotations as rot
+from arreg.calib.transforms import invert_transform, transform_points
+from arreg.tracking.camera.model import CameraModel
+from arreg.tracking.landmarks.board_pose import board_pose
+from arreg.tracking.landmarks.layout import Fixture
 
 MAX_REFINE_SHIFT_PX = 2.0
 BORDER_PX = 8.0

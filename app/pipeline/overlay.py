@@ -1,5 +1,5 @@
 """The registered overlay: the fixture's grid lines and a virtual object, drawn with
-``app.render`` into the offscreen framebuffer and composited over the video frame.
+``arreg.app.render`` into the offscreen framebuffer and composited over the video frame.
 
 The virtual grid is the printed grid's own lines (same 3D positions in the board frame), so
 a perfectly registered overlay lies exactly on the real lines: every offset seen is
@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.render.renderer import Renderer
-from app.render.scene import Lines, Scene, grid_segments
-from calib.transforms import invert_transform, transform_points
-from tracking.camera.model import CameraModel
-from tracking.landmarks.layout import Fixture
+from arreg.app.render.renderer import Renderer
+from arreg.app.render.scene import Lines, Scene, grid_segments
+from arreg.calib.transforms import invert_transform, transform_points
+from arreg.tracking.camera.model import CameraModel
+from arreg.tracking.landmarks.layout import Fixture
 
 GRID_RGBA = (0.1, 1.0, 0.2, 0.9)
 OBJECT_RGBA = (1.0, 0.2, 0.9, 0.95)
@@ -73,7 +73,7 @@ class Overlay:
 
 
 def composite_sparse(frame_rgb: np.ndarray, overlay_rgba: np.ndarray) -> np.ndarray:
-    """:func:`app.render.renderer.composite`, computed only where the overlay has coverage.
+    """:func:`arreg.app.render.renderer.composite`, computed only where the overlay has coverage.
 
     The overlay is a few thin lines (a few % of the pixels); blending the whole frame in
     float32 cost more than drawing it. Same formula, bit-identical result (a test checks).

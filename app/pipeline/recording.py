@@ -24,7 +24,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from calib.atomic_write import atomic_write
+from arreg.calib.atomic_write import atomic_write
 
 FONT = cv2.FONT_HERSHEY_SIMPLEX
 

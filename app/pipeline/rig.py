@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.render.lab_scene import TABLE_TOP_Z_M, look_at
-from calib import rotations as rot
-from calib.transforms import invert_transform, transform_from
-from tracking.fob.trajectory import Trajectory
+from arreg.app.render.lab_scene import TABLE_TOP_Z_M, look_at
+from arreg.calib import rotations as rot
+from arreg.calib.transforms import invert_transform, transform_from
+from arreg.tracking.fob.trajectory import Trajectory
 
 VIEW_DOWN_DEG = 40.0  # camera pitch below the receiver's forward axis
 BOARD_TILT_DEG = 30.0  # board propped up toward the user
@@ -77,10 +77,10 @@ class Rig:
     @classmethod
     def from_head_rig(cls, path=None, view_tilt_deg: float = 30.0) -> "Rig":
         """The head-camera tool's simulated rig (``assets/fixtures/head_rig.toml``, read by
-        :class:`app.render.head_rig.HeadRig`): same camera, bracket, room and board, so its
+        :class:`arreg.app.render.head_rig.HeadRig`): same camera, bracket, room and board, so its
         calibration results can be fed to the pipeline. The head sits ``VIEW_DISTANCE_M`` from
         the board, ``view_tilt_deg`` off its normal toward the reader's side (board -y)."""
-        from app.render.head_rig import DEFAULT_RIG, HeadRig
+        from arreg.app.render.head_rig import DEFAULT_RIG, HeadRig
 
         h = HeadRig.from_toml(path or DEFAULT_RIG)
         board2world = h.room2transmitter @ h.board2room()

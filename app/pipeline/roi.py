@@ -10,7 +10,7 @@ whole frame, so a bad prediction costs time, never landmarks, when:
 * the crop would cover more than ``max_fraction`` of the frame (no gain);
 * the crop finds no tag, or a tag with a corner within ``EDGE_MARGIN_PX`` of a crop side
   that is not the frame's own border (the prediction cut a tag: the cut corner would be
-  wrong, :mod:`app.pipeline.hybrid`);
+  wrong, :mod:`arreg.app.pipeline.hybrid`);
 * the found corners lie further than ``margin_px - EDGE_MARGIN_PX`` from their predicted
   pixels: the prediction was off by more than the margin allows, so a tag may lie wholly
   outside the crop (the board is rigid: every tag shares roughly one offset);
@@ -26,11 +26,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from app.pipeline.hybrid import EDGE_MARGIN_PX
-from calib.transforms import invert_transform, transform_points
-from tracking.camera.model import CameraModel
-from tracking.landmarks.apriltags import TagDetection, TagDetector
-from tracking.landmarks.layout import Fixture
+from arreg.app.pipeline.hybrid import EDGE_MARGIN_PX
+from arreg.calib.transforms import invert_transform, transform_points
+from arreg.tracking.camera.model import CameraModel
+from arreg.tracking.landmarks.apriltags import TagDetection, TagDetector
+from arreg.tracking.landmarks.layout import Fixture
 
 ALIGN_PX = 24  # a multiple of every decimation the pipeline uses (2, 3, 4) times the 4-px threshold tile
 

@@ -6,7 +6,7 @@ Outputs in ``out_dir`` (see :func:`run_pipeline`): ``registration_frames.csv``,
 ``registration.json``, ``comparison.mkv`` (FFV1) / ``comparison.mp4`` and ``stills/*.png``.
 
 Every frame carries its fault flags (frame gaps, tracker dropouts, readings outside the
-table, no landmarks: :mod:`app.pipeline.faults`); frames without a pose are excluded from
+table, no landmarks: :mod:`arreg.app.pipeline.faults`); frames without a pose are excluded from
 the statistics and counted, never a crash.
 
 Overlap (``PipelineConfig.overlap``, default off for latency; ``arreg run --overlap`` turns it on):
@@ -44,30 +44,30 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from app.pipeline.config import PipelineConfig, config_summary
-from app.pipeline.export import SourceExporter
-from app.pipeline.faults import FaultMarker
-from app.pipeline.hybrid import correction_landmarks, usable_detections
-from app.pipeline.measure import FeatureFinder, Observed, measure
-from app.pipeline.overlay import Overlay, composite_sparse
-from app.pipeline.recording import ComparisonRecorder, label_tile
-from app.pipeline.roi import RoiDetector
-from app.pipeline.sim_models import quick_model
-from app.pipeline.sources import open_source
-from app.pipeline.tracker_stream import OK, estimate_latency
-from app.pipeline.variants import Variants
-from app.progress import progress
-from app.render.context import create_context
+from arreg.app.pipeline.config import PipelineConfig, config_summary
+from arreg.app.pipeline.export import SourceExporter
+from arreg.app.pipeline.faults import FaultMarker
+from arreg.app.pipeline.hybrid import correction_landmarks, usable_detections
+from arreg.app.pipeline.measure import FeatureFinder, Observed, measure
+from arreg.app.pipeline.overlay import Overlay, composite_sparse
+from arreg.app.pipeline.recording import ComparisonRecorder, label_tile
+from arreg.app.pipeline.roi import RoiDetector
+from arreg.app.pipeline.sim_models import quick_model
+from arreg.app.pipeline.sources import open_source
+from arreg.app.pipeline.tracker_stream import OK, estimate_latency
+from arreg.app.pipeline.variants import Variants
+from arreg.app.progress import progress
+from arreg.app.render.context import create_context
 
-from calib import rotations as rot
-from calib.atomic_write import atomic_write
-from calib.json_output import write_json
-from calib.correction import load_model, method_names
-from calib.errors import InputError
-from calib.registration_error import ErrorStats
-from calib.transforms import transform_from_pq
-from tracking.landmarks.apriltags import TagDetector
-from tracking.landmarks.board_pose import board_pose
+from arreg.calib import rotations as rot
+from arreg.calib.atomic_write import atomic_write
+from arreg.calib.json_output import write_json
+from arreg.calib.correction import load_model, method_names
+from arreg.calib.errors import InputError
+from arreg.calib.registration_error import ErrorStats
+from arreg.calib.transforms import transform_from_pq
+from arreg.tracking.landmarks.apriltags import TagDetector
+from arreg.tracking.landmarks.board_pose import board_pose
 
 CSV_FIELDS = ("frame", "t_s", "variant", "status", "n_landmarks_used", "n_features_measured", "px_mean",
               "px_median", "px_max", "mm_mean", "pos_err_mm", "ori_err_deg", "holloway_pos_px", "holloway_ori_px",
@@ -169,7 +169,7 @@ class FrameProcessor:
         return pos[0], quat[0], status[0]
 
     def _detect(self, gray, position, quat, tracker_status):
-        """Tags: in the crop the raw tracker pose predicts (:mod:`app.pipeline.roi`), else the whole frame."""
+        """Tags: in the crop the raw tracker pose predicts (:mod:`arreg.app.pipeline.roi`), else the whole frame."""
         if self.roi is None:
             return self.detector.detect(gray, self.source.camera)
         pred = transform_from_pq(position, quat) @ self.source.cam2receiver if tracker_status == OK else None
@@ -308,11 +308,11 @@ def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = Tr
     registration_frames.csv  one row per (frame, variant): frame, t_s, variant, status (ok | no_landmarks |
                              dropout | outside_table | ...), n_landmarks_used, n_features_measured, px_mean,
                              px_median, px_max, mm_mean, pos_err_mm, ori_err_deg, holloway_pos_px, holloway_ori_px,
-                             flags (the frame's fault kinds, ';'-joined, empty when clean: app.pipeline.faults)
+                             flags (the frame's fault kinds, ';'-joined, empty when clean: arreg.app.pipeline.faults)
     registration.json        {"variants": {name: {"pixels": {"mean","median","max"}, "mm": {"mean","median","max"},
                               "pose": {"position_mm": {...}, "orientation_deg": {...}}, "frames": {"ok": n,
                               "no_landmarks": n, ...}, "frames_measured": n}}, "faults": {...}
-                              (:meth:`app.pipeline.faults.FaultMarker.summary`), "timing_ms": {"detect","correct",
+                              (:meth:`arreg.app.pipeline.faults.FaultMarker.summary`), "timing_ms": {"detect","correct",
                               "render","readback","measure","total"}, "fps", "realtime_ratio" (fps / 30),
                               "latency_ms", "config": {...}}
     comparison.mkv (FFV1), comparison.mp4, stills/*.png

@@ -3,18 +3,18 @@
 ``arreg run --sim`` without ``--model`` should still show what a LUT does, without the
 demo's full 12801-sample collection: sample the lab directly (11 tracker readings per
 pose, exact truth, random orientations) in a box around the head region and fit any
-registered method through :func:`calib.correction.build_model` (same noise cut-offs).
+registered method through :func:`arreg.calib.correction.build_model` (same noise cut-offs).
 The full collection through the FOB protocol and the Faro arm is ``make demo``'s job.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from calib import rotations as rot
-from calib.correction import build_model
-from calib.correction.base import CorrectionModel
-from calib.readings_csv import Readings
-from calib.samples import summarize_samples
+from arreg.calib import rotations as rot
+from arreg.calib.correction import build_model
+from arreg.calib.correction.base import CorrectionModel
+from arreg.calib.readings_csv import Readings
+from arreg.calib.samples import summarize_samples
 
 READINGS_PER_SAMPLE = 11
 
@@ -39,5 +39,5 @@ def quick_model(lab, method: str, centre_m, half_size_m, ref_quat_wxyz=None, n_s
     readings = Readings(np.concatenate([np.repeat(ids, READINGS_PER_SAMPLE), ids]),
                         np.array(["tracker"] * len(meas_p) + ["truth"] * n_samples),
                         np.concatenate([meas_p, pos]), np.concatenate([meas_q, quat]))
-    provenance = {"lab": getattr(lab, "name", "?"), "seed": seed, "source": "app.pipeline.sim_models.quick_model"}
+    provenance = {"lab": getattr(lab, "name", "?"), "seed": seed, "source": "arreg.app.pipeline.sim_models.quick_model"}
     return build_model(method, summarize_samples(readings), provenance=provenance, **params)

@@ -16,22 +16,22 @@ from typing import Iterator
 
 import numpy as np
 
-from app.pipeline.config import PipelineConfig, load_transform
-from app.pipeline.rig import Rig
-from app.pipeline.tracker_stream import TrackerStream
-from app.render.sensor import SensorModel
-from app.render.sim_camera import SimulatedCamera
-from calib.errors import InputError
-from calib.transforms import invert_transform, transform_from_pq
-from tracking.camera.model import CameraModel, load_camera
-from tracking.camera.sources import Frame, VideoFileSource
-from tracking.fob.driver import FobConfig, FobDriver
-from tracking.fob.emulator import FobEmulator
-from tracking.fob.log import read_log
-from tracking.fob.sources import TrajectorySource, load_lab
-from tracking.fob.trajectory import read_trajectory
-from tracking.fob.transport import InProcessSerial
-from tracking.landmarks.layout import load_fixture
+from arreg.app.pipeline.config import PipelineConfig, load_transform
+from arreg.app.pipeline.rig import Rig
+from arreg.app.pipeline.tracker_stream import TrackerStream
+from arreg.app.render.sensor import SensorModel
+from arreg.app.render.sim_camera import SimulatedCamera
+from arreg.calib.errors import InputError
+from arreg.calib.transforms import invert_transform, transform_from_pq
+from arreg.tracking.camera.model import CameraModel, load_camera
+from arreg.tracking.camera.sources import Frame, VideoFileSource
+from arreg.tracking.fob.driver import FobConfig, FobDriver
+from arreg.tracking.fob.emulator import FobEmulator
+from arreg.tracking.fob.log import read_log
+from arreg.tracking.fob.sources import TrajectorySource, load_lab
+from arreg.tracking.fob.trajectory import read_trajectory
+from arreg.tracking.fob.transport import InProcessSerial
+from arreg.tracking.landmarks.layout import load_fixture
 
 DEFAULT_SENSOR = SensorModel(blur_sigma_px=0.6, read_noise=2.0, shot_noise=0.3)
 LEAD_IN_S = 0.5  # tracker records before the first frame (interpolation needs a record on each side)
@@ -130,7 +130,7 @@ class SimSource:
 
 class RecordingSource:
     """A recorded video + tracker log (``arreg fob record``), with a calibration folder already
-    resolved into the configuration (:func:`app.pipeline.config.resolve_calib_dir`).
+    resolved into the configuration (:func:`arreg.app.pipeline.config.resolve_calib_dir`).
 
     Frame ``i`` is at host time: row ``i`` of ``frame_times.csv`` beside the video if there is
     one (``arreg run --save-source`` and live runs write it), else ``video_t0_s + i / fps``
@@ -218,6 +218,6 @@ def open_source(config: PipelineConfig, ctx=None):
         return SimSource(config, ctx)
     if config.source == "recording":
         return RecordingSource(config, ctx)
-    from app.pipeline.live import LiveSource  # opens devices: only when asked for
+    from arreg.app.pipeline.live import LiveSource  # opens devices: only when asked for
     return LiveSource(config, ctx)
 

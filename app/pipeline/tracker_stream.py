@@ -11,7 +11,7 @@ A frame whose interpolation would bridge a gap longer than ``max_gap_s`` (a drop
 lies outside the recorded span, gets no pose and is marked, never extrapolated.
 
 Records must come in time order: a log whose time goes backwards is rejected where it is
-read (:func:`tracking.fob.log.read_log`: one-line error naming the file and line), since
+read (:func:`arreg.tracking.fob.log.read_log`: one-line error naming the file and line), since
 sorting would hide a clock or recording fault behind plausible poses. Records with the
 same stamp (a batch read) keep the last one and are counted (``duplicates_dropped``).
 """
@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from calib import rotations as rot
+from arreg.calib import rotations as rot
 
 OK, DROPOUT, OUT_OF_SPAN = "ok", "dropout", "no_tracker_data"
 
@@ -63,7 +63,7 @@ class TrackerStream:
 
     @classmethod
     def from_log(cls, log, bird: int | None = None, **kwargs) -> "TrackerStream":
-        """From a :class:`tracking.fob.log.TrackerLog` (the lowest bird address unless ``bird``)."""
+        """From a :class:`arreg.tracking.fob.log.TrackerLog` (the lowest bird address unless ``bird``)."""
         b = int(np.min(log.bird)) if bird is None else bird
         m = log.bird == b
         return cls(log.t_host_s[m], log.position_m[m], log.quat_wxyz[m], **kwargs)

@@ -18,9 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.pipeline.hybrid import Landmarks, hybrid_pose, pnp_pose, vision_pose
-from app.pipeline.tracker_stream import OK
-from calib.transforms import transform_from_pq
+from arreg.app.pipeline.hybrid import Landmarks, hybrid_pose, pnp_pose, vision_pose
+from arreg.app.pipeline.tracker_stream import OK
+from arreg.calib.transforms import transform_from_pq
 
 MODES = ("vision", "pnp")
 

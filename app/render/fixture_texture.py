@@ -10,8 +10,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from app.render.scene import TexturedQuad
-from tracking.landmarks.layout import Fixture
+from arreg.app.render.scene import TexturedQuad
+from arreg.tracking.landmarks.layout import Fixture
 
 _SUBPIXEL_BITS = 4
 

@@ -11,15 +11,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.render.lab_scene import TABLE_TOP_Z_M, look_at
-from app.render.sensor import SensorModel
-from app.render.sim_camera import SimulatedCamera
-from calib import rotations as rot
-from calib.errors import InputError
-from calib.transforms import invert_transform, transform_from, transform_from_pq
-from tracking.camera.model import CameraModel
-from tracking.landmarks.layout import Fixture, read_toml
-from tracking.resources import ASSETS_DIR
+from arreg.app.render.lab_scene import TABLE_TOP_Z_M, look_at
+from arreg.app.render.sensor import SensorModel
+from arreg.app.render.sim_camera import SimulatedCamera
+from arreg.calib import rotations as rot
+from arreg.calib.errors import InputError
+from arreg.calib.transforms import invert_transform, transform_from, transform_from_pq
+from arreg.tracking.camera.model import CameraModel
+from arreg.tracking.landmarks.layout import Fixture, read_toml
+from arreg.tracking.resources import ASSETS_DIR
 
 DEFAULT_RIG = ASSETS_DIR / "fixtures" / "head_rig.toml"
 

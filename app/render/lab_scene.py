@@ -11,10 +11,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from app.render.fixture_texture import board_quad
-from app.render.scene import Scene, TexturedQuad
-from calib.transforms import transform_from
-from tracking.landmarks.layout import Fixture
+from arreg.app.render.fixture_texture import board_quad
+from arreg.app.render.scene import Scene, TexturedQuad
+from arreg.calib.transforms import transform_from
+from arreg.tracking.landmarks.layout import Fixture
 
 TABLE_TOP_Z_M = 0.75
 

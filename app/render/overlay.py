@@ -1,6 +1,6 @@
 """The AR overlay: the fixture's grid drawn from any (possibly wrong) camera pose.
 
-Composite it over a video frame with :func:`app.render.renderer.composite`. The drawn
+Composite it over a video frame with :func:`arreg.app.render.renderer.composite`. The drawn
 features' exact image positions are ``camera.project_from(world2cam, grid_feature_points)``
 for the same ``world2cam`` the overlay was rendered with (a test checks line centres
 against that projection).
@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.render.scene import Lines, Scene, grid_segments
-from tracking.landmarks.layout import Fixture
+from arreg.app.render.scene import Lines, Scene, grid_segments
+from arreg.tracking.landmarks.layout import Fixture
 
 
 def grid_overlay(fixture: Fixture, board2world: np.ndarray, rgba=(0.1, 1.0, 0.2, 0.85),

@@ -14,11 +14,11 @@ import moderngl
 import numpy as np
 from numpy.typing import ArrayLike
 
-from app.render.distortion import DistortionWarp
-from app.render.projection import gl_projection_from_K, to_gl
-from app.render.scene import Lines, Scene, TexturedQuad
-from tracking.camera.model import CameraModel
-from tracking.resources import SHADERS_DIR
+from arreg.app.render.distortion import DistortionWarp
+from arreg.app.render.projection import gl_projection_from_K, to_gl
+from arreg.app.render.scene import Lines, Scene, TexturedQuad
+from arreg.tracking.camera.model import CameraModel
+from arreg.tracking.resources import SHADERS_DIR
 
 # Lines lie on the surfaces they annotate; pull them toward the camera in depth so they win.
 _LINE_DEPTH_OFFSET = (-1.0, -4.0)
@@ -42,7 +42,7 @@ class Renderer:
 
     Parameters
     ----------
-    ctx : from :func:`app.render.context.create_context`.
+    ctx : from :func:`arreg.app.render.context.create_context`.
     camera : intrinsics and image size of the output frames.
     samples : MSAA samples (llvmpipe allows at most 4).
     supersample : scale of the intermediate pinhole render when the camera has distortion.

@@ -9,12 +9,12 @@ import moderngl
 import numpy as np
 from numpy.typing import ArrayLike
 
-from app.render.context import create_context
-from app.render.lab_scene import lab_scene, look_at
-from app.render.renderer import Renderer
-from app.render.sensor import SensorModel
-from tracking.camera.model import CameraModel
-from tracking.landmarks.layout import Fixture
+from arreg.app.render.context import create_context
+from arreg.app.render.lab_scene import lab_scene, look_at
+from arreg.app.render.renderer import Renderer
+from arreg.app.render.sensor import SensorModel
+from arreg.tracking.camera.model import CameraModel
+from arreg.tracking.landmarks.layout import Fixture
 
 
 class SimulatedCamera:
@@ -23,7 +23,7 @@ class SimulatedCamera:
     camera : intrinsics of the simulated camera (its truth).
     fixture : the board to print.
     sensor : exposure, blur and noise applied to every capture.
-    room2world, board2room : see :func:`app.render.lab_scene.lab_scene`.
+    room2world, board2room : see :func:`arreg.app.render.lab_scene.lab_scene`.
     ctx : a GL context to share; one is created if omitted.
     """
 

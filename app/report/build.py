@@ -1,6 +1,6 @@
 """``build_report(run_dir)``: read a run directory, write ``report.html`` and ``metrics.json``.
 
-The run directory layout is :mod:`app.demo`'s (and :class:`app.report.layout.RunLayout`'s).
+The run directory layout is :mod:`arreg.app.demo`'s (and :class:`arreg.app.report.layout.RunLayout`'s).
 A step whose files are absent gives a section saying so (and an entry in
 ``metrics["missing"]``); a file that exists but is malformed raises InputError and
 nothing is written.
@@ -12,20 +12,20 @@ from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
-from calib.atomic_write import atomic_write
-from calib.errors import InputError
-from app.progress import progress
-from app.report import html as h
-from app.report.calibration import calibration_metrics, load_calibration
-from app.report.calibration_sections import correction_results, data_views, methods_table
-from app.report.layout import RunLayout
-from app.report.metrics import write_metrics
-from app.report.orientation import load_study, orientation_metrics, orientation_section
-from app.report.other_sections import (camera_section, loop_section, provenance_section, registration_section,
+from arreg.calib.atomic_write import atomic_write
+from arreg.calib.errors import InputError
+from arreg.app.progress import progress
+from arreg.app.report import html as h
+from arreg.app.report.calibration import calibration_metrics, load_calibration
+from arreg.app.report.calibration_sections import correction_results, data_views, methods_table
+from arreg.app.report.layout import RunLayout
+from arreg.app.report.metrics import write_metrics
+from arreg.app.report.orientation import load_study, orientation_metrics, orientation_section
+from arreg.app.report.other_sections import (camera_section, loop_section, provenance_section, registration_section,
                                        targets_section)
-from app.report.provenance import provenance
-from app.report.registration import load_frames, load_json, load_summary, pipeline_metrics, registration_metrics
-from app.report.targets import check_targets
+from arreg.app.report.provenance import provenance
+from arreg.app.report.registration import load_frames, load_json, load_summary, pipeline_metrics, registration_metrics
+from arreg.app.report.targets import check_targets
 
 
 @dataclass(frozen=True)

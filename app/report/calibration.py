@@ -12,14 +12,14 @@ from pathlib import Path
 
 import numpy as np
 
-from calib import rotations as rot
-from calib.correction import CorrectionModel, load_model
-from calib.correction.evaluate import evaluate, reduction_percent, summary
-from calib.metrics import orientation_error_deg, position_error_m
-from calib.readings_csv import read_readings
-from calib.samples import SampleSet, summarize_samples
-from app.report.layout import OUTDOORS, TEST_SETS, RunLayout
-from app.report.paper import PAPER
+from arreg.calib import rotations as rot
+from arreg.calib.correction import CorrectionModel, load_model
+from arreg.calib.correction.evaluate import evaluate, reduction_percent, summary
+from arreg.calib.metrics import orientation_error_deg, position_error_m
+from arreg.calib.readings_csv import read_readings
+from arreg.calib.samples import SampleSet, summarize_samples
+from arreg.app.report.layout import OUTDOORS, TEST_SETS, RunLayout
+from arreg.app.report.paper import PAPER
 
 REFERENCE_METHOD = "lut"
 OUTDOOR_RANGE_M = 1.0  # the paper's outdoor set: points less than one metre from the transmitter
@@ -162,7 +162,7 @@ def calibration_metrics(data: CalibrationData) -> dict:
     if held is not None and len(held):
         out["methods"] = {name: _scored(m, held, None) for name, m in data.models.items()}
     if ref is not None and hasattr(ref, "valid"):
-        from calib.correction.resolution import table_resolution_error
+        from arreg.calib.correction.resolution import table_resolution_error
         try:
             out["table_resolution"] = table_resolution_error(ref)
         except ValueError as exc:  # a tiny table (e.g. a quick run) has no interior points

@@ -3,10 +3,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from app.report import figures
-from app.report import html as h
-from app.report.calibration import CalibrationData, dependent_samples, sample_errors
-from app.report.paper import paper_value
+from arreg.app.report import figures
+from arreg.app.report import html as h
+from arreg.app.report.calibration import CalibrationData, dependent_samples, sample_errors
+from arreg.app.report.paper import paper_value
 
 STATS = ("mean", "median", "p95", "max")
 

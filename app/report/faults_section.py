@@ -1,9 +1,9 @@
 """The report's "faults and gaps" table: what the pipeline marked instead of measuring
-(``registration.json`` ``faults``, per-frame ``flags``; :mod:`app.pipeline.faults`)."""
+(``registration.json`` ``faults``, per-frame ``flags``; :mod:`arreg.app.pipeline.faults`)."""
 from __future__ import annotations
 
-from app.report import html as h
-from app.report.registration import FrameTable
+from arreg.app.report import html as h
+from arreg.app.report.registration import FrameTable
 
 MEANING = {
     "frame_gap": "frames dropped before this one (frame-time gap > 1.5 intervals)",

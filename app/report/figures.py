@@ -10,10 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
-from calib.samples import MAX_NOISE_ORI, MAX_NOISE_POS_M, SampleSet
-from app.orientation_plots import figure, save
-from app.report.calibration import SampleErrors
-from app.report.registration import FrameTable
+from arreg.calib.samples import MAX_NOISE_ORI, MAX_NOISE_POS_M, SampleSet
+from arreg.app.orientation_plots import figure, save
+from arreg.app.report.calibration import SampleErrors
+from arreg.app.report.registration import FrameTable
 
 MAX_ARROWS = 1500
 

@@ -1,4 +1,4 @@
-"""Where each step of a run writes its files (documented in :mod:`app.demo`).
+"""Where each step of a run writes its files (documented in :mod:`arreg.app.demo`).
 
 One folder per step; the report's files at the top. Every path is a property so the demo
 (which writes) and the report (which reads) cannot disagree.
@@ -73,12 +73,12 @@ class RunLayout:
     def head_camera_json(self) -> Path:
         return self.root / "camera" / "head_camera.json"
 
-    # orientation/: the paper's §4.7 experiment at several positions (app.report.orientation)
+    # orientation/: the paper's §4.7 experiment at several positions (arreg.app.report.orientation)
     @property
     def orientation_study_json(self) -> Path:
         return self.root / "orientation" / "study.json"
 
-    # pipeline/: the see-through run (app.pipeline.run.run_pipeline's out_dir)
+    # pipeline/: the see-through run (arreg.app.pipeline.run.run_pipeline's out_dir)
     @property
     def pipeline(self) -> Path:
         return self.root / "pipeline"

@@ -44,7 +44,7 @@ Top-level keys (each present only when its input exists; ``missing`` lists the o
     frames the variant's statistics come from (frames without a pose or features are excluded).
 ``pipeline``
     ``fps``, ``realtime_ratio``, ``latency_ms``, ``timing_ms``, and ``faults`` (issue 8 §4, see
-    :mod:`app.pipeline.faults`): ``frames_in``, ``frames_clean``, ``frames_flagged.{frame_gap,
+    :mod:`arreg.app.pipeline.faults`): ``frames_in``, ``frames_clean``, ``frames_flagged.{frame_gap,
     dropout, no_tracker_data, outside_table, no_landmarks}``, ``frames_dropped`` (estimated from
     frame-time gaps), ``tracker.{records, duplicate_timestamps, gaps, longest_gap_s}``, ``video``
     (a recording: ``frames``, ``timestamps``, ``frames_without_time``, ``times_without_frame``,
@@ -63,7 +63,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from calib.json_output import write_json
+from arreg.calib.json_output import write_json
 
 SCHEMA = "arreg.metrics/1"
 

@@ -1,6 +1,6 @@
 """The report's orientation-dependence section: the paper's §4.7 experiment at several positions.
 
-The demo's ``orientation`` step runs :func:`app.orientation_study.fixed_position_study` on the
+The demo's ``orientation`` step runs :func:`arreg.app.orientation_study.fixed_position_study` on the
 run's simulated lab and writes ``orientation/study.json`` with :func:`write_study`; the report
 reads it back with :func:`load_study` (a malformed file is an InputError naming the field),
 draws Figure 11 style maps for orientation *and* position error and the error against azimuth,
@@ -23,12 +23,12 @@ from pathlib import Path
 
 import numpy as np
 
-from calib.errors import InputError
-from app import orientation_plots
-from app.orientation_study import PositionStudy
-from app.report import html as h
-from calib.json_output import write_json
-from app.report.registration import load_json
+from arreg.calib.errors import InputError
+from arreg.app import orientation_plots
+from arreg.app.orientation_study import PositionStudy
+from arreg.app.report import html as h
+from arreg.calib.json_output import write_json
+from arreg.app.report.registration import load_json
 
 STUDY_SCHEMA = "arreg.orientation-study/1"
 ORIENTATION_AWARE_PREFIX = "orientation-"  # how the orientation-aware correction methods are named
@@ -102,7 +102,7 @@ def _number(value) -> float | None:
 
 
 def orientation_metrics(study: OrientationStudy) -> dict:
-    """The ``orientation`` entry of metrics.json (documented in :mod:`app.report.metrics`)."""
+    """The ``orientation`` entry of metrics.json (documented in :mod:`arreg.app.report.metrics`)."""
     positions = []
     for s in study.positions:
         st = s.stats

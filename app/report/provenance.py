@@ -6,8 +6,8 @@ import subprocess
 from importlib import metadata
 from pathlib import Path
 
-from calib.correction.provenance import file_sha256
-from tracking.resources import REPO_ROOT
+from arreg.calib.correction.provenance import file_sha256
+from arreg.tracking.resources import REPO_ROOT
 
 PACKAGES = ("arreg", "numpy", "scipy", "opencv-python-headless", "moderngl", "matplotlib", "pyapriltags")
 

@@ -2,8 +2,8 @@
 
 ``registration.json`` holds per-variant summaries and the run's ``faults`` counts;
 ``registration_frames.csv`` one row per frame and variant (columns below, as
-:func:`app.pipeline.run.run_pipeline` writes them; ``flags``, the frame's fault kinds
-(:mod:`app.pipeline.faults`), is optional so runs written before it still load).
+:func:`arreg.app.pipeline.run.run_pipeline` writes them; ``flags``, the frame's fault kinds
+(:mod:`arreg.app.pipeline.faults`), is optional so runs written before it still load).
 A missing folder is not an error (the report says so); a malformed file is an InputError.
 """
 from __future__ import annotations
@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from calib.errors import InputError
+from arreg.calib.errors import InputError
 
 FRAME_COLUMNS = ("frame", "t_s", "variant", "status", "n_landmarks_used", "n_features_measured", "px_mean",
                  "px_median", "px_max", "mm_mean", "pos_err_mm", "ori_err_deg", "holloway_pos_px", "holloway_ori_px")

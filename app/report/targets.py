@@ -1,7 +1,7 @@
 """The issues' targets, checked against a run's metrics (issues 4 and 6)."""
 from __future__ import annotations
 
-from app.report.metrics import get
+from arreg.app.report.metrics import get
 
 MEDIAN_PX = "pixels.median"
 

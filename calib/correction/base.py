@@ -5,7 +5,7 @@ only in how they represent the correction as a function of the measured position
 ``correction_at(position_m) -> (delta_m, error_wxyz)``, where the corrected position is
 ``measured + delta`` (transmitter frame) and the corrected rotation applies
 ``error_wxyz`` on the side given by the model's error frame
-(:mod:`calib.correction.error_frame`).
+(:mod:`arreg.calib.correction.error_frame`).
 
 Adding a method: write a module in this package with a subclass that sets ``method``,
 implements ``fit``, ``correction_at``, ``inside``, ``to_arrays``/``from_arrays``, and is
@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from calib.correction.error_frame import apply_orientation_error, check_error_frame, orientation_error
-from calib.samples import (MAX_NOISE_ORI, MAX_NOISE_POS_M, TRUTH_MAX_NOISE_ORI, TRUTH_MAX_NOISE_POS_M,
+from arreg.calib.correction.error_frame import apply_orientation_error, check_error_frame, orientation_error
+from arreg.calib.samples import (MAX_NOISE_ORI, MAX_NOISE_POS_M, TRUTH_MAX_NOISE_ORI, TRUTH_MAX_NOISE_POS_M,
                            SampleSet)
 
 # World-frame errors (q_true = q_error * q_measured) correct better on held-out data: on the
@@ -116,9 +116,9 @@ def _discover() -> None:
     A module that fails to import is remembered (and named when its method is asked
     for) instead of taking every other method down with it.
     """
-    import calib.correction as package
+    import arreg.calib.correction as package
     for info in pkgutil.iter_modules(package.__path__):
-        name = f"calib.correction.{info.name}"
+        name = f"arreg.calib.correction.{info.name}"
         if name in _BROKEN:
             continue
         try:

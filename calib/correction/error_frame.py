@@ -8,14 +8,14 @@ A position-indexed table can only hold one of them as a function of position; wh
 closer to constant over orientations at a point depends on the physics of the error
 (field distortion rotates the *sensed* field, i.e. the world side). Measured on held-out
 simulated-lab data, ``world`` leaves 1.69° against 2.43° for ``local``, so it is arreg's
-default (:data:`calib.correction.base.DEFAULT_ERROR_FRAME`); the paper's ``local`` stays
+default (:data:`arreg.calib.correction.base.DEFAULT_ERROR_FRAME`); the paper's ``local`` stays
 available with ``--error-frame local``.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from calib import rotations as rot
+from arreg.calib import rotations as rot
 
 ERROR_FRAMES = ("local", "world")
 

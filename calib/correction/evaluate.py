@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from calib.correction.base import CorrectionModel
-from calib.metrics import orientation_error_deg, position_error_m
-from calib.samples import SampleSet
+from arreg.calib.correction.base import CorrectionModel
+from arreg.calib.metrics import orientation_error_deg, position_error_m
+from arreg.calib.samples import SampleSet
 
 
 def summary(values: np.ndarray) -> dict[str, float]:

@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from calib import rotations as rot
-from calib.correction.base import TrainingData
+from arreg.calib import rotations as rot
+from arreg.calib.correction.base import TrainingData
 
 
 def targets(data: TrainingData) -> np.ndarray:

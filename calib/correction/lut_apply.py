@@ -29,10 +29,10 @@ import math
 
 import numpy as np
 
-from calib import rotations as rot
-from calib.averaging import project_to_rotation
-from calib.correction import lut_kernel
-from calib.correction.lut_kernel import SERIES_MAX_U, TINY
+from arreg.calib import rotations as rot
+from arreg.calib.averaging import project_to_rotation
+from arreg.calib.correction import lut_kernel
+from arreg.calib.correction.lut_kernel import SERIES_MAX_U, TINY
 
 CORNER_MODES = ("slerp", "svd", "gaussian")
 CHUNK = 1 << 14

@@ -16,8 +16,8 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from calib import rotations as rot
-from calib.averaging import project_to_rotation
+from arreg.calib import rotations as rot
+from arreg.calib.averaging import project_to_rotation
 
 
 @dataclass

@@ -21,9 +21,9 @@ import re
 
 import numpy as np
 
-from calib.atomic_write import atomic_write
-from calib.correction.base import CorrectionModel, method_class
-from calib.errors import InputError
+from arreg.calib.atomic_write import atomic_write
+from arreg.calib.correction.base import CorrectionModel, method_class
+from arreg.calib.errors import InputError
 
 FORMAT = "arreg-correction"
 VERSION = 1

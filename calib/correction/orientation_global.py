@@ -1,7 +1,7 @@
 """Method ``orientation-poly``: the 3D table plus one global polynomial in (position, orientation).
 
 The residual the 3D table leaves is modelled as ``Σ_{j,k} a_jk P_j(u) f_k(R)``: the
-orientation features ``f_k`` (:mod:`calib.orientation_features`) times the monomials
+orientation features ``f_k`` (:mod:`arreg.calib.orientation_features`) times the monomials
 ``P_j`` of total degree ≤ ``degree`` in ``u``, the measured position scaled to [-1, 1]
 over the training box (Ikits et al. 2001 fit polynomials in position and orientation; here
 the orientation part is the exact function space a coil imperfection spans). The
@@ -14,9 +14,9 @@ import itertools
 
 import numpy as np
 
-from calib.correction.base import register
-from calib.correction.orientation_residual import N_OUT, OrientationResidualModel, ridge_solve
-from calib.orientation_features import DESIGN_FROM_MONOMIALS, N_FEATURES
+from arreg.calib.correction.base import register
+from arreg.calib.correction.orientation_residual import N_OUT, OrientationResidualModel, ridge_solve
+from arreg.calib.orientation_features import DESIGN_FROM_MONOMIALS, N_FEATURES
 
 DEFAULTS = {"degree": None, "ridge": 1.0}  # degree None: chosen by held-out error
 MAX_AUTO_DEGREE = 3

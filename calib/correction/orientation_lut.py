@@ -2,7 +2,7 @@
 
 Each point of a coarse grid (default 15 cm) holds a 35×6 matrix ``C_g``: the residual
 the 3D table leaves is ``x(R) · C`` with ``x`` the orientation features
-(:mod:`calib.orientation_features`). ``C_g`` is fitted by Gaussian-weighted ridge least
+(:mod:`arreg.calib.orientation_features`). ``C_g`` is fitted by Gaussian-weighted ridge least
 squares over the samples near ``g`` (by measured position); the ridge term shrinks it to
 zero — i.e. to the plain 3D correction — where samples are few, and grid points with no
 sample at all hold zero. At run time ``C`` is interpolated trilinearly between the 8
@@ -16,11 +16,11 @@ import numpy as np
 from scipy import sparse
 from scipy.spatial import cKDTree
 
-from calib.correction.base import register
-from calib.correction.lut_build import Grid
-from calib.correction.orientation_residual import (N_OUT, OrientationResidualModel, check_coefficients,
+from arreg.calib.correction.base import register
+from arreg.calib.correction.lut_build import Grid
+from arreg.calib.correction.orientation_residual import (N_OUT, OrientationResidualModel, check_coefficients,
                                                    ridge_solve)
-from calib.orientation_features import DESIGN_FROM_MONOMIALS, N_FEATURES
+from arreg.calib.orientation_features import DESIGN_FROM_MONOMIALS, N_FEATURES
 
 DEFAULTS = {"orientation_resolution": 0.15, "orientation_sigma": 0.15, "orientation_cutoff": 0.45,
             "ridge": 1.0}

@@ -7,7 +7,7 @@ position. An :class:`OrientationResidualModel` therefore has two stages:
 
 1. the ``lut`` model, fitted to the samples as usual;
 2. a residual model ``r(p, R) = Σ_k c_k(p) f_k(R)`` over the orientation features of
-   :mod:`calib.orientation_features` (evaluated at the LUT-corrected orientation),
+   :mod:`arreg.calib.orientation_features` (evaluated at the LUT-corrected orientation),
    fitted by ridge least squares to the residuals ``[true − corrected position (m),
    rotation vector of the remaining orientation error (rad)]``;
 3. ``backfit`` more rounds: the table refitted to the samples with the residual model's
@@ -30,11 +30,11 @@ import math
 
 import numpy as np
 
-from calib import rotations as rot
-from calib.correction.base import CorrectionModel, TrainingData
-from calib.correction.error_frame import apply_orientation_error, orientation_error
-from calib.correction.lut import LutModel
-from calib.orientation_features import (DESIGN_FROM_MONOMIALS, N_FEATURES, orientation_design,
+from arreg.calib import rotations as rot
+from arreg.calib.correction.base import CorrectionModel, TrainingData
+from arreg.calib.correction.error_frame import apply_orientation_error, orientation_error
+from arreg.calib.correction.lut import LutModel
+from arreg.calib.orientation_features import (DESIGN_FROM_MONOMIALS, N_FEATURES, orientation_design,
                                         quadratic_monomials_one)
 
 N_OUT = 6  # residual position (3, m) and rotation vector (3, rad)
@@ -109,7 +109,7 @@ class OrientationResidualModel(CorrectionModel):
 
     def residual_one(self, x: float, y: float, z: float, monomials: np.ndarray) -> np.ndarray:
         """(6,) residual correction at one measured position from the (100,) orientation
-        monomials of :func:`~calib.orientation_features.quadratic_monomials_one`."""
+        monomials of :func:`~arreg.calib.orientation_features.quadratic_monomials_one`."""
         design = DESIGN_FROM_MONOMIALS @ monomials
         return self.residual(np.array([[x, y, z]]), design[None])[0]
 

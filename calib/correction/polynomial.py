@@ -11,8 +11,8 @@ import itertools
 
 import numpy as np
 
-from calib.correction.base import CorrectionModel, TrainingData, register
-from calib.correction.fitting import SupportRegion, holdout_split, split_outputs, targets
+from arreg.calib.correction.base import CorrectionModel, TrainingData, register
+from arreg.calib.correction.fitting import SupportRegion, holdout_split, split_outputs, targets
 
 MAX_DEGREE = 6
 

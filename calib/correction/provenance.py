@@ -4,7 +4,7 @@ from __future__ import annotations
 import hashlib
 import os
 
-from calib.readings_csv import Readings, comment_fields
+from arreg.calib.readings_csv import Readings, comment_fields
 
 # Comment keys copied into a model's metadata (the simulator writes at least these).
 PROVENANCE_KEYS = ("lab", "seed", "receiver_serial", "transmitter", "session")

@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import RBFInterpolator
 
-from calib.correction.base import CorrectionModel, TrainingData, register
-from calib.correction.fitting import SupportRegion, split_outputs, targets
+from arreg.calib.correction.base import CorrectionModel, TrainingData, register
+from arreg.calib.correction.fitting import SupportRegion, split_outputs, targets
 
 
 def voxel_centres(p: np.ndarray, y: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:

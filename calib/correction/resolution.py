@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from calib import rotations as rot
-from calib.correction.lut import LutModel
+from arreg.calib import rotations as rot
+from arreg.calib.correction.lut import LutModel
 
 
 def table_resolution_error(model: LutModel) -> dict:

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from calib import rotations as rot
-from calib.samples import SampleSet
+from arreg.calib import rotations as rot
+from arreg.calib.samples import SampleSet
 
 
 def position_distortion_m(p: np.ndarray) -> np.ndarray:

@@ -16,12 +16,12 @@ import os
 
 import numpy as np
 
-from calib.atomic_write import atomic_write
-from calib.auxiliary import AuxiliaryTransforms
-from calib.errors import InputError
-from calib.input_files import load_json
-from calib.readings_csv import QUAT_NORM_TOLERANCE
-from calib.transforms import Pose
+from arreg.calib.atomic_write import atomic_write
+from arreg.calib.auxiliary import AuxiliaryTransforms
+from arreg.calib.errors import InputError
+from arreg.calib.input_files import load_json
+from arreg.calib.readings_csv import QUAT_NORM_TOLERANCE
+from arreg.calib.transforms import Pose
 
 
 def _pose(path, doc: dict, key: str, src: str, dst: str) -> Pose:

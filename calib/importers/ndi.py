@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from calib.auxiliary import AuxiliaryTransforms
-from calib.errors import InputError
-from calib.readings_csv import QUAT_NORM_TOLERANCE, Readings
+from arreg.calib.auxiliary import AuxiliaryTransforms
+from arreg.calib.errors import InputError
+from arreg.calib.readings_csv import QUAT_NORM_TOLERANCE, Readings
 
 PORT_FIELDS = ("Frame", "Face", "State", "Q0", "Qx", "Qy", "Qz", "Tx", "Ty", "Tz", "Error")
 POSE_FIELDS = ("Q0", "Qx", "Qy", "Qz", "Tx", "Ty", "Tz")

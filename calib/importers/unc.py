@@ -4,7 +4,7 @@ A file is a sequence of fixed-size records, one per sample, no header:
 ``n_tracker`` FOB readings, then ``n_truth`` Faro readings, then the elapsed seconds. A
 reading is 7 big-endian float64 ``x y z qx qy qz qw`` (metres, scalar-last quaternion).
 FOB readings are ``receiver2transmitter``; Faro readings are ``tip2base`` and become
-receiver poses through the user's :class:`~calib.auxiliary.AuxiliaryTransforms`.
+receiver poses through the user's :class:`~arreg.calib.auxiliary.AuxiliaryTransforms`.
 """
 from __future__ import annotations
 
@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from calib.atomic_write import atomic_write
-from calib.auxiliary import AuxiliaryTransforms
-from calib.errors import InputError
-from calib.readings_csv import QUAT_NORM_TOLERANCE, Readings
+from arreg.calib.atomic_write import atomic_write
+from arreg.calib.auxiliary import AuxiliaryTransforms
+from arreg.calib.errors import InputError
+from arreg.calib.readings_csv import QUAT_NORM_TOLERANCE, Readings
 
 FIELDS = ("x", "y", "z", "qx", "qy", "qz", "qw")
 DTYPE = np.dtype(">f8")

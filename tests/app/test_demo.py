@@ -5,9 +5,9 @@ import json
 
 import pytest
 
-from app.cli import main
-from app.demo import DemoConfig
-from app.report.layout import OUTDOORS, TEST_SETS, RunLayout
+from arreg.app.cli import main
+from arreg.app.demo import DemoConfig
+from arreg.app.report.layout import OUTDOORS, TEST_SETS, RunLayout
 
 
 def test_seeds_are_distinct_per_step():

@@ -4,8 +4,8 @@ import json
 import numpy as np
 import pytest
 
-from app.cli import main
-from app.experiments import EXPERIMENTS, Context
+from arreg.app.cli import main
+from arreg.app.experiments import EXPERIMENTS, Context
 
 
 @pytest.fixture(scope="module")

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from app.cli import main
-from calib.correction import load_model
-from calib.correction.synthetic import make_samples
-from calib.readings_csv import Readings, read_readings, write_readings
+from arreg.app.cli import main
+from arreg.calib.correction import load_model
+from arreg.calib.correction.synthetic import make_samples
+from arreg.calib.readings_csv import Readings, read_readings, write_readings
 
 
 def _write(path, samples, serial="RX-1"):

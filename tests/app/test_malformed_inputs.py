@@ -21,15 +21,15 @@ from typing import Callable
 import numpy as np
 import pytest
 
-from app.cli import main
-from calib import rotations as rot
-from calib.auxiliary import AuxiliaryTransforms
-from calib.correction import model_file
-from calib.importers import save_auxiliary, write_unc
-from calib.importers.ndi import PORT_FIELDS
-from tracking.camera.model import CameraModel, save_camera
-from tracking.landmarks.layout import DEFAULT_FIXTURE
-from tracking.resources import lab_path
+from arreg.app.cli import main
+from arreg.calib import rotations as rot
+from arreg.calib.auxiliary import AuxiliaryTransforms
+from arreg.calib.correction import model_file
+from arreg.calib.importers import save_auxiliary, write_unc
+from arreg.calib.importers.ndi import PORT_FIELDS
+from arreg.tracking.camera.model import CameraModel, save_camera
+from arreg.tracking.landmarks.layout import DEFAULT_FIXTURE
+from arreg.tracking.resources import lab_path
 
 SENTINEL = b"previous output, must survive\n"
 

@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from app import orientation_study as st
-from app.cli import main
-from calib.readings_csv import write_readings
-from tracking.resources import lab_path
-from tracking.sim.config import load_lab_config
-from tracking.sim.lab import Lab
-from tracking.sim.receiver import Receiver
+from arreg.app import orientation_study as st
+from arreg.app.cli import main
+from arreg.calib.readings_csv import write_readings
+from arreg.tracking.resources import lab_path
+from arreg.tracking.sim.config import load_lab_config
+from arreg.tracking.sim.lab import Lab
+from arreg.tracking.sim.receiver import Receiver
 
 ANGLES = st.orientation_grid(az_step_deg=30.0, el_step_deg=30.0, rolls_deg=(-30.0, 30.0))  # 120
 

@@ -3,10 +3,10 @@ import json
 
 import pytest
 
-from app.cli import main
-from app.restricted_study import restricted_tradeoff
-from tracking.resources import lab_path
-from tracking.sim.lab import Lab
+from arreg.app.cli import main
+from arreg.app.restricted_study import restricted_tradeoff
+from arreg.tracking.resources import lab_path
+from arreg.tracking.sim.lab import Lab
 
 
 @pytest.fixture(scope="module")

@@ -3,9 +3,9 @@ import json
 
 import numpy as np
 
-from app.cli import main
-from calib.readings_csv import read_readings
-from tracking.sim.hmd_profile import HmdProfile
+from arreg.app.cli import main
+from arreg.calib.readings_csv import read_readings
+from arreg.tracking.sim.hmd_profile import HmdProfile
 
 
 def test_sim_collect_hmd(tmp_path, capsys):

@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from calib.averaging import average_positions, average_quaternions, average_quaternions_scipy
-from calib.metrics import orientation_error_deg, orientation_noise, position_error_m, position_noise_m
+from arreg.calib import rotations as rot
+from arreg.calib.averaging import average_positions, average_quaternions, average_quaternions_scipy
+from arreg.calib.metrics import orientation_error_deg, orientation_noise, position_error_m, position_noise_m
 
 
 def test_svd_average_agrees_with_scipy_mean(rng):
@@ -51,7 +51,7 @@ def test_noise_metrics_are_bounding_box_diagonals():
 
 
 def test_orientation_bias_is_the_mean_error_not_its_spread(rng):
-    from calib.metrics import orientation_bias_deg
+    from arreg.calib.metrics import orientation_bias_deg
     truth = rot.normalize(rng.normal(size=(400, 4)))
     bias = rot.quat_from_rotvec([0, 0, np.radians(0.5)])
     jitter = rot.quat_from_rotvec(rng.normal(scale=np.radians(0.5), size=(400, 3)))

@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from calib.frame_graph import FrameGraph
-from calib.transforms import Pose, invert_transform, transform_from_pq
+from arreg.calib import rotations as rot
+from arreg.calib.frame_graph import FrameGraph
+from arreg.calib.transforms import Pose, invert_transform, transform_from_pq
 
 
 def _rand(rng, n=None):

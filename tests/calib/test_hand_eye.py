@@ -2,10 +2,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from calib.hand_eye import (AX_XB_METHODS, AX_YB_CHOICES, calibrate_hand_eye, residuals_between,
+from arreg.calib import rotations as rot
+from arreg.calib.hand_eye import (AX_XB_METHODS, AX_YB_CHOICES, calibrate_hand_eye, residuals_between,
                             solve_ax_xb, solve_ax_yb)
-from calib.transforms import invert_transform, transform_from_pq
+from arreg.calib.transforms import invert_transform, transform_from_pq
 
 
 def random_transforms(rng, n, max_angle=np.pi, scale_m=0.5):

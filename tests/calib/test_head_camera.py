@@ -2,11 +2,11 @@ import cv2
 import numpy as np
 import pytest
 
-from calib import rotations as rot
-from calib.hand_eye import residuals_between
-from calib.head_camera import NoiseModel, Station, solve_head_camera
-from calib.head_camera_checks import board_consistency, leave_one_out, station_warnings
-from calib.transforms import invert_transform, transform_from, transform_from_pq
+from arreg.calib import rotations as rot
+from arreg.calib.hand_eye import residuals_between
+from arreg.calib.head_camera import NoiseModel, Station, solve_head_camera
+from arreg.calib.head_camera_checks import board_consistency, leave_one_out, station_warnings
+from arreg.calib.transforms import invert_transform, transform_from, transform_from_pq
 
 K = np.array([[600.0, 0, 319.5], [0, 600.0, 239.5], [0, 0, 1]])
 DIST = np.array([-0.1, 0.02, 0, 0, 0])

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib.intrinsics import calibrate_intrinsics
-from tracking.camera.model import CameraModel
+from arreg.calib.intrinsics import calibrate_intrinsics
+from arreg.tracking.camera.model import CameraModel
 
 
 def synthetic_views(rng, cam, n_views=12, noise_px=0.0):
@@ -58,11 +58,11 @@ def test_refuses_too_few_views(rng):
 
 @pytest.mark.gl
 def test_recovers_simulator_intrinsics_from_rendered_frames():
-    from app.render.sensor import SensorModel
-    from app.render.sim_camera import SimulatedCamera
-    from tracking.landmarks.apriltags import TagDetector
-    from tracking.landmarks.board_pose import correspondences
-    from tracking.landmarks.layout import load_fixture
+    from arreg.app.render.sensor import SensorModel
+    from arreg.app.render.sim_camera import SimulatedCamera
+    from arreg.tracking.landmarks.apriltags import TagDetector
+    from arreg.tracking.landmarks.board_pose import correspondences
+    from arreg.tracking.landmarks.layout import load_fixture
 
     truth = CameraModel(np.array([[560.0, 0, 318.0], [0, 562.0, 243.0], [0, 0, 1]]),
                         np.array([-0.12, 0.03, 0.0, 0.0, 0.0]), 640, 480)

@@ -2,7 +2,7 @@ import json
 
 import numpy as np
 
-from calib.json_output import to_jsonable, write_json
+from arreg.calib.json_output import to_jsonable, write_json
 
 
 def test_nan_inf_and_numpy_become_strict_json(tmp_path):

@@ -2,12 +2,12 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from calib.auxiliary import AuxiliaryTransforms
-from calib.loop_calibration import (LOOP, calibrate_hand_eye_loop, calibrate_paper_loop, nearest_to_transmitter,
+from arreg.calib import rotations as rot
+from arreg.calib.auxiliary import AuxiliaryTransforms
+from arreg.calib.loop_calibration import (LOOP, calibrate_hand_eye_loop, calibrate_paper_loop, nearest_to_transmitter,
                                     pivot_calibration, recalibrate_corrected)
-from calib.point_registration import square_corners
-from calib.transforms import Pose, invert_transform, transform_from_pq, transform_points
+from arreg.calib.point_registration import square_corners
+from arreg.calib.transforms import Pose, invert_transform, transform_from_pq, transform_points
 
 TRUE = AuxiliaryTransforms(Pose([0.01, -0.02, 0.30], rot.quat_from_euler_zyx(0.3, -0.2, 0.1), "receiver", "tip"),
                            Pose([0.2, 0.1, 1.1], rot.quat_from_euler_zyx(1.2, 0.05, 3.0), "base", "transmitter"))

@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from calib.point_registration import register_points, square_corners
-from calib.transforms import transform_from_pq, transform_points
+from arreg.calib import rotations as rot
+from arreg.calib.point_registration import register_points, square_corners
+from arreg.calib.transforms import transform_from_pq, transform_points
 
 
 def _random_a2b(rng):

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from calib.ray_alignment import correct_orientation, smallest_rotation, unit, wahba_rotation
+from arreg.calib import rotations as rot
+from arreg.calib.ray_alignment import correct_orientation, smallest_rotation, unit, wahba_rotation
 
 
 def scene(rng, n):

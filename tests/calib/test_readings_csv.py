@@ -2,10 +2,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib.errors import InputError
-from calib.readings_csv import HEADER, Readings, read_readings, write_readings
-from calib import rotations as rot
-from calib.samples import summarize_samples
+from arreg.calib.errors import InputError
+from arreg.calib.readings_csv import HEADER, Readings, read_readings, write_readings
+from arreg.calib import rotations as rot
+from arreg.calib.samples import summarize_samples
 
 GOOD = "# made by a test\n" + ",".join(HEADER) + "\n0,tracker,0.1,0.2,0.3,1,0,0,0\n0,truth,0.1,0.2,0.3,1,0,0,0\n"
 
@@ -89,7 +89,7 @@ def test_summarize_requires_both_sources():
 
 
 def test_comment_fields_reads_key_value_lines_only():
-    from calib.readings_csv import comment_fields
+    from arreg.calib.readings_csv import comment_fields
     fields = comment_fields(["made by a test", "lab: unc-lab", "receiver_serial: RX-1", "lab: other",
                              "x,y,z metres: in the transmitter frame"])
     assert fields == {"lab": "unc-lab", "receiver_serial": "RX-1"}

@@ -2,10 +2,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from calib.registration_error import (ErrorStats, holloway_decomposition, pixels_to_plane, plane_displacement_m,
+from arreg.calib import rotations as rot
+from arreg.calib.registration_error import (ErrorStats, holloway_decomposition, pixels_to_plane, plane_displacement_m,
                                       project)
-from calib.transforms import invert_transform, transform_from
+from arreg.calib.transforms import invert_transform, transform_from
 
 K = np.array([[600.0, 0, 319.5], [0, 600.0, 239.5], [0, 0, 1]])
 DIST = np.array([0.05, -0.1, 0.001, -0.001, 0.0])

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from calib.averaging import average_quaternions
-from calib.metrics import orientation_error_deg, orientation_noise
+from arreg.calib import rotations as rot
+from arreg.calib.averaging import average_quaternions
+from arreg.calib.metrics import orientation_error_deg, orientation_noise
 
 
 def _flips(rng, shape):
@@ -67,7 +67,7 @@ def test_noise_metric_is_sign_invariant():
 def test_rotations_normalise_where_they_rotate():
     """Readers accept a quaternion within 1e-3 of unit norm as written; the functions that turn it into
     a rotation (matrix, rotate, rotation vector, slerp, angle) normalise it, so its scale never leaks."""
-    from calib.readings_csv import QUAT_NORM_TOLERANCE
+    from arreg.calib.readings_csv import QUAT_NORM_TOLERANCE
 
     rng = np.random.default_rng(25)
     q = rot.normalize(rng.normal(size=(300, 4)))

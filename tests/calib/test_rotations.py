@@ -3,7 +3,7 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.spatial.transform import Rotation
 
-from calib import rotations as rot
+from arreg.calib import rotations as rot
 
 
 def random_quats(rng, n):

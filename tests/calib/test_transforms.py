@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from calib.transforms import Pose, invert_transform, pq_from_transform, transform_from_pq, transform_points
+from arreg.calib import rotations as rot
+from arreg.calib.transforms import Pose, invert_transform, pq_from_transform, transform_from_pq, transform_points
 
 
 def random_pose(rng, src, dst):

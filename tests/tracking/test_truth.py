@@ -2,10 +2,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from tracking.resources import lab_path
-from tracking.sim.lab import Lab
-from tracking.truth import ReplayTruth, SimFaroTruth
+from arreg.calib import rotations as rot
+from arreg.tracking.resources import lab_path
+from arreg.tracking.sim.lab import Lab
+from arreg.tracking.truth import ReplayTruth, SimFaroTruth
 
 
 def test_sim_faro_reads_what_the_arm_reports_and_closes_to_the_true_pose(rng):

@@ -1,4 +1,4 @@
 """The camera: its intrinsic model and where its frames come from."""
-from tracking.camera.model import CameraModel, load_camera, save_camera
+from arreg.tracking.camera.model import CameraModel, load_camera, save_camera
 
 __all__ = ["CameraModel", "load_camera", "save_camera"]

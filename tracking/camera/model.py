@@ -14,9 +14,9 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike
 
-from calib.atomic_write import atomic_write
-from calib.errors import InputError
-from calib.input_files import load_json
+from arreg.calib.atomic_write import atomic_write
+from arreg.calib.errors import InputError
+from arreg.calib.input_files import load_json
 
 FORMAT = "arreg-camera/1"
 

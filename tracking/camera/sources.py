@@ -2,7 +2,7 @@
 
 Every source iterates ``Frame(index, t_s, image)`` with RGB uint8 images, so the pipeline
 treats simulated and recorded video alike. The rendered source takes any callable that
-maps a camera pose to an image (``tracking`` cannot import ``app.render``).
+maps a camera pose to an image (``tracking`` cannot import ``arreg.app.render``).
 """
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from typing import Callable, Iterator
 import cv2
 import numpy as np
 
-from calib.errors import InputError
+from arreg.calib.errors import InputError
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 

@@ -7,14 +7,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from calib import rotations as rot
-from calib.errors import InputError
-from calib.head_camera import Station
-from calib.transforms import transform_from_pq
-from tracking.camera.model import CameraModel
-from tracking.landmarks.apriltags import TagDetector
-from tracking.landmarks.board_pose import correspondences
-from tracking.landmarks.layout import Fixture
+from arreg.calib import rotations as rot
+from arreg.calib.errors import InputError
+from arreg.calib.head_camera import Station
+from arreg.calib.transforms import transform_from_pq
+from arreg.tracking.camera.model import CameraModel
+from arreg.tracking.landmarks.apriltags import TagDetector
+from arreg.tracking.landmarks.board_pose import correspondences
+from arreg.tracking.landmarks.layout import Fixture
 
 
 def interpolate_pose(t_s: np.ndarray, position_m: np.ndarray, quat_wxyz: np.ndarray,
@@ -43,7 +43,7 @@ def station_from_frame(image: np.ndarray, receiver2transmitter: np.ndarray, fixt
 def stations_from_recording(frames, log, fixture: Fixture, camera: CameraModel, video_start_s: float | None = None,
                             latency_s: float = 0.0, every: int = 1, min_tags: int = 2,
                             detector: TagDetector | None = None) -> tuple[list[Station], list[int]]:
-    """Stations from a frame source and a :class:`tracking.fob.log.TrackerLog`.
+    """Stations from a frame source and a :class:`arreg.tracking.fob.log.TrackerLog`.
 
     ``video_start_s``: host time of frame 0 (default: the log's first time). ``latency_s`` is
     added to frame times (tracker-to-video delay). Returns the stations and their frame indices.

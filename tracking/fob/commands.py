@@ -2,7 +2,7 @@
 
 One table, :data:`COMMANDS`, gives every command byte and how many data bytes follow
 it; the driver builds commands from it and the emulator parses with it. CHANGE VALUE's
-data length depends on the parameter (see :mod:`tracking.fob.examine`).
+data length depends on the parameter (see :mod:`arreg.tracking.fob.examine`).
 
 Where the bytes and data lengths come from (the Flock manual PDF itself was not readable
 from here):
@@ -26,8 +26,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from tracking.fob.examine import PARAMETERS
-from tracking.fob.records import Format
+from arreg.tracking.fob.examine import PARAMETERS
+from arreg.tracking.fob.records import Format
 
 
 @dataclass(frozen=True)

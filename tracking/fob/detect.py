@@ -18,7 +18,7 @@ running, within the hardware's bound (10 s). The emulator reports running at the
 poll, so the wait is the manual's minimum there; a real flock takes what it takes.
 
 :func:`open_detected` puts both together: explicit settings win, the rest is detected,
-and the returned :class:`~tracking.fob.driver.FobDriver` is initialised.
+and the returned :class:`~arreg.tracking.fob.driver.FobDriver` is initialised.
 """
 from __future__ import annotations
 
@@ -26,9 +26,9 @@ import logging
 import time
 from dataclasses import dataclass
 
-from tracking.fob import commands as cmd
-from tracking.fob import examine as ex
-from tracking.fob.driver import FobConfig, FobDriver, open_port
+from arreg.tracking.fob import commands as cmd
+from arreg.tracking.fob import examine as ex
+from arreg.tracking.fob.driver import FobConfig, FobDriver, open_port
 
 log = logging.getLogger(__name__)
 

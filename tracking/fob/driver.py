@@ -10,7 +10,7 @@ code. POSITION SCALING is never sent to an ERT system (the ERT is fixed at 144 i
 Readings are :class:`FobReading`: host receive time (monotonic), FBB address (0 for a
 standalone unit), ``receiver2transmitter`` position in metres and quaternion (w, x, y, z).
 The device's quaternion is conjugated by default (``quaternion="conjugate"``, see
-:mod:`tracking.fob.records` for why); ``"as-is"`` reads it like VRPN.
+:mod:`arreg.tracking.fob.records` for why); ``"as-is"`` reads it like VRPN.
 
 :meth:`FobDriver.readings` streams and recovers on its own, reporting every incident as
 a :class:`RecoveryEvent` in :attr:`FobDriver.events` (and a log warning):
@@ -30,7 +30,7 @@ runs in ``tail="hold"`` mode: a record is accepted once the next phasing byte co
 its length, or when the line has been idle for ``idle_bytes`` byte times after it.
 
 Ports: a path, a pyserial URL, a ``sim://`` URL
-(:mod:`tracking.fob.transport`), or an already open serial-like object. When the port
+(:mod:`arreg.tracking.fob.transport`), or an already open serial-like object. When the port
 object has ``monotonic()`` and ``sleep()`` (the in-process transport) the driver uses
 them instead of the wall clock.
 """
@@ -45,13 +45,13 @@ from typing import Iterator
 import numpy as np
 import serial
 
-from calib.errors import InputError
-from calib.transforms import Pose
-from tracking.fob import commands as cmd
-from tracking.fob import examine as ex
-from tracking.fob.parser import StreamParser
-from tracking.fob.records import Format, Layout, decode_pose
-from tracking.fob.scaling import POSITION_FULL_SCALE_IN, UNIT_FULL_SCALE, from_word
+from arreg.calib.errors import InputError
+from arreg.calib.transforms import Pose
+from arreg.tracking.fob import commands as cmd
+from arreg.tracking.fob import examine as ex
+from arreg.tracking.fob.parser import StreamParser
+from arreg.tracking.fob.records import Format, Layout, decode_pose
+from arreg.tracking.fob.scaling import POSITION_FULL_SCALE_IN, UNIT_FULL_SCALE, from_word
 
 log = logging.getLogger(__name__)
 
@@ -200,7 +200,7 @@ class FobInfo:
 def open_port(port: str, baud: int = 115200, timeout: float = 0.1):
     """A pyserial port (8N1, no flow control) for a path, pyserial URL or ``sim://`` URL."""
     if port.startswith("sim://"):
-        from tracking.fob.transport import open_sim_url
+        from arreg.tracking.fob.transport import open_sim_url
 
         return open_sim_url(port, timeout=timeout)
     try:

@@ -16,7 +16,7 @@ command to one bird; group mode makes POINT/STREAM on the master return one reco
 running bird, each followed by its address byte. The hemisphere resolves the dipole's
 sign ambiguity (a receiver on the wrong side is reported mirrored through the
 transmitter). ANGLE ALIGN, REFERENCE FRAME, OFFSET and BORESIGHT change the reported
-pose as :mod:`tracking.fob.output_frames` defines. SYNC (CRT synchronisation) is
+pose as :mod:`arreg.tracking.fob.output_frames` defines. SYNC (CRT synchronisation) is
 accepted and shown in the bird status, but there is no CRT here: measurements stay on the
 internal clock grid, and SYNC 255 answers 4 zero bytes (no CRT pick-up signal). METAL
 adds its byte (always 0).
@@ -28,15 +28,15 @@ from collections import deque
 
 import numpy as np
 
-from tracking.fob import commands as cmd
-from tracking.fob import emulator_params as params
-from tracking.fob import examine as ex
-from tracking.fob.faults import Faults
-from tracking.fob.output_frames import OutputFrames, angles_from_sincos, offset_from_words
-from tracking.fob.records import Layout, encode_pose, encode_record
-from tracking.fob.scaling import POSITION_FULL_SCALE_IN
-from tracking.fob.sources import PoseSource
-from tracking.fob.units import EmulatorConfig, Unit
+from arreg.tracking.fob import commands as cmd
+from arreg.tracking.fob import emulator_params as params
+from arreg.tracking.fob import examine as ex
+from arreg.tracking.fob.faults import Faults
+from arreg.tracking.fob.output_frames import OutputFrames, angles_from_sincos, offset_from_words
+from arreg.tracking.fob.records import Layout, encode_pose, encode_record
+from arreg.tracking.fob.scaling import POSITION_FULL_SCALE_IN
+from arreg.tracking.fob.sources import PoseSource
+from arreg.tracking.fob.units import EmulatorConfig, Unit
 
 HEMISPHERE_AXIS = {"forward": (0, 1), "aft": (0, -1), "right": (1, 1), "left": (1, -1),
                    "lower": (2, 1), "upper": (2, -1)}  # (axis, sign), Z down
@@ -217,7 +217,7 @@ class FobEmulator:
             self._set_frames(name, data, unit, t_s)
 
     def _set_frames(self, name: str, data: bytes, unit: Unit, t_s: float) -> None:
-        """ANGLE ALIGN, REFERENCE FRAME, OFFSET, BORESIGHT (see :mod:`tracking.fob.output_frames`)."""
+        """ANGLE ALIGN, REFERENCE FRAME, OFFSET, BORESIGHT (see :mod:`arreg.tracking.fob.output_frames`)."""
         frames = self.frames[unit.address]
         if name == "ANGLE ALIGN1":
             frames.set_align(angles_from_sincos(data))

@@ -1,17 +1,17 @@
 """The emulated device's EXAMINE / CHANGE VALUE parameters (:data:`examine.PARAMETERS`).
 
-Functions of the :class:`~tracking.fob.emulator.FobEmulator` state: replies are plain
+Functions of the :class:`~arreg.tracking.fob.emulator.FobEmulator` state: replies are plain
 bytes, words low byte first; unknown or read-only parameters set error code 6. XYZ
 REFERENCE FRAME (17), ANGLE ALIGN2 (23) and REFERENCE FRAME2 (24) are the bird's output
-frames (:mod:`tracking.fob.output_frames`). Parameters with no effect on the simulated
+frames (:mod:`arreg.tracking.fob.output_frames`). Parameters with no effect on the simulated
 measurement (filters, data ready, error mask, line frequency, FBB delay and
 configuration ...) keep what CHANGE sent and EXAMINE returns it (zeros before).
 """
 from __future__ import annotations
 
-from tracking.fob import commands as cmd
-from tracking.fob import examine as ex
-from tracking.fob.units import Unit
+from arreg.tracking.fob import commands as cmd
+from arreg.tracking.fob import examine as ex
+from arreg.tracking.fob.units import Unit
 
 
 def examine_reply(emu, unit: Unit, number: int) -> bytes | None:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from tracking.fob.records import Format
+from arreg.tracking.fob.records import Format
 
 
 @dataclass(frozen=True)

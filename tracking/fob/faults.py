@@ -6,7 +6,7 @@ of garbage (random bytes inserted at random places, at a Poisson rate or at give
 times), extra latency, windows in which nothing is sent (a stall), and error codes
 raised at given times (read back with EXAMINE 10 and flagged in the status word). A
 port that disappears and returns is a fault of the link, not of the device: see
-:meth:`tracking.fob.pty_link.PtyLink.vanish`.
+:meth:`arreg.tracking.fob.pty_link.PtyLink.vanish`.
 """
 from __future__ import annotations
 

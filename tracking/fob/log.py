@@ -14,7 +14,7 @@ Format: UTF-8 CSV. Leading ``#`` lines carry metadata as ``# key=value`` (at lea
 * ``x y z``: receiver origin in the transmitter frame, metres; ``q``: unit quaternion
   ``q_receiver2transmitter`` (w, x, y, z).
 
-The file is written atomically (:func:`calib.atomic_write.atomic_write`): it appears
+The file is written atomically (:func:`arreg.calib.atomic_write.atomic_write`): it appears
 complete when recording ends (count reached, Ctrl-C or SIGTERM), never half-written.
 """
 from __future__ import annotations
@@ -25,8 +25,8 @@ from typing import IO, Iterable
 
 import numpy as np
 
-from calib.errors import InputError
-from tracking.fob.numeric_csv import read_numeric_csv
+from arreg.calib.errors import InputError
+from arreg.tracking.fob.numeric_csv import read_numeric_csv
 
 FORMAT_ID = "arreg-fob-log-1"
 HEADER = ("t_host_s", "bird", "x", "y", "z", "qw", "qx", "qy", "qz")
@@ -57,7 +57,7 @@ class LogWriter:
         handle.write("\n".join(lines) + "\n" + ",".join(HEADER) + "\n")
 
     def write(self, readings: Iterable) -> None:
-        """Rows for :class:`~tracking.fob.driver.FobReading` objects (position and orientation formats)."""
+        """Rows for :class:`~arreg.tracking.fob.driver.FobReading` objects (position and orientation formats)."""
         for r in readings:
             p, q = r.position_m, r.quat_wxyz
             self.handle.write(f"{r.t_host_s:.6f},{r.bird},{p[0]:.6f},{p[1]:.6f},{p[2]:.6f},"

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from calib.errors import InputError
+from arreg.calib.errors import InputError
 
 
 def read_numeric_csv(path: str | Path, header: tuple[str, ...], what: str) -> tuple[np.ndarray, np.ndarray, dict[str, str]]:

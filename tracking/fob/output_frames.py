@@ -33,8 +33,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from calib import rotations as rot
-from tracking.fob import scaling
+from arreg.calib import rotations as rot
+from arreg.tracking.fob import scaling
 
 ZERO_ANGLES = bytes(6)
 

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tracking.fob.records import PHASING_BIT, Layout, decode_words
+from arreg.tracking.fob.records import PHASING_BIT, Layout, decode_words
 
 TAIL_POLICIES = ("accept", "hold")
 
@@ -50,7 +50,7 @@ class RecordBatch:
         phasing byte.
     after_discard : (M,) bool, the bytes right before the record were discarded. Such a
         record may be damaged: garbage inserted inside a record can end in a phasing byte
-        that frames the record's genuine tail (see :mod:`tracking.fob.driver`).
+        that frames the record's genuine tail (see :mod:`arreg.tracking.fob.driver`).
     """
 
     words: np.ndarray

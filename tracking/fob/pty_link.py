@@ -21,7 +21,7 @@ import time
 import tty
 from pathlib import Path
 
-from tracking.fob.emulator import FobEmulator
+from arreg.tracking.fob.emulator import FobEmulator
 
 POLL_S = 0.05
 

@@ -33,8 +33,8 @@ from enum import IntEnum
 import numpy as np
 from numpy.typing import ArrayLike
 
-from calib import rotations as rot
-from tracking.fob import scaling
+from arreg.calib import rotations as rot
+from arreg.tracking.fob import scaling
 
 PHASING_BIT = 0x80
 QUATERNION_CONVENTIONS = ("conjugate", "as-is")

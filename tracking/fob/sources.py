@@ -12,7 +12,7 @@ simulated lab but not quantised (the codec quantises). Two sources:
   repeated POINTs give fresh noise.
 
 A lab is anything with ``measure(true_pos (N,3), true_quat (N,4), rng, quantize=False)
--> (pos, quat)`` and ``measurement_rate_hz``: ``tracking.sim.lab.Lab`` or
+-> (pos, quat)`` and ``measurement_rate_hz``: ``arreg.tracking.sim.lab.Lab`` or
 :class:`IdealLab` (no distortion, no noise) when a perfect tracker is wanted.
 """
 from __future__ import annotations
@@ -21,8 +21,8 @@ from typing import Protocol, Sequence
 
 import numpy as np
 
-from calib import rotations as rot
-from tracking.fob.trajectory import Trajectory
+from arreg.calib import rotations as rot
+from arreg.tracking.fob.trajectory import Trajectory
 
 BIRD_SPACING_M = 0.1
 
@@ -45,11 +45,11 @@ class IdealLab:
 
 
 def load_lab(name_or_path: str):
-    """``"ideal"`` gives :class:`IdealLab`; anything else is a lab TOML for ``tracking.sim``."""
+    """``"ideal"`` gives :class:`IdealLab`; anything else is a lab TOML for ``arreg.tracking.sim``."""
     if name_or_path == "ideal":
         return IdealLab()
-    from tracking.resources import lab_path
-    from tracking.sim.lab import Lab  # the simulated lab (tracking/sim), loaded only when asked for
+    from arreg.tracking.resources import lab_path
+    from arreg.tracking.sim.lab import Lab  # the simulated lab (tracking/sim), loaded only when asked for
 
     return Lab.from_toml(lab_path(name_or_path))
 

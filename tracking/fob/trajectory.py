@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from calib import rotations as rot
-from calib.errors import InputError
-from tracking.fob.numeric_csv import read_numeric_csv
+from arreg.calib import rotations as rot
+from arreg.calib.errors import InputError
+from arreg.tracking.fob.numeric_csv import read_numeric_csv
 
 HEADER = ("t", "x", "y", "z", "qw", "qx", "qy", "qz")
 NAMES = ("head", "still")

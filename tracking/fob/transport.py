@@ -11,9 +11,9 @@ long collection runs far faster than real time.
     sim://LAB?birds=N&ert=0|1&trajectory=NAME|FILE&seed=S&baud=B
 
 (defaults: 1 bird, no ERT, ``head``, seed 0, 115200 baud, whose byte time the simulated
-clock honours; ``baud=0`` turns it off). ``LAB`` is ``ideal`` (no distortion, no noise) or a lab name/TOML for ``tracking.sim``
+clock honours; ``baud=0`` turns it off). ``LAB`` is ``ideal`` (no distortion, no noise) or a lab name/TOML for ``arreg.tracking.sim``
 (``unc-lab``); ``trajectory`` defaults to ``head`` (``still`` for a fixed pose, or
-``pushed`` for a :class:`~tracking.fob.sources.PushedPoseSource` the caller drives
+``pushed`` for a :class:`~arreg.tracking.fob.sources.PushedPoseSource` the caller drives
 through ``port.emulator.source.push``).
 """
 from __future__ import annotations
@@ -22,11 +22,11 @@ from urllib.parse import parse_qs, urlparse
 
 import numpy as np
 
-from calib.errors import InputError
-from tracking.fob.emulator import FobEmulator
-from tracking.fob.sources import PushedPoseSource, TrajectorySource, load_lab
-from tracking.fob.trajectory import load_trajectory
-from tracking.fob.units import EmulatorConfig
+from arreg.calib.errors import InputError
+from arreg.tracking.fob.emulator import FobEmulator
+from arreg.tracking.fob.sources import PushedPoseSource, TrajectorySource, load_lab
+from arreg.tracking.fob.trajectory import load_trajectory
+from arreg.tracking.fob.units import EmulatorConfig
 
 
 class SimClock:

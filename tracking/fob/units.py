@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from tracking.fob.commands import MAX_ADDRESS
-from tracking.fob.records import Format
+from arreg.tracking.fob.commands import MAX_ADDRESS
+from arreg.tracking.fob.records import Format
 
 
 @dataclass

@@ -11,7 +11,7 @@ Conventions fixed here, once:
   OpenCV at integers, so 0.5 px is subtracted from every corner and centre;
 * corners are returned TL, TR, BR, BL of the tag as printed (tag frame ``(-L/2, L/2)``,
   ``(L/2, L/2)``, ``(L/2, -L/2)``, ``(-L/2, -L/2)``), the order ``SOLVEPNP_IPPE_SQUARE``
-  wants and :mod:`tracking.landmarks.layout` lists; pyapriltags' own order is
+  wants and :mod:`arreg.tracking.landmarks.layout` lists; pyapriltags' own order is
   BL, BR, TR, TL, so we reverse it;
 * AprilTag fits straight lines to tag edges, which lens distortion bends: given a
   distorted :class:`CameraModel`, we detect in the undistorted image (same K) and map the
@@ -26,7 +26,7 @@ import cv2
 import numpy as np
 import pyapriltags
 
-from tracking.camera.model import CameraModel
+from arreg.tracking.camera.model import CameraModel
 
 # pyapriltags index of our TL, TR, BR, BL
 _TO_TL_TR_BR_BL = [3, 2, 1, 0]

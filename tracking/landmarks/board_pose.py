@@ -9,10 +9,10 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from calib.transforms import transform_from
-from tracking.camera.model import CameraModel
-from tracking.landmarks.apriltags import TagDetection
-from tracking.landmarks.layout import Fixture
+from arreg.calib.transforms import transform_from
+from arreg.tracking.camera.model import CameraModel
+from arreg.tracking.landmarks.apriltags import TagDetection
+from arreg.tracking.landmarks.layout import Fixture
 
 
 @dataclass(frozen=True)

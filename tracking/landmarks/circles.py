@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from tracking.landmarks.layout import Circle, Fixture
+from arreg.tracking.landmarks.layout import Circle, Fixture
 
 
 @dataclass(frozen=True)

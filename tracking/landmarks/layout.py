@@ -2,7 +2,7 @@
 
 Board frame: origin at the centre, x right and y up as the print is read, z out of the
 printed face, metres. Tag corners are listed in the order OpenCV's
-``SOLVEPNP_IPPE_SQUARE`` wants and :mod:`tracking.landmarks.apriltags` returns:
+``SOLVEPNP_IPPE_SQUARE`` wants and :mod:`arreg.tracking.landmarks.apriltags` returns:
 top-left, top-right, bottom-right, bottom-left of the tag as printed, i.e. tag-frame
 ``(-L/2, L/2), (L/2, L/2), (L/2, -L/2), (-L/2, -L/2)``.
 """
@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from calib.errors import InputError
-from calib.input_files import load_toml
-from tracking.resources import ASSETS_DIR
+from arreg.calib.errors import InputError
+from arreg.calib.input_files import load_toml
+from arreg.tracking.resources import ASSETS_DIR
 
 DEFAULT_FIXTURE = ASSETS_DIR / "fixtures" / "board.toml"
 TAG_CORNER_SIGNS = np.array([[-1, 1], [1, 1], [1, -1], [-1, -1]], dtype=float)

@@ -1,6 +1,6 @@
 """The simulated lab: a physics model of the paper's room standing in for the hardware.
 
-A chain of small models, one per file, composed by :class:`tracking.sim.lab.Lab`:
+A chain of small models, one per file, composed by :class:`arreg.tracking.sim.lab.Lab`:
 
 * ``dipole``     — field of point magnetic dipoles (the transmitter and every distorter);
 * ``distorters`` — the metal floor (image dipole), conduit (induced line), CRTs (induced spheres);

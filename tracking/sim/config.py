@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from calib.errors import InputError
-from calib.input_files import load_toml
+from arreg.calib.errors import InputError
+from arreg.calib.input_files import load_toml
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ centre of its reference sphere), ``tip`` (Faro tip frame), ``receiver`` (FOB rec
 
 The arm reports ``tip2base`` as a position (metres) and Euler angles (radians)
 ``(azimuth, elevation, roll)`` with ``R = Rz(azimuth) Ry(elevation) Rx(roll)`` — the
-convention of :func:`calib.rotations.quat_from_euler_zyx`.
+convention of :func:`arreg.calib.rotations.quat_from_euler_zyx`.
 """
 from __future__ import annotations
 
@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from calib import rotations as rot
-from calib.transforms import Pose, invert_transform, pq_from_transform, transform_from_pq
+from arreg.calib import rotations as rot
+from arreg.calib.transforms import Pose, invert_transform, pq_from_transform, transform_from_pq
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,7 @@
 The paper (§6) proposes a table "built from samples that are taken in these restricted
 orientations" for applications where the user looks at an object on a tabletop. This is the
 collection side of that: the operator holds the receiver as the head rig
-(``assets/fixtures/head_rig.toml``, the rig ``app.render.head_rig.simulate_stations``
+(``assets/fixtures/head_rig.toml``, the rig ``arreg.app.render.head_rig.simulate_stations``
 renders) carries it — camera looking down at the board from a tilt off vertical in
 ``[10 deg, max_tilt_deg]``, any azimuth around it, image roll within ``max_roll_deg`` — widened
 by ``spread_deg`` on each side so the set covers the rig's aim jitter and a user's head.
@@ -18,10 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
-from calib import rotations as rot
-from calib.errors import InputError
-from calib.input_files import load_toml
-from tracking.resources import ASSETS_DIR
+from arreg.calib import rotations as rot
+from arreg.calib.errors import InputError
+from arreg.calib.input_files import load_toml
+from arreg.tracking.resources import ASSETS_DIR
 
 DEFAULT_RIG = ASSETS_DIR / "fixtures" / "head_rig.toml"
 MIN_TILT_DEG = 10.0  # the rig's stations never look straight down (degenerate hand-eye)
@@ -65,7 +65,7 @@ class HmdProfile:
         az = (2.0 * u[..., 0] - 1.0) * np.pi
         tilt = np.radians(self.min_tilt_deg + u[..., 1] * (self.max_tilt_deg - self.min_tilt_deg))
         roll = np.radians((2.0 * u[..., 2] - 1.0) * self.max_roll_deg)
-        # look_at (app.render.lab_scene) in the board frame: OpenCV camera, z from the eye to the board
+        # look_at (arreg.app.render.lab_scene) in the board frame: OpenCV camera, z from the eye to the board
         z = -np.stack([np.sin(tilt) * np.cos(az), np.sin(tilt) * np.sin(az), np.cos(tilt)], axis=-1)
         up = np.stack([-np.sin(roll), np.cos(roll), np.zeros_like(roll)], axis=-1)
         x = np.cross(z, up)

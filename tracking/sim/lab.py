@@ -13,14 +13,14 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from calib import rotations as rot
-from tracking.fob.scaling import UNIT_FULL_SCALE, quantize, quantize_position_m
-from tracking.sim.config import load_lab_config
-from tracking.sim.dipole import field_of_sources
-from tracking.sim.distorters import FloorImage, InducedLine, InducedSphere, combined_sources
-from tracking.sim.faro import SimFaroArm, faro_from_config
-from tracking.sim.receiver import Receiver
-from tracking.sim.solver import solve_pose
+from arreg.calib import rotations as rot
+from arreg.tracking.fob.scaling import UNIT_FULL_SCALE, quantize, quantize_position_m
+from arreg.tracking.sim.config import load_lab_config
+from arreg.tracking.sim.dipole import field_of_sources
+from arreg.tracking.sim.distorters import FloorImage, InducedLine, InducedSphere, combined_sources
+from arreg.tracking.sim.faro import SimFaroArm, faro_from_config
+from arreg.tracking.sim.receiver import Receiver
+from arreg.tracking.sim.solver import solve_pose
 
 
 @dataclass

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import ndtri  # inverse normal CDF: normals from the sample's uniforms
 
-from calib import rotations as rot
-from calib.readings_csv import Readings
+from arreg.calib import rotations as rot
+from arreg.calib.readings_csv import Readings
 
 _CANDIDATES = 48  # rejection-sampling tries per sample; P(all fail) < 1e-12 in the labs here
 _PER_SAMPLE_DRAWS = _CANDIDATES * 6 + 16  # uniforms drawn per sample before the noise normals
@@ -63,13 +63,13 @@ def sample_orientations(uniforms: np.ndarray, cfg: dict, profile: str = "human")
     """Receiver2transmitter quaternions (..., 4) from uniforms (..., 3) under an orientation profile.
 
     ``"human"`` is :func:`human_orientations` (the operator config ``cfg``); ``"hmd"`` restricts them
-    to the head rig's views of the board (outside-looking-in, :mod:`tracking.sim.hmd_profile`, the
+    to the head rig's views of the board (outside-looking-in, :mod:`arreg.tracking.sim.hmd_profile`, the
     rig of ``assets/fixtures/head_rig.toml``).
     """
     if profile == "human":
         return human_orientations(uniforms, cfg)
     if profile == "hmd":
-        from tracking.sim.hmd_profile import HmdProfile
+        from arreg.tracking.sim.hmd_profile import HmdProfile
         return HmdProfile.from_rig().orientations(uniforms)
     raise ValueError(f"unknown orientation profile {profile!r}: expected one of {', '.join(ORIENTATION_PROFILES)}")
 

@@ -23,14 +23,14 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from calib import rotations as rot
+from arreg.calib import rotations as rot
 
 
 @dataclass(frozen=True)
 class Receiver:
     """One physical receiver: its ``serial``, coil matrix ``coil_matrix`` (3, 3) and the
     standard deviation ``field_noise`` of each measured field element (module units of
-    :mod:`tracking.sim.dipole`, i.e. relative to the field 1 m from a unit dipole)."""
+    :mod:`arreg.tracking.sim.dipole`, i.e. relative to the field 1 m from a unit dipole)."""
 
     serial: str
     coil_matrix: np.ndarray

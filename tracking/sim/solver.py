@@ -19,8 +19,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from calib import rotations as rot
-from tracking.sim.dipole import dipole_tensor, dipole_tensor_derivative
+from arreg.calib import rotations as rot
+from arreg.tracking.sim.dipole import dipole_tensor, dipole_tensor_derivative
 
 # The FOB's HEMISPHERE command names (fob-protocol.md), as the axis the position must lie along.
 HEMISPHERES = {

@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from calib import rotations as rot
-from calib.metrics import orientation_noise, position_noise_m
-from calib.samples import MAX_NOISE_ORI, MAX_NOISE_POS_M, summarize_samples
-from tracking.sim.operator import collect_readings, human_orientations
+from arreg.calib import rotations as rot
+from arreg.calib.metrics import orientation_noise, position_noise_m
+from arreg.calib.samples import MAX_NOISE_ORI, MAX_NOISE_POS_M, summarize_samples
+from arreg.tracking.sim.operator import collect_readings, human_orientations
 
 DISTANCE_BINS_M = (0.2, 0.5, 0.8, 1.1, 1.4, 1.7, 2.0)
 NOISE_POSES_PER_BIN = 60

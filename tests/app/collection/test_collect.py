@@ -3,10 +3,10 @@ from pathlib import Path
 
 import numpy as np
 
-from app.cli import main
-from app.collection.journal import Journal
-from calib.readings_csv import comment_fields, read_readings
-from calib.samples import summarize_samples
+from arreg.app.cli import main
+from arreg.app.collection.journal import Journal
+from arreg.calib.readings_csv import comment_fields, read_readings
+from arreg.calib.samples import summarize_samples
 
 
 
@@ -49,9 +49,9 @@ def test_resume_equals_uninterrupted_run(tmp_path):
 
 
 def test_resume_keeps_the_sessions_auxiliary_transforms(tmp_path, capsys):
-    from calib.importers.auxiliary_json import save_auxiliary
-    from calib.auxiliary import AuxiliaryTransforms
-    from calib.transforms import Pose
+    from arreg.calib.importers.auxiliary_json import save_auxiliary
+    from arreg.calib.auxiliary import AuxiliaryTransforms
+    from arreg.calib.transforms import Pose
     aux = AuxiliaryTransforms(Pose([0, 0, 0.3], [1, 0, 0, 0], "receiver", "tip"),
                               Pose([0.2, -0.1, 1.0], [0, 1, 0, 0], "base", "transmitter"))
     save_auxiliary(tmp_path / "aux.json", aux)
@@ -82,10 +82,10 @@ def test_full_disk_fails_before_any_sample(tmp_path, monkeypatch, capsys):
 
 
 def test_orientations_hold_one_position_through_the_grid_and_resume(tmp_path, capsys):
-    from calib import rotations as rot
-    from tracking.resources import lab_path
-    from tracking.sim.lab import Lab
-    from tracking.sim.survey import orientation_sweep
+    from arreg.calib import rotations as rot
+    from arreg.tracking.resources import lab_path
+    from arreg.tracking.sim.lab import Lab
+    from arreg.tracking.sim.survey import orientation_sweep
 
     grid = ["--orientations", "--position", "0.2,-0.1,0.95", "--az-step", "90", "--el-step", "60", "--rolls=-30,30"]
     assert main(["collect", "--lab", "unc-lab", "--journal", str(tmp_path / "o.sqlite"), "--no-progress", "--json",

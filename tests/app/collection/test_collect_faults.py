@@ -8,9 +8,9 @@ import hashlib
 
 import pytest
 
-from app.cli import main
-from app.collection import session as session_mod
-from app.collection.journal import Journal
+from arreg.app.cli import main
+from arreg.app.collection import session as session_mod
+from arreg.app.collection.journal import Journal
 
 from .faults import file_size_limit, read_only
 

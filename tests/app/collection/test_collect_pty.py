@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from app.cli import main
-from app.collection.journal import Journal
-from calib import rotations as rot
-from calib.readings_csv import read_readings
-from calib.samples import summarize_samples
+from arreg.app.cli import main
+from arreg.app.collection.journal import Journal
+from arreg.calib import rotations as rot
+from arreg.calib.readings_csv import read_readings
+from arreg.calib.samples import summarize_samples
 
 REPO = Path(__file__).parents[3]
 SAMPLES, SEED = 20, 3
@@ -31,7 +31,7 @@ def emulator(tmp_path):
     assert main(["collect", "plan", "--lab", "unc-lab", "--samples", str(SAMPLES), "--seed", str(SEED),
                  "-o", str(tmp_path / "plan")]) == 0
     link = tmp_path / "fob"
-    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "emulate", "fob", "--link", str(link), "--lab", "unc-lab",
+    proc = subprocess.Popen([sys.executable, "-m", "arreg.app.cli", "emulate", "fob", "--link", str(link), "--lab", "unc-lab",
                              "--trajectory", str(tmp_path / "plan" / "trajectory.csv"), "--seed", "1"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=REPO, text=True)
     try:
@@ -116,7 +116,7 @@ class _Truth:
 
 
 def test_scheduled_operator_reads_each_sample_in_its_window_and_skips_unreachable_ones():
-    from app.collection.replay_plan import LATE_S, ReplayPlan, ScheduledOperator
+    from arreg.app.collection.replay_plan import LATE_S, ReplayPlan, ScheduledOperator
 
     plan = ReplayPlan("unc-lab", 0, samples=4, dwell_s=0.5, settle_s=0.1, tracker_readings=11, truth_readings=3)
     clock, truth = _FakeClock(100.0 + 1.25), _Truth()  # device time 1.25 s: sample 2 is being held
@@ -132,7 +132,7 @@ def test_scheduled_operator_reads_each_sample_in_its_window_and_skips_unreachabl
 
 
 def test_replay_operator_reads_each_samples_own_log_rows():
-    from app.collection.replay_plan import ReplayOperator
+    from arreg.app.collection.replay_plan import ReplayOperator
 
     truth = _Truth()
     op = ReplayOperator(truth, np.array([0, 0, 0, 2, 2, 2, 3, 3, 3]))  # sample 1 unreachable: not in the log
@@ -141,13 +141,13 @@ def test_replay_operator_reads_each_samples_own_log_rows():
 
 
 def test_plan_files_and_bad_plans(tmp_path, capsys):
-    from app.collection.replay_plan import load_plan
+    from arreg.app.collection.replay_plan import load_plan
 
     assert main(["collect", "plan", "--samples", "30", "--seed", "2", "--dwell", "0.3", "-o", str(tmp_path / "p"),
                  "--json"]) == 0
     assert '"cycle_s": 9.0' in capsys.readouterr().out
     plan, folder = load_plan(tmp_path / "p" / "plan.json")
-    from tracking.fob.trajectory import read_trajectory
+    from arreg.tracking.fob.trajectory import read_trajectory
     traj = read_trajectory(folder / plan.trajectory)
     assert traj.t_s[0] == 0.0 and traj.t_s[-1] == pytest.approx(9.0)  # repeats every samples x dwell
     truth = read_readings(folder / plan.truth)

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from app.collection import journal as journal_mod
-from app.collection.export import export_journal
-from app.collection.journal import Journal, SampleRecord
-from calib import rotations as rot
-from calib.errors import InputError
-from calib.readings_csv import read_readings
+from arreg.app.collection import journal as journal_mod
+from arreg.app.collection.export import export_journal
+from arreg.app.collection.journal import Journal, SampleRecord
+from arreg.calib import rotations as rot
+from arreg.calib.errors import InputError
+from arreg.calib.readings_csv import read_readings
 from .faults import read_only
 
 

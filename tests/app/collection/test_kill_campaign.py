@@ -8,7 +8,7 @@ own log says which samples it started and which it committed, so after each kill
 measure what was lost: every sample the run reported committed must be in the journal, and
 at most the one sample in progress may be missing.
 
-The first run starts cold (``python -m app.cli``); its time to the first sample is recorded.
+The first run starts cold (``python -m arreg.app.cli``); its time to the first sample is recorded.
 The others are forked from a server that has imported arreg once (:mod:`.fork_runner`):
 the interpreter's start-up, not the collection, was most of each run (about 1.4 s of 1.5 s
 idle, 3-4 s on a loaded machine), and a forked child is still its own process, killed as one.
@@ -24,14 +24,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.cli import main
-from app.collection.journal import Journal
-from calib.errors import InputError
+from arreg.app.cli import main
+from arreg.app.collection.journal import Journal
+from arreg.calib.errors import InputError
 
 from .fork_runner import ForkRunner
 
 REPO = Path(__file__).parents[3]
-ARREG = [sys.executable, "-m", "app.cli"]
+ARREG = [sys.executable, "-m", "arreg.app.cli"]
 LAB = "unc-lab"
 
 
@@ -51,7 +51,7 @@ def _events(log: Path) -> list[tuple[str, int]]:
 
 
 def _cold_start(argv: list[str], log: Path) -> subprocess.Popen:
-    """``python -m app.cli ARGV``: arreg as a user starts it, interpreter start-up included."""
+    """``python -m arreg.app.cli ARGV``: arreg as a user starts it, interpreter start-up included."""
     with open(log, "wb") as err:
         return subprocess.Popen(ARREG + argv, stdout=subprocess.DEVNULL, stderr=err, cwd=REPO)
 

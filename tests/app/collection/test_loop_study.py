@@ -3,13 +3,13 @@ import json
 import numpy as np
 import pytest
 
-from app.cli import main
-from app.collection import loop_study as study
-from app.collection.paired import PairedSamples
-from calib.auxiliary import AuxiliaryTransforms
-from calib.importers.auxiliary_json import load_auxiliary
-from tracking.resources import lab_path
-from tracking.sim.lab import Lab
+from arreg.app.cli import main
+from arreg.app.collection import loop_study as study
+from arreg.app.collection.paired import PairedSamples
+from arreg.calib.auxiliary import AuxiliaryTransforms
+from arreg.calib.importers.auxiliary_json import load_auxiliary
+from arreg.tracking.resources import lab_path
+from arreg.tracking.sim.lab import Lab
 
 
 @pytest.fixture(scope="module")
@@ -59,7 +59,7 @@ def test_cli_needs_a_source(capsys):
 
 
 def test_recalibration_study_reports_both_passes(lab, samples):
-    from calib.correction import build_model
+    from arreg.calib.correction import build_model
     true_aux = AuxiliaryTransforms(lab.faro.receiver2tip, lab.faro.base2transmitter)
     quiet = samples.subset(study.quiet(samples, true_aux))
     effect = study.recalibration_study(quiet, lab.faro, lambda s: build_model("lut", s), 100, None, "auto")

@@ -1,8 +1,8 @@
 """One short simulated run shared by the pipeline tests (rendering is the slow part)."""
 import pytest
 
-from app.pipeline.config import PipelineConfig
-from app.pipeline.run import run_pipeline
+from arreg.app.pipeline.config import PipelineConfig
+from arreg.app.pipeline.run import run_pipeline
 
 ALL_VARIANTS = ["raw", "lut", "lut+vision", "lut+pnp", "vision", "truth"]
 N_FRAMES = 24

@@ -3,9 +3,9 @@ import json
 import numpy as np
 import pytest
 
-from app.pipeline.config import PipelineConfig, load_config, load_transform, parse_size, resolve_calib_dir
-from app.pipeline.variants import parse_variant
-from calib.errors import InputError
+from arreg.app.pipeline.config import PipelineConfig, load_config, load_transform, parse_size, resolve_calib_dir
+from arreg.app.pipeline.variants import parse_variant
+from arreg.calib.errors import InputError
 
 
 def test_toml_and_json_files_round_trip(tmp_path):

@@ -6,18 +6,18 @@ import cv2
 import numpy as np
 import pytest
 
-import app.pipeline.live as live
-from app.cli import main
-from app.pipeline.config import PipelineConfig
-from app.pipeline.rig import Rig
-from app.pipeline.run import run_pipeline
-from app.pipeline.sources import DEFAULT_SENSOR
-from app.render.sim_camera import SimulatedCamera
-from calib.errors import InputError
-from calib.transforms import invert_transform
-from tracking.camera.model import CameraModel
-from tracking.fob.log import read_log
-from tracking.landmarks.layout import load_fixture
+import arreg.app.pipeline.live as live
+from arreg.app.cli import main
+from arreg.app.pipeline.config import PipelineConfig
+from arreg.app.pipeline.rig import Rig
+from arreg.app.pipeline.run import run_pipeline
+from arreg.app.pipeline.sources import DEFAULT_SENSOR
+from arreg.app.render.sim_camera import SimulatedCamera
+from arreg.calib.errors import InputError
+from arreg.calib.transforms import invert_transform
+from arreg.tracking.camera.model import CameraModel
+from arreg.tracking.fob.log import read_log
+from arreg.tracking.landmarks.layout import load_fixture
 
 
 class FakeCapture:

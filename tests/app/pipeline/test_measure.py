@@ -2,17 +2,17 @@ import cv2
 import numpy as np
 import pytest
 
-from app.pipeline.measure import FeatureFinder, cross_points, drawn_pixels, measure
-from app.pipeline.overlay import Overlay, composite_sparse
-from app.pipeline.rig import Rig
-from app.pipeline.sources import DEFAULT_SENSOR
-from app.render.renderer import composite
-from app.render.sim_camera import SimulatedCamera
-from calib import rotations as rot
-from calib.transforms import invert_transform, transform_from
-from tracking.camera.model import CameraModel
-from tracking.landmarks.apriltags import TagDetector
-from tracking.landmarks.layout import load_fixture
+from arreg.app.pipeline.measure import FeatureFinder, cross_points, drawn_pixels, measure
+from arreg.app.pipeline.overlay import Overlay, composite_sparse
+from arreg.app.pipeline.rig import Rig
+from arreg.app.pipeline.sources import DEFAULT_SENSOR
+from arreg.app.render.renderer import composite
+from arreg.app.render.sim_camera import SimulatedCamera
+from arreg.calib import rotations as rot
+from arreg.calib.transforms import invert_transform, transform_from
+from arreg.tracking.camera.model import CameraModel
+from arreg.tracking.landmarks.apriltags import TagDetector
+from arreg.tracking.landmarks.layout import load_fixture
 
 FIXTURE = load_fixture()
 RIG = Rig.default()

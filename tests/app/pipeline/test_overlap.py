@@ -6,13 +6,13 @@ from types import SimpleNamespace
 
 import pytest
 
-from app.cli import build_parser
-from app.commands.run import build_config
-from app.pipeline import run as run_module
-from app.pipeline.config import PipelineConfig
-from app.pipeline.overlay import Overlay
-from app.pipeline.run import FrameProcessor, Sensed, _overlapped, run_pipeline
-from tracking.landmarks.apriltags import TagDetector
+from arreg.app.cli import build_parser
+from arreg.app.commands.run import build_config
+from arreg.app.pipeline import run as run_module
+from arreg.app.pipeline.config import PipelineConfig
+from arreg.app.pipeline.overlay import Overlay
+from arreg.app.pipeline.run import FrameProcessor, Sensed, _overlapped, run_pipeline
+from arreg.tracking.landmarks.apriltags import TagDetector
 
 N_FRAMES = 14
 VARIANTS = ["raw", "lut", "lut+vision", "vision", "truth"]

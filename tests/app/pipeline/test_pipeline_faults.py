@@ -15,15 +15,15 @@ import cv2
 import numpy as np
 import pytest
 
-from app.cli import main
-from app.pipeline.config import PipelineConfig
-from app.pipeline.export import write_tracker_log
-from app.pipeline.recording import VideoWriter
-from app.pipeline.rig import Rig
-from app.pipeline.run import run_pipeline
-from calib import rotations as rot
-from calib.correction import load_model
-from tracking.fob.log import read_log
+from arreg.app.cli import main
+from arreg.app.pipeline.config import PipelineConfig
+from arreg.app.pipeline.export import write_tracker_log
+from arreg.app.pipeline.recording import VideoWriter
+from arreg.app.pipeline.rig import Rig
+from arreg.app.pipeline.run import run_pipeline
+from arreg.calib import rotations as rot
+from arreg.calib.correction import load_model
+from arreg.tracking.fob.log import read_log
 
 N = 30
 VARIANTS = ["raw", "lut", "lut+vision"]
@@ -240,7 +240,7 @@ def _sim_trajectory(path: Path, t0: float, leave_s: float):
 
 @pytest.mark.reliability
 def test_simulated_source_faults_are_marked(base, sim_run, campaign, tmp_path, capsys, ctx):
-    from app.pipeline.sources import SimSource
+    from arreg.app.pipeline.sources import SimSource
 
     model_path = str(sim_run[1] / "source" / "calib" / "lut.npz")
     n, drop, dropout, leave_s = 21, [2, 3], (0.15, 0.15), 0.45

@@ -5,10 +5,10 @@ import csv
 import numpy as np
 import pytest
 
-from app.pipeline.config import PipelineConfig
-from app.pipeline.rig import Rig
-from app.pipeline.run import run_pipeline
-from calib import rotations as rot
+from arreg.app.pipeline.config import PipelineConfig
+from arreg.app.pipeline.rig import Rig
+from arreg.app.pipeline.run import run_pipeline
+from arreg.calib import rotations as rot
 
 YAW_START_S, YAW_END_S = 3.68, 3.95  # the simulated host clock: frames start ~3.56 s (after FOB start-up)
 
@@ -82,9 +82,9 @@ def test_tracker_latency_is_estimated_from_the_frames(tmp_path, model_path):
 
 
 def test_estimated_calibration_is_used_by_the_pipeline_not_by_the_simulator(ctx):
-    from app.pipeline.sources import SimSource
-    from calib.transforms import transform_from
-    from tracking.camera.model import CameraModel
+    from arreg.app.pipeline.sources import SimSource
+    from arreg.calib.transforms import transform_from
+    from arreg.tracking.camera.model import CameraModel
 
     rig = Rig.default()
     est_cam = CameraModel.from_fov(640, 480, 60.3)
@@ -98,7 +98,7 @@ def test_estimated_calibration_is_used_by_the_pipeline_not_by_the_simulator(ctx)
         np.testing.assert_allclose(source.true_cam2receiver, rig.cam2receiver)
         frame, truth = next(source.frames())
         p, q = source.trajectory.at(frame.t_s)
-        from calib.transforms import transform_from_pq
+        from arreg.calib.transforms import transform_from_pq
         np.testing.assert_allclose(truth, transform_from_pq(p, q) @ rig.cam2receiver)
     finally:
         source.close()

@@ -3,12 +3,12 @@ import cv2
 import numpy as np
 import pytest
 
-from app.pipeline.config import PipelineConfig
-from app.pipeline.roi import RoiDetector
-from app.pipeline.run import make_detector
-from app.pipeline.sources import SimSource
-from calib.transforms import transform_from_pq
-from tracking.camera.model import CameraModel
+from arreg.app.pipeline.config import PipelineConfig
+from arreg.app.pipeline.roi import RoiDetector
+from arreg.app.pipeline.run import make_detector
+from arreg.app.pipeline.sources import SimSource
+from arreg.calib.transforms import transform_from_pq
+from arreg.tracking.camera.model import CameraModel
 
 
 @pytest.fixture(scope="module")

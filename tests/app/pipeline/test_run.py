@@ -6,9 +6,9 @@ import cv2
 import numpy as np
 import pytest
 
-from app.cli import main
-from app.pipeline.recording import label_band_px
-from app.pipeline.run import CSV_FIELDS
+from arreg.app.cli import main
+from arreg.app.pipeline.recording import label_band_px
+from arreg.app.pipeline.run import CSV_FIELDS
 from tests.app.pipeline.conftest import ALL_VARIANTS, DROPOUT, N_FRAMES
 
 
@@ -112,9 +112,9 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
 
 
 def test_lossless_choice_grid_none_and_a_bad_name(sim_run, tmp_path):
-    from app.pipeline.config import PipelineConfig
-    from app.pipeline.run import run_pipeline
-    from calib.errors import InputError
+    from arreg.app.pipeline.config import PipelineConfig
+    from arreg.app.pipeline.run import run_pipeline
+    from arreg.calib.errors import InputError
 
     lut = {"lut": str(sim_run[1] / "source" / "calib" / "lut.npz")}
     cfg = PipelineConfig.simulated("unc-lab", models=lut, n_frames=2, variants=["raw", "lut"], stills=[])

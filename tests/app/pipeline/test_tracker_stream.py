@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from app.pipeline.tracker_stream import DROPOUT, OK, OUT_OF_SPAN, TrackerStream, estimate_latency
-from calib import rotations as rot
-from tracking.fob.trajectory import head_motion
+from arreg.app.pipeline.tracker_stream import DROPOUT, OK, OUT_OF_SPAN, TrackerStream, estimate_latency
+from arreg.calib import rotations as rot
+from arreg.tracking.fob.trajectory import head_motion
 
 
 def _stream(latency=0.0, rate=100.0, shift=0.0, duration=8.0):

@@ -1,13 +1,13 @@
 import numpy as np
 from numpy.testing import assert_allclose
 
-from app.pipeline.hybrid import Landmarks
-from app.pipeline.rig import Rig
-from app.pipeline.variants import Variants
-from calib import rotations as rot
-from calib.transforms import transform_from_pq
-from tracking.camera.model import CameraModel
-from tracking.landmarks.layout import load_fixture
+from arreg.app.pipeline.hybrid import Landmarks
+from arreg.app.pipeline.rig import Rig
+from arreg.app.pipeline.variants import Variants
+from arreg.calib import rotations as rot
+from arreg.calib.transforms import transform_from_pq
+from arreg.tracking.camera.model import CameraModel
+from arreg.tracking.landmarks.layout import load_fixture
 
 RIG = Rig.default()
 NO_LANDMARKS = Landmarks(np.zeros(0, int), np.zeros((0, 3)), np.zeros((0, 2)), [])

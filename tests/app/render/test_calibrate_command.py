@@ -4,7 +4,7 @@ import json
 import numpy as np
 import pytest
 
-from app.cli import main
+from arreg.app.cli import main
 
 pytestmark = pytest.mark.gl
 
@@ -17,7 +17,7 @@ def test_calibrate_camera_simulated(tmp_path, capsys):
     assert printed["rms_px"] == saved["rms_px"] < 0.2
     assert max(abs(e) for e in saved["truth"]["focal_error_pct"]) < 0.5
     assert set(saved["std"]) >= {"fx", "fy", "cx", "cy", "k1"}
-    from tracking.camera.model import load_camera
+    from arreg.tracking.camera.model import load_camera
     assert load_camera(out).size == (640, 480)
 
 
@@ -32,8 +32,8 @@ class ShiftModel:
 
 
 def test_head_camera_simulated_with_correction_hook(tmp_path, capsys, monkeypatch):
-    import calib.correction
-    monkeypatch.setattr(calib.correction, "load_model", lambda path: ShiftModel())
+    import arreg.calib.correction
+    monkeypatch.setattr(arreg.calib.correction, "load_model", lambda path: ShiftModel())
     table = tmp_path / "table.npz"
     table.write_bytes(b"stand-in")
     out = tmp_path / "hc.json"
@@ -71,10 +71,10 @@ def test_bad_camera_file_is_a_one_line_error(tmp_path, capsys):
 def test_calibrate_camera_from_a_video_and_an_image_folder(tmp_path):
     import cv2
 
-    from app.render.head_rig import HeadRig
-    from app.render.sim_camera import SimulatedCamera
-    from tracking.camera.model import load_camera
-    from tracking.landmarks.layout import load_fixture
+    from arreg.app.render.head_rig import HeadRig
+    from arreg.app.render.sim_camera import SimulatedCamera
+    from arreg.tracking.camera.model import load_camera
+    from arreg.tracking.landmarks.layout import load_fixture
 
     rig = HeadRig.from_toml()
     sim = SimulatedCamera(rig.camera, load_fixture(), rig.sensor)

@@ -2,13 +2,13 @@ import cv2
 import numpy as np
 import pytest
 
-from app.render import context as context_module
-from app.render.context import RenderUnavailable, create_context
-from app.render.renderer import Renderer, composite
-from app.render.scene import Lines, Scene, TexturedQuad, grid_segments
-from app.render.lab_scene import look_at
-from calib.transforms import transform_from
-from tracking.camera.model import CameraModel
+from arreg.app.render import context as context_module
+from arreg.app.render.context import RenderUnavailable, create_context
+from arreg.app.render.renderer import Renderer, composite
+from arreg.app.render.scene import Lines, Scene, TexturedQuad, grid_segments
+from arreg.app.render.lab_scene import look_at
+from arreg.calib.transforms import transform_from
+from arreg.tracking.camera.model import CameraModel
 
 pytestmark = pytest.mark.gl
 
@@ -131,9 +131,9 @@ def test_texture_is_cached_and_replaced(ctx):
 
 
 def test_grid_overlay_from_a_wrong_pose_composites_over_the_frame(ctx):
-    from app.render.overlay import grid_feature_points, grid_overlay
-    from app.render.sim_camera import SimulatedCamera
-    from tracking.landmarks.layout import load_fixture
+    from arreg.app.render.overlay import grid_feature_points, grid_overlay
+    from arreg.app.render.sim_camera import SimulatedCamera
+    from arreg.tracking.landmarks.layout import load_fixture
 
     fixture = load_fixture()
     sim = SimulatedCamera(CameraModel.from_fov(640, 480, 60), fixture, ctx=ctx)

@@ -1,7 +1,7 @@
 import numpy as np
 from numpy.testing import assert_allclose
 
-from app.render.sensor import SensorModel, motion_blur
+from arreg.app.render.sensor import SensorModel, motion_blur
 
 
 def test_read_noise_has_the_requested_sigma(rng):

@@ -8,16 +8,16 @@ import shutil
 import numpy as np
 import pytest
 
-from calib.correction import build_model, save_model
-from calib.readings_csv import write_readings
-from calib.samples import summarize_samples
-from app import orientation_study as st
-from app.report.layout import OUTDOORS, TEST_SETS, RunLayout
-from app.report.orientation import write_study
-from app.report.registration import FRAME_COLUMNS
-from tracking.resources import lab_path
-from tracking.sim.lab import Lab
-from tracking.sim.operator import collect_readings
+from arreg.calib.correction import build_model, save_model
+from arreg.calib.readings_csv import write_readings
+from arreg.calib.samples import summarize_samples
+from arreg.app import orientation_study as st
+from arreg.app.report.layout import OUTDOORS, TEST_SETS, RunLayout
+from arreg.app.report.orientation import write_study
+from arreg.app.report.registration import FRAME_COLUMNS
+from arreg.tracking.resources import lab_path
+from arreg.tracking.sim.lab import Lab
+from arreg.tracking.sim.operator import collect_readings
 
 VARIANTS = {"raw": 20.0, "lut": 8.0, "lut+vision": 1.0, "truth": 0.2}  # median px of the fake run
 

@@ -7,15 +7,15 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib.correction import build_model, save_model
-from calib.errors import InputError
-from calib.readings_csv import read_readings
-from calib.samples import summarize_samples
-from app import orientation_study as st
-from app.demo import DemoConfig, step_orientation
-from app.report.build import build_report
-from app.report.layout import RunLayout
-from app.report.orientation import aware_method_rows, load_study, mapped_positions
+from arreg.calib.correction import build_model, save_model
+from arreg.calib.errors import InputError
+from arreg.calib.readings_csv import read_readings
+from arreg.calib.samples import summarize_samples
+from arreg.app import orientation_study as st
+from arreg.app.demo import DemoConfig, step_orientation
+from arreg.app.report.build import build_report
+from arreg.app.report.layout import RunLayout
+from arreg.app.report.orientation import aware_method_rows, load_study, mapped_positions
 
 def test_section_metrics_and_figures(run_copy, studies, add_study):
     add_study(run_copy)

@@ -8,16 +8,16 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib.correction import load_model
-from calib.errors import InputError
-from calib.metrics import orientation_error_deg, position_error_m
-from calib.readings_csv import read_readings
-from calib.samples import summarize_samples
-from app.cli import main
-from app.report.build import build_report
-from app.report.calibration import concat
-from app.report.layout import TEST_SETS
-from app.report.metrics import SCHEMA, get
+from arreg.calib.correction import load_model
+from arreg.calib.errors import InputError
+from arreg.calib.metrics import orientation_error_deg, position_error_m
+from arreg.calib.readings_csv import read_readings
+from arreg.calib.samples import summarize_samples
+from arreg.app.cli import main
+from arreg.app.report.build import build_report
+from arreg.app.report.calibration import concat
+from arreg.app.report.layout import TEST_SETS
+from arreg.app.report.metrics import SCHEMA, get
 
 
 def _strict(path):

@@ -1,6 +1,6 @@
 import pytest
 
-from calib.correction.synthetic import make_samples
+from arreg.calib.correction.synthetic import make_samples
 
 
 @pytest.fixture(scope="module")

@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib.correction import build_model
-from calib.correction.evaluate import evaluate, reduction_percent
-from calib.correction.polynomial import exponents
+from arreg.calib.correction import build_model
+from arreg.calib.correction.evaluate import evaluate, reduction_percent
+from arreg.calib.correction.polynomial import exponents
 
 
 def test_polynomial_degree_chosen_by_held_out_error(train_world, test_world):

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from calib.correction import build_model
-from calib.readings_csv import QUAT_NORM_TOLERANCE
+from arreg.calib import rotations as rot
+from arreg.calib.correction import build_model
+from arreg.calib.readings_csv import QUAT_NORM_TOLERANCE
 
 # The box-clamping test covers the position-indexed methods; the orientation-dependent ones
 # (a 3D table plus an orientation residual) are in every other limit test.
@@ -109,7 +109,7 @@ def test_same_rotation_in_gives_the_same_correction(method, change, models):
 
 def test_lut_table_sign_flips_do_not_change_the_correction(models):
     """The table's stored error quaternions may come in either sign (a file written by another tool)."""
-    from calib.correction.lut import LutModel
+    from arreg.calib.correction.lut import LutModel
 
     model = models["lut"]
     rng = np.random.default_rng(15)

@@ -2,13 +2,13 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from calib.correction import build_model
-from calib.correction.evaluate import evaluate, reduction_percent
-from calib.correction.lut_apply import CellTable
-from calib.correction.lut_build import fill_invalid, resample, resample_loop
-from calib.correction.resolution import table_resolution_error
-from calib.correction.synthetic import make_samples
+from arreg.calib import rotations as rot
+from arreg.calib.correction import build_model
+from arreg.calib.correction.evaluate import evaluate, reduction_percent
+from arreg.calib.correction.lut_apply import CellTable
+from arreg.calib.correction.lut_build import fill_invalid, resample, resample_loop
+from arreg.calib.correction.resolution import table_resolution_error
+from arreg.calib.correction.synthetic import make_samples
 
 
 @pytest.fixture(scope="module")

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from calib.correction import lut_kernel
-from calib.correction.lut_apply import CellTable
+from arreg.calib import rotations as rot
+from arreg.calib.correction import lut_kernel
+from arreg.calib.correction.lut_apply import CellTable
 
 SHAPE = (7, 6, 5)
 RES_M = 0.05

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib.correction import build_model, load_model, method_names, save_model
-from calib.correction import model_file
-from calib.errors import InputError
+from arreg.calib.correction import build_model, load_model, method_names, save_model
+from arreg.calib.correction import model_file
+from arreg.calib.errors import InputError
 
 
 @pytest.fixture(scope="module")

@@ -2,8 +2,8 @@
 import numpy as np
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from calib.orientation_features import (DESIGN_FROM_MONOMIALS, N_FEATURES, orientation_design,
+from arreg.calib import rotations as rot
+from arreg.calib.orientation_features import (DESIGN_FROM_MONOMIALS, N_FEATURES, orientation_design,
                                         quadratic_monomials_one)
 
 

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from calib.correction import build_model, load_model, method_names, save_model
-from calib.metrics import orientation_error_deg, position_error_m
-from calib.samples import SampleSet
+from arreg.calib import rotations as rot
+from arreg.calib.correction import build_model, load_model, method_names, save_model
+from arreg.calib.metrics import orientation_error_deg, position_error_m
+from arreg.calib.samples import SampleSet
 
 NEW_METHODS = ("orientation-lut", "orientation-poly")
 TRAIN_N = 4000

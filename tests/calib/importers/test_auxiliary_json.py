@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from calib.auxiliary import AuxiliaryTransforms
-from calib.errors import InputError
-from calib.importers.auxiliary_json import load_auxiliary, save_auxiliary
-from calib.transforms import Pose
+from arreg.calib import rotations as rot
+from arreg.calib.auxiliary import AuxiliaryTransforms
+from arreg.calib.errors import InputError
+from arreg.calib.importers.auxiliary_json import load_auxiliary, save_auxiliary
+from arreg.calib.transforms import Pose
 
 
 def test_roundtrip_and_transmitter2base_alternative(tmp_path, rng):

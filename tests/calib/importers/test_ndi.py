@@ -2,11 +2,11 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from calib.auxiliary import AuxiliaryTransforms
-from calib.errors import InputError
-from calib.importers.ndi import PORT_FIELDS, read_ndi_tsv
-from calib.transforms import Pose
+from arreg.calib import rotations as rot
+from arreg.calib.auxiliary import AuxiliaryTransforms
+from arreg.calib.errors import InputError
+from arreg.calib.importers.ndi import PORT_FIELDS, read_ndi_tsv
+from arreg.calib.transforms import Pose
 
 HEADER = "\t".join(["Tools"] + (["Port No."] + list(PORT_FIELDS)) * 2)
 
@@ -88,10 +88,10 @@ def test_unknown_port_and_empty_file(tmp_path, rng):
 
 
 def test_cli_import_ndi(tmp_path, rng, capsys):
-    from app.cli import main
+    from arreg.app.cli import main
     path, _, t = _write(tmp_path, rng)
     assert main(["import", "ndi", str(path), "--tracker-port", "2", "--truth-port", "1", "-o", str(tmp_path / "o.csv"),
                  "--json"]) == 0
     assert '"samples": 6' in capsys.readouterr().out
-    from calib.readings_csv import read_readings
+    from arreg.calib.readings_csv import read_readings
     assert_allclose(read_readings(tmp_path / "o.csv").of_source("tracker").position_m, t[:, 1] / 1000)

@@ -2,12 +2,12 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from calib.auxiliary import AuxiliaryTransforms
-from calib.errors import InputError
-from calib.importers.unc import read_unc, record_bytes, write_unc
-from calib.readings_csv import read_readings, write_readings
-from calib.transforms import Pose, pq_from_transform, transform_from_pq
+from arreg.calib import rotations as rot
+from arreg.calib.auxiliary import AuxiliaryTransforms
+from arreg.calib.errors import InputError
+from arreg.calib.importers.unc import read_unc, record_bytes, write_unc
+from arreg.calib.readings_csv import read_readings, write_readings
+from arreg.calib.transforms import Pose, pq_from_transform, transform_from_pq
 
 
 def _aux(rng):
@@ -105,8 +105,8 @@ def test_non_unit_quaternion_and_elapsed_inf_and_empty(tmp_path, rng):
 
 
 def test_cli_import_unc_and_bad_file_leaves_no_output(tmp_path, rng, capsys):
-    from app.cli import main
-    from calib.importers.auxiliary_json import save_auxiliary
+    from arreg.app.cli import main
+    from arreg.calib.importers.auxiliary_json import save_auxiliary
     aux, true_pos, _, data = _session(rng)
     write_unc(tmp_path / "s.dat", *data)
     save_auxiliary(tmp_path / "aux.json", aux)

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib.errors import InputError
-from tracking.camera.model import CameraModel, load_camera, save_camera
-from tracking.camera.sources import Frame, ImageFolderSource, RenderedSource, VideoFileSource, open_source
+from arreg.calib.errors import InputError
+from arreg.tracking.camera.model import CameraModel, load_camera, save_camera
+from arreg.tracking.camera.sources import Frame, ImageFolderSource, RenderedSource, VideoFileSource, open_source
 
 
 def test_from_fov_and_projection():

@@ -2,12 +2,12 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from calib.errors import InputError
-from calib.transforms import invert_transform, pq_from_transform
-from tracking.camera.sources import Frame
-from tracking.camera.stations import interpolate_pose, stations_from_recording
-from tracking.fob.log import TrackerLog
+from arreg.calib import rotations as rot
+from arreg.calib.errors import InputError
+from arreg.calib.transforms import invert_transform, pq_from_transform
+from arreg.tracking.camera.sources import Frame
+from arreg.tracking.camera.stations import interpolate_pose, stations_from_recording
+from arreg.tracking.fob.log import TrackerLog
 
 
 def test_interpolate_pose_midway_and_outside():
@@ -23,10 +23,10 @@ def test_interpolate_pose_midway_and_outside():
 
 @pytest.mark.gl
 def test_stations_from_a_recording(tmp_path):
-    from app.render.lab_scene import look_at
-    from app.render.sim_camera import SimulatedCamera
-    from tracking.camera.model import CameraModel
-    from tracking.landmarks.layout import load_fixture
+    from arreg.app.render.lab_scene import look_at
+    from arreg.app.render.sim_camera import SimulatedCamera
+    from arreg.tracking.camera.model import CameraModel
+    from arreg.tracking.landmarks.layout import load_fixture
 
     fixture = load_fixture()
     sim = SimulatedCamera(CameraModel.from_fov(640, 480, 60), fixture)

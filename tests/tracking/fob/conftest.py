@@ -1,12 +1,12 @@
 import numpy as np
 import pytest
 
-from tracking.fob.driver import FobConfig
-from tracking.fob.emulator import FobEmulator
-from tracking.fob.sources import IdealLab, PushedPoseSource, TrajectorySource
-from tracking.fob.trajectory import head_motion
-from tracking.fob.transport import InProcessSerial
-from tracking.fob.units import EmulatorConfig
+from arreg.tracking.fob.driver import FobConfig
+from arreg.tracking.fob.emulator import FobEmulator
+from arreg.tracking.fob.sources import IdealLab, PushedPoseSource, TrajectorySource
+from arreg.tracking.fob.trajectory import head_motion
+from arreg.tracking.fob.transport import InProcessSerial
+from arreg.tracking.fob.units import EmulatorConfig
 
 #: Short waits: the emulator configures instantly (the in-process clock skips them anyway).
 FAST = dict(rts_pulse_s=0.01, reset_wait_s=0.01, autoconfig_wait_before_s=0.01, autoconfig_wait_after_s=0.05)

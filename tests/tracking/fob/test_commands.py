@@ -1,8 +1,8 @@
 import pytest
 
-from tracking.fob import commands as cmd
-from tracking.fob import examine as ex
-from tracking.fob.records import Format
+from arreg.tracking.fob import commands as cmd
+from arreg.tracking.fob import examine as ex
+from arreg.tracking.fob.records import Format
 
 
 def test_single_byte_commands_match_the_fact_sheet():

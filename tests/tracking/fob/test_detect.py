@@ -3,8 +3,8 @@ import logging
 
 import pytest
 
-from tracking.fob import commands as cmd
-from tracking.fob.detect import FlockLayout, detect, open_detected
+from arreg.tracking.fob import commands as cmd
+from arreg.tracking.fob.detect import FlockLayout, detect, open_detected
 
 from .conftest import pushed_port
 

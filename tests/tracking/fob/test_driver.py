@@ -5,14 +5,14 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from calib.errors import InputError
-from tracking.fob import commands as cmd
-from tracking.fob import scaling
-from tracking.fob.driver import AUTOCONFIG_MIN_S, FobConfig, FobDeviceError, FobDriver, FobError
-from tracking.fob.faults import Faults
-from tracking.fob.records import Format
-from tracking.fob.transport import InProcessSerial
+from arreg.calib import rotations as rot
+from arreg.calib.errors import InputError
+from arreg.tracking.fob import commands as cmd
+from arreg.tracking.fob import scaling
+from arreg.tracking.fob.driver import AUTOCONFIG_MIN_S, FobConfig, FobDeviceError, FobDriver, FobError
+from arreg.tracking.fob.faults import Faults
+from arreg.tracking.fob.records import Format
+from arreg.tracking.fob.transport import InProcessSerial
 
 from .conftest import fast_config, head_emulator, pushed_port
 
@@ -159,7 +159,7 @@ def test_stall_triggers_reinitialisation_and_the_stream_continues(caplog):
     fob = FobDriver(InProcessSerial(emu, timeout=0.1), fast_config())
     fob.initialize()
     faults.stall(1.0, 3.0)
-    with caplog.at_level(logging.WARNING, logger="tracking.fob.driver"):
+    with caplog.at_level(logging.WARNING, logger="arreg.tracking.fob.driver"):
         readings = list(fob.readings(500))
     assert len(readings) == 500 and fob.reinitialisations >= 1
     assert "no record for 2.0 s; re-initialising" in caplog.text
@@ -173,7 +173,7 @@ def test_repeated_sync_loss_triggers_reinitialisation(caplog):
     emu = head_emulator()
     fob = FobDriver(InProcessSerial(emu, timeout=0.1), fast_config(format=Format.POSITION_QUATERNION))
     fob.initialize()
-    with caplog.at_level(logging.WARNING, logger="tracking.fob.driver"):
+    with caplog.at_level(logging.WARNING, logger="arreg.tracking.fob.driver"):
         readings = []
         for r in fob.readings(300):
             readings.append(r)

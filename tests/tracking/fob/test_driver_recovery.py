@@ -25,12 +25,12 @@ import time
 import numpy as np
 import pytest
 
-from calib import rotations as rot
-from tracking.fob import scaling
-from tracking.fob.driver import FobDriver, FobError
-from tracking.fob.faults import Faults
-from tracking.fob.pty_link import PtyServer
-from tracking.fob.transport import InProcessSerial
+from arreg.calib import rotations as rot
+from arreg.tracking.fob import scaling
+from arreg.tracking.fob.driver import FobDriver, FobError
+from arreg.tracking.fob.faults import Faults
+from arreg.tracking.fob.pty_link import PtyServer
+from arreg.tracking.fob.transport import InProcessSerial
 
 from .conftest import fast_config, head_emulator
 
@@ -224,7 +224,7 @@ def test_every_fault_over_a_real_pty_including_a_port_that_vanishes(pty_flock, c
                (plan["byte_loss_1pct"][1], lambda: setattr(faults, "drop_prob", 0.0)),
                (plan["garbage_5_bursts_per_s"][0], lambda: setattr(faults, "garbage_rate_hz", 5.0)),
                (plan["garbage_5_bursts_per_s"][1], lambda: setattr(faults, "garbage_rate_hz", 0.0))]
-    with caplog.at_level(logging.WARNING, logger="tracking.fob.driver"):
+    with caplog.at_level(logging.WARNING, logger="arreg.tracking.fob.driver"):
         readings = collect(fob, link.now, t_vanish + 2.0 + 1.5 + 2.0, actions)
     fob.close()
     total = totals(fob, readings, emu, offset, garbage=plan["garbage_5_bursts_per_s"])
@@ -267,7 +267,7 @@ def test_emulate_fob_fault_options_vanish_and_garbage(tmp_path):
     from pathlib import Path
 
     link = tmp_path / "fob"
-    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "emulate", "fob", "--link", str(link), "--lab", "ideal",
+    proc = subprocess.Popen([sys.executable, "-m", "arreg.app.cli", "emulate", "fob", "--link", str(link), "--lab", "ideal",
                              "--no-ert", "--fault-vanish", "1.0:1.0", "--fault-garbage", "5"],
                             cwd=Path(__file__).resolve().parents[3], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
@@ -293,7 +293,7 @@ def test_emulate_fob_fault_options_vanish_and_garbage(tmp_path):
 
 
 def test_emulate_fob_rejects_a_bad_fault_window(tmp_path, capsys):
-    from app.cli import main
+    from arreg.app.cli import main
 
     assert main(["emulate", "fob", "--link", str(tmp_path / "fob"), "--lab", "ideal", "--fault-vanish", "2"]) == 2
     err = capsys.readouterr().err.strip()

@@ -2,13 +2,13 @@
 import numpy as np
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from tracking.fob import commands as cmd
-from tracking.fob import examine as ex
-from tracking.fob.faults import Faults
-from tracking.fob.parser import StreamParser
-from tracking.fob.records import Format, Layout, decode_pose
-from tracking.fob.transport import InProcessSerial
+from arreg.calib import rotations as rot
+from arreg.tracking.fob import commands as cmd
+from arreg.tracking.fob import examine as ex
+from arreg.tracking.fob.faults import Faults
+from arreg.tracking.fob.parser import StreamParser
+from arreg.tracking.fob.records import Format, Layout, decode_pose
+from arreg.tracking.fob.transport import InProcessSerial
 
 from .conftest import head_emulator, pushed_port
 

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from tracking.fob import commands as cmd
-from tracking.fob import examine as ex
-from tracking.fob.parser import StreamParser
-from tracking.fob.records import Format, Layout, decode_pose
+from arreg.calib import rotations as rot
+from arreg.tracking.fob import commands as cmd
+from arreg.tracking.fob import examine as ex
+from arreg.tracking.fob.parser import StreamParser
+from arreg.tracking.fob.records import Format, Layout, decode_pose
 
 from .conftest import pushed_port
 

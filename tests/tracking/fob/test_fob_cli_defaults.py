@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from app.cli import main
-from tracking.fob.log import read_log
+from arreg.app.cli import main
+from arreg.tracking.fob.log import read_log
 
 REPO = Path(__file__).resolve().parents[3]
 
@@ -17,7 +17,7 @@ REPO = Path(__file__).resolve().parents[3]
 @pytest.fixture(scope="module")
 def emulator_link(tmp_path_factory):
     link = tmp_path_factory.mktemp("fob") / "fob"
-    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "emulate", "fob", "--link", str(link)],
+    proc = subprocess.Popen([sys.executable, "-m", "arreg.app.cli", "emulate", "fob", "--link", str(link)],
                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert proc.stdout.readline().startswith(f"{link} -> /dev/pts/")

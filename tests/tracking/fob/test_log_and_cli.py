@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from app.cli import main
-from calib.errors import InputError
-from tracking.fob.driver import FobDriver
-from tracking.fob.log import read_log
+from arreg.app.cli import main
+from arreg.calib.errors import InputError
+from arreg.tracking.fob.driver import FobDriver
+from arreg.tracking.fob.log import read_log
 
 from .conftest import fast_config
 
@@ -68,7 +68,7 @@ def test_missing_port_exits_2_with_one_line(capsys, tmp_path):
 
 def test_emulate_fob_serves_a_pty_until_sigterm(tmp_path):
     link = tmp_path / "fob"
-    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "emulate", "fob", "--link", str(link), "--lab", "ideal",
+    proc = subprocess.Popen([sys.executable, "-m", "arreg.app.cli", "emulate", "fob", "--link", str(link), "--lab", "ideal",
                              "--no-ert", "--trajectory", "still"],
                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -88,7 +88,7 @@ def test_emulate_fob_serves_a_pty_until_sigterm(tmp_path):
 def test_record_keeps_what_was_read_when_the_device_is_lost(tmp_path, monkeypatch, capsys):
     """A recording is precious: a driver that gives up mid-recording ends it with one error
     line and a non-zero exit, and the readings taken so far are in the log, complete."""
-    from tracking.fob.driver import FobError
+    from arreg.tracking.fob.driver import FobError
 
     real = FobDriver.readings
 

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
-from tracking.fob.parser import StreamParser, naive_parse
-from tracking.fob.records import PHASING_BIT, Format, Layout, encode_record
+from arreg.tracking.fob.parser import StreamParser, naive_parse
+from arreg.tracking.fob.records import PHASING_BIT, Format, Layout, encode_record
 
 GROUP = Layout(Format.POSITION_QUATERNION, group=True)
 

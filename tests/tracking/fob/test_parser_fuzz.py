@@ -35,8 +35,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_array_equal
 
-from tracking.fob.parser import StreamParser, naive_parse
-from tracking.fob.records import PHASING_BIT, Format, Layout, encode_record
+from arreg.tracking.fob.parser import StreamParser, naive_parse
+from arreg.tracking.fob.records import PHASING_BIT, Format, Layout, encode_record
 
 FORMATS = list(Format)
 KINDS = ("clean", "random", "truncate", "duplicate", "flip", "drop", "garbage")
@@ -230,8 +230,8 @@ def test_vectorised_encoder_matches_encode_record(rng):
 
 def test_classifier_sees_a_mis_framed_record():
     """The oracle is not blind: a lenient parser ("at least n bytes") emits a shifted record."""
-    from tracking.fob.parser import RecordBatch
-    from tracking.fob.records import decode_words
+    from arreg.tracking.fob.parser import RecordBatch
+    from arreg.tracking.fob.records import decode_words
 
     layout = Layout(Format.POSITION)
     rng = np.random.default_rng(5)

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from tracking.fob.driver import FobDriver
-from tracking.fob.faults import Faults
-from tracking.fob.pty_link import PtyServer
+from arreg.tracking.fob.driver import FobDriver
+from arreg.tracking.fob.faults import Faults
+from arreg.tracking.fob.pty_link import PtyServer
 
 from .conftest import fast_config, head_emulator
 
@@ -116,8 +116,8 @@ def test_a_vrpn_style_host_drives_it_unmodified(flock_link):
 
 
 def test_busy_port_is_an_input_error(flock_link):
-    from calib.errors import InputError
-    from tracking.fob.driver import open_port
+    from arreg.calib.errors import InputError
+    from arreg.tracking.fob.driver import open_port
 
     _, path, _ = flock_link
     first = open_port(str(path))

@@ -4,9 +4,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from tracking.fob import scaling
-from tracking.fob.records import Format, Layout, decode_pose, decode_words, encode_pose, encode_record, encode_words
+from arreg.calib import rotations as rot
+from arreg.tracking.fob import scaling
+from arreg.tracking.fob.records import Format, Layout, decode_pose, decode_words, encode_pose, encode_record, encode_words
 
 ERT_STEP_M = scaling.step(144.0) * scaling.INCH_M
 

@@ -2,18 +2,18 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from calib.errors import InputError
-from tracking.fob.driver import FobDriver
-from tracking.fob.sources import BIRD_SPACING_M, IdealLab, PushedPoseSource, TrajectorySource, load_lab
-from tracking.fob.trajectory import head_motion, load_trajectory, read_trajectory
-from tracking.fob.transport import open_sim_url
+from arreg.calib import rotations as rot
+from arreg.calib.errors import InputError
+from arreg.tracking.fob.driver import FobDriver
+from arreg.tracking.fob.sources import BIRD_SPACING_M, IdealLab, PushedPoseSource, TrajectorySource, load_lab
+from arreg.tracking.fob.trajectory import head_motion, load_trajectory, read_trajectory
+from arreg.tracking.fob.transport import open_sim_url
 
 from .conftest import fast_config
 
 
 class NoisyLab:
-    """Test double with the tracking.sim.lab.Lab.measure signature: a fixed bias plus noise."""
+    """Test double with the arreg.tracking.sim.lab.Lab.measure signature: a fixed bias plus noise."""
 
     measurement_rate_hz = 100.0
 

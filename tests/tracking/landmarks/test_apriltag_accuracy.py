@@ -2,16 +2,16 @@
 import numpy as np
 import pytest
 
-from app.render.lab_scene import look_at
-from app.render.sensor import SensorModel
-from app.render.sim_camera import SimulatedCamera
-from calib.hand_eye import residuals_between
-from calib.transforms import transform_from
-from tracking.camera.model import CameraModel
-from tracking.landmarks.apriltags import TagDetector
-from tracking.landmarks.board_pose import board_pose, tag_pose
-from tracking.landmarks.circles import circle_centres, detect_circles
-from tracking.landmarks.layout import load_fixture
+from arreg.app.render.lab_scene import look_at
+from arreg.app.render.sensor import SensorModel
+from arreg.app.render.sim_camera import SimulatedCamera
+from arreg.calib.hand_eye import residuals_between
+from arreg.calib.transforms import transform_from
+from arreg.tracking.camera.model import CameraModel
+from arreg.tracking.landmarks.apriltags import TagDetector
+from arreg.tracking.landmarks.board_pose import board_pose, tag_pose
+from arreg.tracking.landmarks.circles import circle_centres, detect_circles
+from arreg.tracking.landmarks.layout import load_fixture
 
 pytestmark = pytest.mark.gl
 

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib.errors import InputError
-from tracking.landmarks.layout import DEFAULT_FIXTURE, load_fixture
+from arreg.calib.errors import InputError
+from arreg.tracking.landmarks.layout import DEFAULT_FIXTURE, load_fixture
 
 
 def test_default_fixture_corners_are_in_ippe_order():

@@ -1,7 +1,7 @@
 import pytest
 
-from tracking.resources import lab_path
-from tracking.sim.lab import Lab
+from arreg.tracking.resources import lab_path
+from arreg.tracking.sim.lab import Lab
 
 
 @pytest.fixture(scope="session")

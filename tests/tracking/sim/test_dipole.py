@@ -1,8 +1,8 @@
 import numpy as np
 from numpy.testing import assert_allclose
 
-from tracking.sim.dipole import dipole_tensor, dipole_tensor_derivative, field_of_sources
-from tracking.sim.distorters import FloorImage, InducedLine, InducedSphere, combined_sources
+from arreg.tracking.sim.dipole import dipole_tensor, dipole_tensor_derivative, field_of_sources
+from arreg.tracking.sim.distorters import FloorImage, InducedLine, InducedSphere, combined_sources
 
 
 def test_dipole_field_formula_axis_and_equator():

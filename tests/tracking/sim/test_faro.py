@@ -3,9 +3,9 @@ import dataclasses
 import numpy as np
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from calib.transforms import Pose
-from tracking.sim.operator import human_orientations
+from arreg.calib import rotations as rot
+from arreg.calib.transforms import Pose
+from arreg.tracking.sim.operator import human_orientations
 
 
 def test_read_and_resolve_the_loop_round_trip(unc_lab, rng):

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from tracking.resources import lab_path
-from tracking.sim.lab import Lab
-from tracking.sim.solver import HEMISPHERES
+from arreg.calib import rotations as rot
+from arreg.tracking.resources import lab_path
+from arreg.tracking.sim.lab import Lab
+from arreg.tracking.sim.solver import HEMISPHERES
 
 
 @pytest.fixture(scope="module")

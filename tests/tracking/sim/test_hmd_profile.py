@@ -3,13 +3,13 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
-from app.render.head_rig import HeadRig
-from app.render.lab_scene import look_at
-from calib import rotations as rot
-from calib.errors import InputError
-from calib.transforms import invert_transform
-from tracking.sim.hmd_profile import HmdProfile
-from tracking.sim.operator import generate_session, human_orientations, sample_orientations
+from arreg.app.render.head_rig import HeadRig
+from arreg.app.render.lab_scene import look_at
+from arreg.calib import rotations as rot
+from arreg.calib.errors import InputError
+from arreg.calib.transforms import invert_transform
+from arreg.tracking.sim.hmd_profile import HmdProfile
+from arreg.tracking.sim.operator import generate_session, human_orientations, sample_orientations
 
 
 def test_profile_is_the_rigs_look_at_view():

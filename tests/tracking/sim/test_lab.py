@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from tracking.sim.receiver import Receiver
-from tracking.sim.survey import orientation_sweep, run_survey, survey_positions_in_shell
-from tracking.sim.operator import human_orientations
+from arreg.calib import rotations as rot
+from arreg.tracking.sim.receiver import Receiver
+from arreg.tracking.sim.survey import orientation_sweep, run_survey, survey_positions_in_shell
+from arreg.tracking.sim.operator import human_orientations
 
 
 def _poses(lab, rng, n, r0=0.3, r1=1.0):
@@ -142,7 +142,7 @@ def test_another_receiver_changes_the_error(unc_lab, rng):
 
 @pytest.mark.parametrize("region", ["volume", "shell"])
 def test_survey_positions_stay_in_their_region(unc_lab, region):
-    from tracking.sim.survey import survey_positions
+    from arreg.tracking.sim.survey import survey_positions
 
     lab = dataclasses.replace(unc_lab, config={**unc_lab.config,
                                                "survey": {**unc_lab.config["survey"], "region": region}})

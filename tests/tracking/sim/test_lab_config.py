@@ -3,9 +3,9 @@ from pathlib import Path
 
 import pytest
 
-from calib.errors import InputError
-from tracking.resources import lab_path
-from tracking.sim.lab import Lab
+from arreg.calib.errors import InputError
+from arreg.tracking.resources import lab_path
+from arreg.tracking.sim.lab import Lab
 
 UNC = lab_path("unc-lab").read_text()
 

@@ -3,10 +3,10 @@ import json
 import numpy as np
 from numpy.testing import assert_allclose, assert_array_equal
 
-from app.cli import main
-from calib.readings_csv import comment_fields, read_readings
-from calib.samples import summarize_samples
-from tracking.sim.operator import collect_readings, generate_session, session_readings
+from arreg.app.cli import main
+from arreg.calib.readings_csv import comment_fields, read_readings
+from arreg.calib.samples import summarize_samples
+from arreg.tracking.sim.operator import collect_readings, generate_session, session_readings
 
 
 def test_session_shapes_times_and_ranges(unc_lab):
@@ -96,7 +96,7 @@ def test_cli_survey_table_with_a_session(capsys):
 
 
 def test_survey_session_is_the_averaged_quiet_samples(unc_lab):
-    from tracking.sim.survey import run_survey
+    from arreg.tracking.sim.survey import run_survey
 
     s = run_survey(unc_lab, 30, seed=1, session_samples=300)["session"]
     assert s["paper"]["mean_position_mm"] == 38.1

@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from calib import rotations as rot
-from tracking.sim.dipole import dipole_tensor
-from tracking.sim.solver import HEMISPHERES, closed_form, refine, solve_pose
+from arreg.calib import rotations as rot
+from arreg.tracking.sim.dipole import dipole_tensor
+from arreg.tracking.sim.solver import HEMISPHERES, closed_form, refine, solve_pose
 
 
 def _random_poses(rng, n, hemisphere="lower"):
