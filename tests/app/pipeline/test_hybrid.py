@@ -1,13 +1,13 @@
 import numpy as np
 from numpy.testing import assert_allclose
 
-from app.pipeline.hybrid import Landmarks, correction_landmarks, hybrid_pose, pnp_pose, rays_cam, vision_pose
-from app.pipeline.rig import Rig
-from calib import rotations as rot
-from calib.transforms import invert_transform, transform_from
-from tracking.camera.model import CameraModel
-from tracking.landmarks.apriltags import TagDetection
-from tracking.landmarks.layout import load_fixture
+from arreg.app.pipeline.hybrid import Landmarks, correction_landmarks, hybrid_pose, pnp_pose, rays_cam, vision_pose
+from arreg.app.pipeline.rig import Rig
+from arreg.calib import rotations as rot
+from arreg.calib.transforms import invert_transform, transform_from
+from arreg.tracking.camera.model import CameraModel
+from arreg.tracking.landmarks.apriltags import TagDetection
+from arreg.tracking.landmarks.layout import load_fixture
 
 FIXTURE = load_fixture()
 RIG = Rig.default()
@@ -64,7 +64,8 @@ def test_hybrid_with_one_landmark_puts_its_ray_through_it():
     world = RIG.board2world[:3, :3] @ one.board_points[0] + RIG.board2world[:3, 3]
     ray = fixed[:3, :3] @ rays_cam(one.pixels, CAMERA)[0]
     d = world - fixed[:3, 3]
-    assert np.degrees(np.arccos(ray @ d / np.linalg.norm(ray) / np.linalg.norm(d))) < 1e-6
+    # atan2(|a x b|, a . b): arccos of a cosine this close to 1 has a floor of ~1e-6 deg itself
+    assert np.degrees(np.arctan2(np.linalg.norm(np.cross(ray, d)), ray @ d)) < 1e-6
     assert _angle_deg(fixed, truth) < 2.0  # the twist about the ray stays the tracker's
 
 
