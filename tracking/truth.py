@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike
 
 from arreg.calib import rotations as rot
 from arreg.calib.auxiliary import AuxiliaryTransforms
-from arreg.calib.importers.auxiliary_json import pose_json
+from arreg.calib.importers.auxiliary_json import aux_to_json
 
 
 @dataclass(frozen=True)
@@ -51,10 +51,6 @@ class TruthTracker(Protocol):
     def describe(self) -> dict:
         """JSON-able configuration recorded in the collection journal."""
         ...
-
-
-def describe_aux(aux: AuxiliaryTransforms) -> dict:
-    return {"receiver2tip": pose_json(aux.receiver2tip), "base2transmitter": pose_json(aux.base2transmitter)}
 
 
 class SimFaroTruth:
@@ -89,7 +85,7 @@ class SimFaroTruth:
 
     def describe(self) -> dict:
         return {"kind": "simulated-faro", "position_sigma_m": self.faro.position_sigma_m,
-                "angle_sigma_rad": self.faro.angle_sigma_rad, "aux": describe_aux(self.aux)}
+                "angle_sigma_rad": self.faro.angle_sigma_rad, "aux": aux_to_json(self.aux)}
 
 
 class ReplayTruth:
@@ -118,4 +114,4 @@ class ReplayTruth:
         self._next = int(index)
 
     def describe(self) -> dict:
-        return {"kind": "replay", "name": self.name, "readings": len(self._p), "aux": describe_aux(self.aux)}
+        return {"kind": "replay", "name": self.name, "readings": len(self._p), "aux": aux_to_json(self.aux)}

@@ -8,7 +8,6 @@ emulator replays (:mod:`arreg.app.collection.replay_plan`), or sample by sample 
 """
 from __future__ import annotations
 
-import hashlib
 import platform
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -18,6 +17,7 @@ import numpy as np
 
 from arreg.calib.auxiliary import AuxiliaryTransforms
 from arreg.calib.errors import InputError
+from arreg.calib.provenance import file_sha256
 from arreg.calib.readings_csv import read_readings
 from arreg.app.collection.collector import CutOffs
 from arreg.app.collection.replay_plan import ReplayOperator, ReplayPlan, ScheduledOperator, link_clock_origin
@@ -60,7 +60,7 @@ def sim_lab_name(port: str, lab: str | None) -> str:
 def _lab_meta(name: str) -> dict:
     path = lab_path(name)
     try:
-        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        digest = file_sha256(path)
     except OSError as exc:
         raise InputError(path, None, f"cannot read lab: {exc.strerror}") from None
     from arreg.tracking.sim.lab import Lab  # only when simulating

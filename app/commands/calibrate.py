@@ -7,11 +7,9 @@ puts the same JSON on stdout.
 from __future__ import annotations
 
 import datetime
-import hashlib
 import json
 import os
 import sys
-from importlib.metadata import PackageNotFoundError, version
 
 import cv2
 import numpy as np
@@ -20,6 +18,8 @@ from arreg.calib import rotations as rot
 from arreg.calib.metrics import orientation_bias_deg
 from arreg.calib.atomic_write import atomic_write
 from arreg.calib.errors import InputError
+from arreg.calib.pose_json import pose_to_json
+from arreg.calib.provenance import file_sha256, package_version
 from arreg.calib.transforms import pq_from_transform
 
 
@@ -80,29 +80,11 @@ def _common(p) -> None:
 
 # --- shared helpers ---------------------------------------------------------------------------
 
-def _sha256(path: str) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def _provenance(args, inputs: dict[str, str | None]) -> dict:
-    try:
-        ver = version("arreg")
-    except PackageNotFoundError:
-        ver = "unknown"
-    files = {k: {"path": v, "sha256": _sha256(v)} for k, v in inputs.items() if v and os.path.isfile(v)}
-    return {"arreg": ver, "command": " ".join(["arreg"] + sys.argv[1:]), "seed": args.seed,
+    files = {k: {"path": v, "sha256": file_sha256(v)} for k, v in inputs.items() if v and os.path.isfile(v)}
+    return {"arreg": package_version(), "command": " ".join(["arreg"] + sys.argv[1:]), "seed": args.seed,
             "created_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
             "inputs": files}
-
-
-def _pose_json(m: np.ndarray) -> dict:
-    p, q = pq_from_transform(m)
-    return {"matrix": np.asarray(m).tolist(), "position_m": p.tolist(), "quat_wxyz": q.tolist(),
-            "euler_zyx_deg": np.degrees(rot.euler_zyx_from_quat(q)).tolist()}
 
 
 def _emit(args, result: dict) -> None:
@@ -290,12 +272,12 @@ def _solve(stations, camera, args, truth) -> dict:
         r = residuals_between(x[None], truth["cam2receiver"][None])
         return {"rotation_error_deg": float(r.rotation_deg[0]), "translation_error_mm": float(1000 * r.translation_m[0])}
 
-    out = {"cam2receiver": _pose_json(sol.cam2receiver), "board2transmitter": _pose_json(sol.board2transmitter),
+    out = {"cam2receiver": pose_to_json(sol.cam2receiver), "board2transmitter": pose_to_json(sol.board2transmitter),
            "method": sol.method, "refinement": sol.refinement, "stations": len(stations),
            "warnings": station_warnings(t, c),
            "residuals": {"reprojection_rms_px": sol.reprojection_rms_px,
                          "board_consistency": board_consistency(t, sol.cam2receiver, c)},
-           "closed_forms": {k: {"rms_px": v["rms_px"], "cam2receiver": _pose_json(v["cam2receiver"]),
+           "closed_forms": {k: {"rms_px": v["rms_px"], "cam2receiver": pose_to_json(v["cam2receiver"]),
                                 **vs_truth(v["cam2receiver"])} for k, v in sol.closed_forms.items()},
            **({"truth": vs_truth(sol.cam2receiver)} if truth is not None else {})}
     if not args.no_loo and len(stations) >= 4:

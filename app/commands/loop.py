@@ -8,7 +8,7 @@ import numpy as np
 
 from arreg.calib import rotations as rot
 from arreg.calib.errors import InputError
-from arreg.calib.importers.auxiliary_json import pose_json, save_auxiliary
+from arreg.calib.importers.auxiliary_json import aux_to_json, save_auxiliary
 from arreg.calib.loop_calibration import PROCEDURES
 from arreg.calib.transforms import Pose
 
@@ -70,7 +70,7 @@ def run_calibrate(args) -> int:
     report = {
         "procedure": cal.procedure, "samples": len(samples), "quiet_samples": len(quiet), "poses_used": len(cal.used),
         "max_used_distance_m": float(np.linalg.norm(quiet.averaged()[1][cal.used, :3, 3], axis=1).max()),
-        "receiver2tip": pose_json(cal.aux.receiver2tip), "base2transmitter": pose_json(cal.aux.base2transmitter),
+        **aux_to_json(cal.aux),
         "residuals": res.summary(), "loop_check": study.loop_check(cal, quiet), "provenance": provenance}
     if cal.frame2base is not None:
         report["frame2base_rms_mm"] = 1000 * cal.frame2base.rms_m

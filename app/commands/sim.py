@@ -4,10 +4,10 @@ from __future__ import annotations
 import json
 import os
 import sys
-from importlib import metadata
 from pathlib import Path
 
 from arreg.calib.errors import InputError
+from arreg.calib.provenance import package_version
 from arreg.calib.readings_csv import write_readings
 from arreg.calib.samples import summarize_samples
 from arreg.tracking.resources import lab_path
@@ -15,13 +15,6 @@ from arreg.tracking.sim.lab import Lab
 from arreg.tracking.sim.operator import ORIENTATION_PROFILES, collect_readings
 from arreg.tracking.sim.survey import run_survey
 from arreg.app.progress import progress
-
-
-def _version() -> str:
-    try:
-        return metadata.version("arreg")
-    except metadata.PackageNotFoundError:
-        return "unknown"
 
 
 _ROWS = (("mean_position_mm", "mean position (mm)"), ("max_position_mm", "max position (mm)"),
@@ -83,7 +76,7 @@ def sim_collect(args) -> int:
                                     on_chunk=lambda n: bar.update(task, advance=n), profile=args.orientations)
     samples = summarize_samples(readings)
     kept = int(samples.quiet_mask().sum())
-    comments = [f"arreg sim collect, arreg {_version()}", f"lab: {lab.name}", f"lab_path: {path}", f"seed: {args.seed}",
+    comments = [f"arreg sim collect, arreg {package_version()}", f"lab: {lab.name}", f"lab_path: {path}", f"seed: {args.seed}",
                 f"receiver_serial: {lab.receiver_serial}",
                 f"samples: {args.first_sample}..{args.first_sample + args.samples - 1}",
                 "x,y,z metres in the transmitter frame; q receiver2transmitter (w,x,y,z); truth = Faro arm through the loop"]

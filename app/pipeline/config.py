@@ -22,6 +22,7 @@ import numpy as np
 
 from arreg.calib.errors import InputError
 from arreg.calib.input_files import load_json, load_toml
+from arreg.calib.pose_json import pose_from_json
 from arreg.tracking.camera.model import CameraModel
 
 SOURCES = ("sim", "recording", "live")
@@ -224,14 +225,10 @@ def _matrix(value, path, where: str) -> np.ndarray:
 
 
 def load_transform(path: str | os.PathLike, key: str) -> np.ndarray:
-    """A 4x4 transform named ``key`` from a JSON file: ``{key: [[...]]}``, ``{key: {"matrix": [[...]]}}``,
-    or the same under a ``"result"`` object (head-camera calibration output)."""
-    d = load_json(path)
-    for holder in (d, d.get("result") if isinstance(d, dict) else None):
-        if isinstance(holder, dict) and key in holder:
-            v = holder[key]
-            return _matrix(v["matrix"] if isinstance(v, dict) and "matrix" in v else v, path, key)
-    raise InputError(path, key, "missing")
+    """The (4, 4) transform ``key`` (e.g. ``cam2receiver``) of a JSON file in the one pose shape
+    (:mod:`arreg.calib.pose_json`), such as ``arreg calibrate head-camera``'s result."""
+    src, _, dst = key.partition("2")
+    return pose_from_json(load_json(path), key, src, dst, path).as_matrix()
 
 
 def resolve_calib_dir(config: PipelineConfig, calib_dir: str | os.PathLike) -> PipelineConfig:

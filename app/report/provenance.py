@@ -3,10 +3,9 @@ from __future__ import annotations
 
 import platform
 import subprocess
-from importlib import metadata
 from pathlib import Path
 
-from arreg.calib.correction.provenance import file_sha256
+from arreg.calib.provenance import file_sha256, package_version
 from arreg.tracking.resources import REPO_ROOT
 
 PACKAGES = ("arreg", "numpy", "scipy", "opencv-python-headless", "moderngl", "matplotlib", "pyapriltags")
@@ -15,11 +14,7 @@ PACKAGES = ("arreg", "numpy", "scipy", "opencv-python-headless", "moderngl", "ma
 def versions() -> dict[str, str]:
     """Python, the packages the numbers depend on, and the source tree's git commit."""
     out = {"python": platform.python_version(), "platform": platform.platform()}
-    for name in PACKAGES:
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = "not installed"
+    out.update({name: package_version(name) for name in PACKAGES})
     try:
         commit = subprocess.run(["git", "-C", str(REPO_ROOT), "rev-parse", "HEAD"], capture_output=True,
                                 text=True, timeout=10)

@@ -1,21 +1,13 @@
 """Where a model's samples came from: the input file's hash and its ``key: value`` comments."""
 from __future__ import annotations
 
-import hashlib
 import os
 
+from arreg.calib.provenance import file_sha256
 from arreg.calib.readings_csv import Readings, comment_fields
 
 # Comment keys copied into a model's metadata (the simulator writes at least these).
 PROVENANCE_KEYS = ("lab", "seed", "receiver_serial", "transmitter", "session")
-
-
-def file_sha256(path: str | os.PathLike) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def provenance_of(path: str | os.PathLike, readings: Readings) -> dict:

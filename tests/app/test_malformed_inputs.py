@@ -23,6 +23,7 @@ import pytest
 
 from arreg.app.cli import main
 from arreg.calib import rotations as rot
+from arreg.calib.pose_json import pose_to_json
 from arreg.calib.auxiliary import AuxiliaryTransforms
 from arreg.calib.correction import model_file
 from arreg.calib.importers import save_auxiliary, write_unc
@@ -54,7 +55,7 @@ def valid(tmp_path_factory) -> dict[str, Path]:
     save_camera(f["camera"], camera)
     f["calib"].mkdir()
     save_camera(f["calib"] / "camera.json", camera)
-    eye = np.eye(4).tolist()
+    eye = pose_to_json(np.eye(4))
     (f["calib"] / "head_camera.json").write_text(json.dumps({"cam2receiver": eye, "board2transmitter": eye}))
     shutil.copy(lab_path("unc-lab"), f["lab"])
     shutil.copy(DEFAULT_FIXTURE, f["fixture"])
@@ -344,11 +345,11 @@ CASES = [
     Case("camera-bad-dist", "camera", _json(_bad_dist), r"field 'dist'"),
     # head-camera calibration (cam2receiver) read by arreg run --calib
     Case("handeye-invalid-json", "head-camera", _text(lambda t: t.replace("]]", "]", 1)), r"line \d+, column \d+"),
-    Case("handeye-missing-field", "head-camera", _json(lambda d: d.pop("cam2receiver")), r"cam2receiver"),
-    Case("handeye-wrong-shape", "head-camera", _json(lambda d: d.update(cam2receiver=d["cam2receiver"][:3])),
-         r"cam2receiver"),
+    Case("handeye-missing-field", "head-camera", _json(lambda d: d.pop("cam2receiver")), r"field cam2receiver"),
+    Case("handeye-wrong-shape", "head-camera", _json(lambda d: d["cam2receiver"].update(position_m=[0, 0])),
+         r"field cam2receiver"),
     Case("handeye-not-orthonormal", "head-camera",
-         _json(lambda d: d["cam2receiver"][0].__setitem__(0, 1.2)), r"cam2receiver"),
+         _json(lambda d: d["cam2receiver"].update(quat_wxyz=[1.2, 0, 0, 0])), r"field cam2receiver"),
     # auxiliary transforms JSON (receiver2tip, base2transmitter; arreg import unc --aux)
     Case("aux-invalid-json", "aux", _text(lambda t: t.replace(":", "", 1)), r"line \d+, column \d+"),
     Case("aux-missing-field", "aux", _json(lambda d: d.pop("receiver2tip")), r"field receiver2tip"),

@@ -6,6 +6,7 @@ import pytest
 from arreg.app.pipeline.config import PipelineConfig, load_config, load_transform, parse_size, resolve_calib_dir
 from arreg.app.pipeline.variants import parse_variant
 from arreg.calib.errors import InputError
+from arreg.calib.pose_json import pose_to_json
 
 
 def test_toml_and_json_files_round_trip(tmp_path):
@@ -41,7 +42,7 @@ def test_size_parsing():
 def test_transforms_from_head_camera_json(tmp_path):
     m = np.eye(4)
     m[:3, 3] = [0.1, 0.2, 0.3]
-    (tmp_path / "h.json").write_text(json.dumps({"result": {"cam2receiver": {"matrix": m.tolist()}}}))
+    (tmp_path / "h.json").write_text(json.dumps({"cam2receiver": pose_to_json(m)}))
     np.testing.assert_allclose(load_transform(tmp_path / "h.json", "cam2receiver"), m)
     with pytest.raises(InputError, match="board2transmitter.*missing"):
         load_transform(tmp_path / "h.json", "board2transmitter")
@@ -50,11 +51,11 @@ def test_transforms_from_head_camera_json(tmp_path):
 def test_calib_dir_needs_its_files(tmp_path):
     with pytest.raises(InputError, match="head_camera.json.*missing"):
         resolve_calib_dir(PipelineConfig(), tmp_path)
-    m = np.eye(4).tolist()
-    (tmp_path / "head_camera.json").write_text(json.dumps({"cam2receiver": {"matrix": m}, "board2transmitter": m}))
+    m = pose_to_json(np.eye(4))
+    (tmp_path / "head_camera.json").write_text(json.dumps({"cam2receiver": m, "board2transmitter": m}))
     with pytest.raises(InputError, match="camera.json.*missing"):
         resolve_calib_dir(PipelineConfig(), tmp_path)
-    (tmp_path / "head_camera.json").write_text(json.dumps({"cam2receiver": {"matrix": m}, "board2transmitter": m,
+    (tmp_path / "head_camera.json").write_text(json.dumps({"cam2receiver": m, "board2transmitter": m,
                                                            "camera": {}}))
     c = resolve_calib_dir(PipelineConfig(), tmp_path)  # the head-camera result carries its camera
     assert c.camera == str(tmp_path / "head_camera.json") and c.models == {"lut": None}
