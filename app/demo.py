@@ -210,7 +210,7 @@ def step_correction(cfg: DemoConfig, layout: RunLayout, pool: ProcessPoolExecuto
 
 def step_orientation(cfg: DemoConfig, layout: RunLayout) -> None:
     """The §4.7 sweeps at several positions on the run's simulated lab, to ``orientation/study.json``."""
-    from arreg.app import orientation_study as st
+    from arreg.app.studies import orientation_dependence as st
     from arreg.app.report.orientation import write_study
     from arreg.tracking.resources import lab_path
     from arreg.tracking.sim.lab import Lab

@@ -15,7 +15,7 @@ import numpy as np
 from arreg.app.collection.collector import CutOffs, collect
 from arreg.app.collection.journal import Journal
 from arreg.app.collection.session import open_session
-from arreg.app.collection.sim_operator import SimOperator
+from arreg.app.collection.sim_placement import SimOperator
 from benchmarks.timing import median_seconds
 
 SAMPLES = 150

@@ -4,7 +4,7 @@ and scipy's RegularGridInterpolator (position only) measured in the same run.
 
     python -m benchmarks.run orientation
 
-Data: 12801 still samples from the simulated UNC lab (``arreg.app.orientation_study``).
+Data: 12801 still samples from the simulated UNC lab (``arreg.app.studies.orientation_dependence``).
 """
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ N_SINGLE = 2000
 
 
 def main() -> dict:
-    from arreg.app.orientation_study import PAPER_SAMPLES, random_samples
+    from arreg.app.studies.orientation_dependence import PAPER_SAMPLES, random_samples
     from arreg.tracking.resources import lab_path
     from arreg.tracking.sim.lab import Lab
 

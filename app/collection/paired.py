@@ -57,7 +57,7 @@ class PairedSamples:
 
         Samples the simulated person cannot reach are left out (see ``reachable_sessions``).
         """
-        from arreg.app.collection.sim_operator import CHUNK, reachable_sessions
+        from arreg.app.collection.sim_placement import CHUNK, reachable_sessions
 
         parts = []
         for lo in range(first_sample, first_sample + n_samples, CHUNK):

@@ -82,12 +82,12 @@ def write_plan(lab_name: str, samples: int, seed: int, out_dir: str | os.PathLik
                settle_s: float = 0.08, n_tracker: int = 11, n_truth: int = 3) -> ReplayPlan:
     """Write trajectory.csv, truth.csv and plan.json for the simulated operator's session ``seed``.
 
-    Unreachable samples (see :func:`arreg.app.collection.sim_operator.reachable_sessions`) have no
+    Unreachable samples (see :func:`arreg.app.collection.sim_placement.reachable_sessions`) have no
     truth rows; the host skips them as the in-process path does.
     """
     from dataclasses import replace
 
-    from arreg.app.collection.sim_operator import CHUNK, reachable_sessions
+    from arreg.app.collection.sim_placement import CHUNK, reachable_sessions
     from arreg.tracking.resources import lab_path
     from arreg.tracking.sim.lab import Lab
 

@@ -21,7 +21,7 @@ from arreg.calib.provenance import file_sha256
 from arreg.calib.readings_csv import read_readings
 from arreg.app.collection.collector import CutOffs
 from arreg.app.collection.replay_plan import ReplayOperator, ReplayPlan, ScheduledOperator, link_clock_origin
-from arreg.app.collection.sim_operator import OrientationPlan, QueuedPoseSource, SimOperator
+from arreg.app.collection.sim_placement import OrientationPlan, QueuedPoseSource, SimOperator
 from arreg.tracking.fob.driver import FobConfig, FobDriver
 from arreg.tracking.fob.emulator import FobEmulator
 from arreg.tracking.fob.transport import InProcessSerial

@@ -118,7 +118,7 @@ def _camera_frames(args, fixture):
         rng = np.random.default_rng(args.seed)
         views = sim.board_views(args.frames, rng, distance_m=(0.35, 0.75), max_tilt_deg=50)
         return (sim.capture(v, rng) for v in views), rig.camera
-    from arreg.tracking.camera.sources import ImageFolderSource, VideoFileSource
+    from arreg.tracking.camera.frame_sources import ImageFolderSource, VideoFileSource
     src = VideoFileSource(args.video) if args.video else ImageFolderSource(args.images)
     return (f.image for f in src if f.index % args.every == 0), None
 
@@ -233,7 +233,7 @@ def _stations_simulated(args, fixture):
 
 def _stations_recorded(args, fixture):
     from arreg.tracking.camera.model import load_camera
-    from arreg.tracking.camera.sources import open_source
+    from arreg.tracking.camera.frame_sources import open_source
     from arreg.tracking.camera.stations import stations_from_recording
     from arreg.tracking.fob.log import read_log
 

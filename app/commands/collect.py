@@ -39,7 +39,7 @@ def _numbers(text: str, option: str) -> tuple[float, ...]:
 
 def _orientation_plan(args, stored: dict | None):
     """The §4.7 plan of ``--orientations`` (a resumed session keeps its own), or None."""
-    from arreg.app.collection.sim_operator import OrientationPlan
+    from arreg.app.collection.sim_placement import OrientationPlan
 
     if stored is not None and "orientations" in stored:
         return OrientationPlan.from_meta(stored["orientations"])

@@ -12,7 +12,7 @@ from arreg.calib.errors import InputError
 from arreg.tracking.fob.emulator import FobEmulator
 from arreg.tracking.fob.faults import Faults
 from arreg.tracking.fob.pty_link import PtyLink
-from arreg.tracking.fob.sources import TrajectorySource, load_lab
+from arreg.tracking.fob.pose_sources import TrajectorySource, load_lab
 from arreg.tracking.fob.trajectory import load_trajectory
 from arreg.tracking.fob.units import EmulatorConfig
 

@@ -1,11 +1,11 @@
-"""``arreg experiment NAME|all``: the paper's experiments on the simulated labs (arreg.app.experiments)."""
+"""``arreg experiment NAME|all``: the paper's experiments on the simulated labs (arreg.app.studies.paper_experiments)."""
 from __future__ import annotations
 
 import json
 import math
 import sys
 
-from arreg.app.experiments import EXPERIMENTS, TARGETS, Context
+from arreg.app.studies.paper_experiments import EXPERIMENTS, TARGETS, Context
 
 
 def register(subparsers) -> None:

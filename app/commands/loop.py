@@ -46,7 +46,7 @@ def _fmt_pose(pose: Pose) -> str:
 
 def run_calibrate(args) -> int:
     from arreg.app.collection import loop_study as study
-    from arreg.app.collection.sim_operator import touch_square
+    from arreg.app.collection.sim_placement import touch_square
 
     samples, lab, provenance = _load(args)
     truth_aux = None

@@ -119,7 +119,7 @@ def _emit(args, data, table_lines: list[str]) -> None:
 
 
 def _study(args) -> int:
-    from arreg.app import orientation_study as st
+    from arreg.app.studies import orientation_dependence as st
     lab = _load_lab(args.lab)
     if args.per_axis < 1 or args.az_step <= 0 or args.el_step <= 0:
         raise InputError(None, "--per-axis/--az-step/--el-step", "must be positive")
@@ -142,7 +142,7 @@ def _study(args) -> int:
     lines.append("3D left: RMS about the mean over orientations (what a position-only correction must leave); "
                  "expl.: share of it a model of orientation explains (held-out); left: what that model leaves.")
     if out is not None:
-        from arreg.app.orientation_plots import plot_error_maps, plot_error_vs_angles
+        from arreg.app.studies.orientation_plots import plot_error_maps, plot_error_vs_angles
         _write_json(out / "study.json", data)
         plots = plot_error_maps(studies, out) + [plot_error_vs_angles(studies, out)]
         lines.append(f"wrote {out / 'study.json'} and {len(plots)} plots in {out}")
@@ -163,7 +163,7 @@ def _compare_lines(rows: list[dict]) -> list[str]:
 
 
 def _compare(args) -> int:
-    from arreg.app import orientation_study as st
+    from arreg.app.studies import orientation_dependence as st
     lab = _load_lab(args.lab)
     test_lab = _load_lab(args.test_lab) if args.test_lab else lab
     methods = _methods(args.methods)
@@ -186,7 +186,7 @@ def _compare(args) -> int:
 
 
 def _budget(args) -> int:
-    from arreg.app import orientation_study as st
+    from arreg.app.studies import orientation_dependence as st
     from arreg.app.progress import progress
     lab = _load_lab(args.lab)
     budgets = sorted(set(_numbers(args.budgets, "--budgets", int)))
@@ -220,7 +220,7 @@ def _budget(args) -> int:
                      f"{ref[0]['orientation_deg']:.3f} deg at {ref[0]['samples']}: "
                      + ", ".join(f"{m} {n if n is not None else '>' + str(budgets[-1])}" for m, n in matches.items()))
     if out is not None:
-        from arreg.app.orientation_plots import plot_budget
+        from arreg.app.studies.orientation_plots import plot_budget
         _write_json(out / "budget.json", data)
         lines.append(f"wrote {out / 'budget.json'} and {plot_budget(rows, out)}")
     _emit(args, data, lines)

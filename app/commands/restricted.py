@@ -39,7 +39,7 @@ def _lines(rows: list[dict]) -> list[str]:
 
 def run(args) -> int:
     from arreg.app.progress import progress
-    from arreg.app.restricted_study import restricted_tradeoff
+    from arreg.app.studies.restricted_orientations import restricted_tradeoff
     from arreg.calib.correction import method_names
     from arreg.tracking.sim.lab import Lab
     from arreg.tracking.sim.operator import ORIENTATION_PROFILES

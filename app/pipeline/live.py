@@ -21,7 +21,7 @@ from arreg.app.pipeline.config import PipelineConfig
 from arreg.app.pipeline.sources import camera_from, transform_from_value
 from arreg.app.pipeline.tracker_stream import TrackerStream
 from arreg.calib.errors import InputError
-from arreg.tracking.camera.sources import Frame
+from arreg.tracking.camera.frame_sources import Frame
 from arreg.tracking.fob.driver import FobConfig, FobDriver, open_port
 from arreg.tracking.landmarks.layout import load_fixture
 

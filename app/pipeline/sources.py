@@ -24,11 +24,11 @@ from arreg.app.render.sim_camera import SimulatedCamera
 from arreg.calib.errors import InputError
 from arreg.calib.transforms import invert_transform, transform_from_pq
 from arreg.tracking.camera.model import CameraModel, load_camera
-from arreg.tracking.camera.sources import Frame, VideoFileSource
+from arreg.tracking.camera.frame_sources import Frame, VideoFileSource
 from arreg.tracking.fob.driver import FobConfig, FobDriver
 from arreg.tracking.fob.emulator import FobEmulator
 from arreg.tracking.fob.log import read_log
-from arreg.tracking.fob.sources import TrajectorySource, load_lab
+from arreg.tracking.fob.pose_sources import TrajectorySource, load_lab
 from arreg.tracking.fob.trajectory import read_trajectory
 from arreg.tracking.fob.transport import InProcessSerial
 from arreg.tracking.landmarks.layout import load_fixture

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from arreg.calib.samples import MAX_NOISE_ORI, MAX_NOISE_POS_M, SampleSet
-from arreg.app.orientation_plots import figure, save
+from arreg.app.studies.orientation_plots import figure, save
 from arreg.app.report.calibration import SampleErrors
 from arreg.app.report.registration import FrameTable
 

@@ -1,6 +1,6 @@
 """The report's orientation-dependence section: the paper's §4.7 experiment at several positions.
 
-The demo's ``orientation`` step runs :func:`arreg.app.orientation_study.fixed_position_study` on the
+The demo's ``orientation`` step runs :func:`arreg.app.studies.orientation_dependence.fixed_position_study` on the
 run's simulated lab and writes ``orientation/study.json`` with :func:`write_study`; the report
 reads it back with :func:`load_study` (a malformed file is an InputError naming the field),
 draws Figure 11 style maps for orientation *and* position error and the error against azimuth,
@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from arreg.calib.errors import InputError
-from arreg.app import orientation_plots
-from arreg.app.orientation_study import PositionStudy
+from arreg.app.studies import orientation_plots
+from arreg.app.studies.orientation_dependence import PositionStudy
 from arreg.app.report import html as h
 from arreg.calib.json_output import write_json
 from arreg.app.report.registration import load_json

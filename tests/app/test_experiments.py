@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from arreg.app.cli import main
-from arreg.app.experiments import EXPERIMENTS, Context
+from arreg.app.studies.paper_experiments import EXPERIMENTS, Context
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from arreg.app import orientation_study as st
+from arreg.app.studies import orientation_dependence as st
 from arreg.app.cli import main
 from arreg.calib.readings_csv import write_readings
 from arreg.tracking.resources import lab_path

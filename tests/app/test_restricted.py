@@ -4,7 +4,7 @@ import json
 import pytest
 
 from arreg.app.cli import main
-from arreg.app.restricted_study import restricted_tradeoff
+from arreg.app.studies.restricted_orientations import restricted_tradeoff
 from arreg.tracking.resources import lab_path
 from arreg.tracking.sim.lab import Lab
 

@@ -35,7 +35,7 @@ from arreg.tracking.fob.faults import Faults
 from arreg.tracking.fob.output_frames import OutputFrames, angles_from_sincos, offset_from_words
 from arreg.tracking.fob.records import Layout, encode_pose, encode_record
 from arreg.tracking.fob.scaling import POSITION_FULL_SCALE_IN
-from arreg.tracking.fob.sources import PoseSource
+from arreg.tracking.fob.pose_sources import PoseSource
 from arreg.tracking.fob.units import EmulatorConfig, Unit
 
 HEMISPHERE_AXIS = {"forward": (0, 1), "aft": (0, -1), "right": (1, 1), "left": (1, -1),

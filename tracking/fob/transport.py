@@ -13,7 +13,7 @@ long collection runs far faster than real time.
 (defaults: 1 bird, no ERT, ``head``, seed 0, 115200 baud, whose byte time the simulated
 clock honours; ``baud=0`` turns it off). ``LAB`` is ``ideal`` (no distortion, no noise) or a lab name/TOML for ``arreg.tracking.sim``
 (``unc-lab``); ``trajectory`` defaults to ``head`` (``still`` for a fixed pose, or
-``pushed`` for a :class:`~arreg.tracking.fob.sources.PushedPoseSource` the caller drives
+``pushed`` for a :class:`~arreg.tracking.fob.pose_sources.PushedPoseSource` the caller drives
 through ``port.emulator.source.push``).
 """
 from __future__ import annotations
@@ -24,7 +24,7 @@ import numpy as np
 
 from arreg.calib.errors import InputError
 from arreg.tracking.fob.emulator import FobEmulator
-from arreg.tracking.fob.sources import PushedPoseSource, TrajectorySource, load_lab
+from arreg.tracking.fob.pose_sources import PushedPoseSource, TrajectorySource, load_lab
 from arreg.tracking.fob.trajectory import load_trajectory
 from arreg.tracking.fob.units import EmulatorConfig
 

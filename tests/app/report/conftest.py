@@ -11,7 +11,7 @@ import pytest
 from arreg.calib.correction import build_model, save_model
 from arreg.calib.readings_csv import write_readings
 from arreg.calib.samples import summarize_samples
-from arreg.app import orientation_study as st
+from arreg.app.studies import orientation_dependence as st
 from arreg.app.report.layout import OUTDOORS, TEST_SETS, RunLayout
 from arreg.app.report.orientation import write_study
 from arreg.app.report.registration import FRAME_COLUMNS

@@ -11,7 +11,7 @@ from arreg.calib.correction import build_model, save_model
 from arreg.calib.errors import InputError
 from arreg.calib.readings_csv import read_readings
 from arreg.calib.samples import summarize_samples
-from arreg.app import orientation_study as st
+from arreg.app.studies import orientation_dependence as st
 from arreg.app.demo import DemoConfig, step_orientation
 from arreg.app.report.build import build_report
 from arreg.app.report.layout import RunLayout

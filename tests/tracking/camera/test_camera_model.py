@@ -7,7 +7,7 @@ from numpy.testing import assert_allclose
 
 from arreg.calib.errors import InputError
 from arreg.tracking.camera.model import CameraModel, load_camera, save_camera
-from arreg.tracking.camera.sources import Frame, ImageFolderSource, RenderedSource, VideoFileSource, open_source
+from arreg.tracking.camera.frame_sources import Frame, ImageFolderSource, RenderedSource, VideoFileSource, open_source
 
 
 def test_from_fov_and_projection():

@@ -5,7 +5,7 @@ from numpy.testing import assert_allclose
 from arreg.calib import rotations as rot
 from arreg.calib.errors import InputError
 from arreg.calib.transforms import invert_transform, pq_from_transform
-from arreg.tracking.camera.sources import Frame
+from arreg.tracking.camera.frame_sources import Frame
 from arreg.tracking.camera.stations import interpolate_pose, stations_from_recording
 from arreg.tracking.fob.log import TrackerLog
 

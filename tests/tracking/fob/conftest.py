@@ -3,7 +3,7 @@ import pytest
 
 from arreg.tracking.fob.driver import FobConfig
 from arreg.tracking.fob.emulator import FobEmulator
-from arreg.tracking.fob.sources import IdealLab, PushedPoseSource, TrajectorySource
+from arreg.tracking.fob.pose_sources import IdealLab, PushedPoseSource, TrajectorySource
 from arreg.tracking.fob.trajectory import head_motion
 from arreg.tracking.fob.transport import InProcessSerial
 from arreg.tracking.fob.units import EmulatorConfig

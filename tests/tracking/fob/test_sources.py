@@ -5,7 +5,7 @@ from numpy.testing import assert_allclose
 from arreg.calib import rotations as rot
 from arreg.calib.errors import InputError
 from arreg.tracking.fob.driver import FobDriver
-from arreg.tracking.fob.sources import BIRD_SPACING_M, IdealLab, PushedPoseSource, TrajectorySource, load_lab
+from arreg.tracking.fob.pose_sources import BIRD_SPACING_M, IdealLab, PushedPoseSource, TrajectorySource, load_lab
 from arreg.tracking.fob.trajectory import head_motion, load_trajectory, read_trajectory
 from arreg.tracking.fob.transport import open_sim_url
 

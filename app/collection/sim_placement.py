@@ -46,7 +46,7 @@ class OrientationPlan:
     """Paper §4.7: the receiver held at one position and turned through a grid of orientations.
 
     Sample ``k`` is the ``k``-th (azimuth, elevation, roll) of
-    :func:`arreg.app.orientation_study.orientation_grid` (azimuth -180..180 by ``az_step_deg``,
+    :func:`arreg.app.studies.orientation_dependence.orientation_grid` (azimuth -180..180 by ``az_step_deg``,
     elevation ±60 by ``el_step_deg``, each roll), at ``position_m`` in the transmitter frame
     (None: the centre of the lab's ``[volume]``, fixed when the session opens).
     """
@@ -58,7 +58,7 @@ class OrientationPlan:
 
     def angles_deg(self) -> np.ndarray:
         """(K, 3) azimuth, elevation, roll in degrees, sample order."""
-        from arreg.app.orientation_study import orientation_grid
+        from arreg.app.studies.orientation_dependence import orientation_grid
 
         return orientation_grid(self.az_step_deg, self.el_step_deg, rolls_deg=self.rolls_deg)
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from arreg.app.orientation_study import score
+from arreg.app.studies.orientation_dependence import score
 from arreg.calib.correction import build_model
 from arreg.calib.metrics import orientation_bias_deg  # the head-camera floor, as calibrate reports it
 from arreg.calib.samples import SampleSet, summarize_samples
