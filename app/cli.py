@@ -1,32 +1,64 @@
-"""``arreg``: the command line. Sub-commands live one per module in ``app/commands``."""
+"""``arreg``: the command line.
+
+Each sub-command is one module in :mod:`arreg.app.commands` that defines
+``configure(parser)`` (its description and arguments, each with ``func``, the function that
+parses, calls the library and prints). :data:`COMMANDS` names them with their one-line help;
+only the module of the command being run is imported, so ``arreg --help``, ``arreg CMD
+--help`` and argument errors cost an interpreter start-up, not numpy, scipy, OpenCV and numba.
+Adding a command is adding a module and a line here.
+"""
 from __future__ import annotations
 
 import argparse
-import os
 import importlib
-import pkgutil
+import os
 import sys
 
 from arreg.calib.errors import InputError
 
-import arreg.app.commands
+# name: (module in arreg.app.commands, one-line help shown by `arreg --help`)
+COMMANDS = {
+    "calibrate": ("calibrate", "calibrate the camera: intrinsics and head-to-camera"),
+    "collect": ("collect", "collect paired FOB/truth samples into a crash-safe journal"),
+    "demo": ("demo", "the whole story on the simulated lab, ending in a report"),
+    "emulate": ("emulate", "emulate devices on pseudo-terminals"),
+    "experiment": ("experiment", "reproduce the paper's experiments on the simulated labs"),
+    "fob": ("fob", "talk to a Flock of Birds: info, stream, record"),
+    "import": ("importers", "convert UNC MagTrack or NDI Track recordings to the interchange CSV"),
+    "loop": ("loop", "calibrate the transformation loop (receiver2tip, base2transmitter)"),
+    "lut": ("lut", "build, apply and evaluate correction tables"),
+    "orientation": ("orientation", "measure and correct orientation-dependent tracker error"),
+    "report": ("report", "write a run's HTML report and metrics.json"),
+    "restricted": ("restricted", "orientation-restricted (hmd) vs general collections: the paper's §6 trade-off"),
+    "run": ("run", "run the see-through pipeline and measure misregistration"),
+    "sim": ("sim", "the simulated lab: survey its errors, collect sample sessions"),
+}
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _command_in(argv: list[str]) -> str | None:
+    """The sub-command ``argv`` names: its first argument, unless that is an option."""
+    return argv[0] if argv and argv[0] in COMMANDS else None
+
+
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The ``arreg`` parser. Every command is listed; only the one ``argv`` names (all of them
+    when ``argv`` is None) is configured, which imports its module."""
     parser = argparse.ArgumentParser(
         prog="arreg",
         description="AR registration toolkit: calibrate a magnetic tracker against a truth tracker, "
                     "correct its readings, and measure overlay misregistration.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for info in sorted(pkgutil.iter_modules(arreg.app.commands.__path__), key=lambda m: m.name):
-        module = importlib.import_module(f"arreg.app.commands.{info.name}")
-        module.register(sub)
+    wanted = COMMANDS if argv is None else {_command_in(argv)}
+    for name, (module, help_text) in COMMANDS.items():
+        command = sub.add_parser(name, help=help_text)
+        if name in wanted:
+            importlib.import_module(f"arreg.app.commands.{module}").configure(command)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = sys.argv[1:] if argv is None else [str(a) for a in argv]
+    args = build_parser(argv).parse_args(argv)
     try:
         return int(args.func(args) or 0)
     except InputError as exc:

@@ -23,9 +23,9 @@ from arreg.calib.provenance import file_sha256, package_version
 from arreg.calib.transforms import pq_from_transform
 
 
-def register(subparsers) -> None:
-    top = subparsers.add_parser("calibrate", help="calibrate the camera: intrinsics and head-to-camera",
-                                description="Camera calibration from frames of the tag fixture.")
+def configure(parser) -> None:
+    top = parser
+    top.description = "Camera calibration from frames of the tag fixture."
     sub = top.add_subparsers(dest="calibrate_command", metavar="WHAT", required=True)
 
     c = sub.add_parser("camera", help="intrinsics (K, distortion) with per-parameter uncertainty",

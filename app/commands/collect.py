@@ -172,10 +172,9 @@ def run_export(args) -> int:
     return 0
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser(
-        "collect", help="collect paired FOB/truth samples into a crash-safe journal",
-        description="Per sample, take N FOB readings and M truth readings and commit them to an SQLite (WAL) "
+def configure(parser) -> None:
+    p = parser
+    p.description = ("Per sample, take N FOB readings and M truth readings and commit them to an SQLite (WAL) "
                     "journal at once: killing the process loses at most the sample in progress, --resume "
                     "continues the same session (sample k depends only on the seed and k). "
                     "`arreg collect export JOURNAL -o FILE.csv` writes the interchange CSV. A FOB on a serial "

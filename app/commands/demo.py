@@ -71,10 +71,9 @@ def run_demo_command(args) -> int:
     return 0
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser(
-        "demo", help="the whole story on the simulated lab, ending in a report",
-        description="Collect samples through the FOB protocol with the simulated Faro arm, calibrate the "
+def configure(parser) -> None:
+    p = parser
+    p.description = ("Collect samples through the FOB protocol with the simulated Faro arm, calibrate the "
                     "transformation loop, build the LUT and the baselines, evaluate on independent test sets and "
                     "outdoors, calibrate the camera, run the see-through pipeline, and write the report and "
                     "recordings into --out (layout: see app/demo.py). Re-running on the same --out resumes the "

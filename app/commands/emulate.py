@@ -72,9 +72,9 @@ def emulate_fob(args) -> int:
     return 0
 
 
-def register(subparsers) -> None:
-    emulate = subparsers.add_parser("emulate", help="emulate devices on pseudo-terminals",
-                                    description="Emulate tracking hardware for hosts that expect a serial port.")
+def configure(parser) -> None:
+    emulate = parser
+    emulate.description = "Emulate tracking hardware for hosts that expect a serial port."
     sub = emulate.add_subparsers(dest="device", metavar="DEVICE", required=True)
     p = sub.add_parser("fob", help="Flock of Birds on a pty",
                        description="Create a pseudo-terminal behaving like a Flock of Birds, symlink LINK to it, "

@@ -8,9 +8,9 @@ import sys
 from arreg.app.studies.paper_experiments import EXPERIMENTS, TARGETS, Context
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser("experiment", help="reproduce the paper's experiments on the simulated labs",
-                              description="Run the paper's §4.2-§4.7 experiments on the simulated UNC lab (and the "
+def configure(parser) -> None:
+    p = parser
+    p.description = ("Run the paper's §4.2-§4.7 experiments on the simulated UNC lab (and the "
                                           "outdoor lab) and print our numbers beside the paper's.")
     p.add_argument("name", choices=[*EXPERIMENTS, "all"], help="experiment to run")
     p.add_argument("--lab", default="unc-lab", help="lab TOML or name under assets/labs (default unc-lab)")

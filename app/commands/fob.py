@@ -136,9 +136,9 @@ def record(args) -> int:
     return 0
 
 
-def register(subparsers) -> None:
-    fob = subparsers.add_parser("fob", help="talk to a Flock of Birds: info, stream, record",
-                                description="Read an Ascension Flock of Birds (or its emulator) over RS-232.")
+def configure(parser) -> None:
+    fob = parser
+    fob.description = "Read an Ascension Flock of Birds (or its emulator) over RS-232."
     sub = fob.add_subparsers(dest="fob_command", metavar="ACTION", required=True)
     p = sub.add_parser("info", help="model id, firmware, status, flock configuration",
                        description="Initialise the flock and print what EXAMINE reports for every unit.")

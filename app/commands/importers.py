@@ -30,9 +30,9 @@ def run_ndi(args) -> int:
     return _report(args, readings, "ndi-track-tsv")
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser("import", help="convert UNC MagTrack or NDI Track recordings to the interchange CSV",
-                              description="Convert other tools' recordings of paired tracker/truth readings to the "
+def configure(parser) -> None:
+    p = parser
+    p.description = ("Convert other tools' recordings of paired tracker/truth readings to the "
                                           "interchange CSV (metres, transmitter frame, w-first quaternions).")
     sub = p.add_subparsers(dest="format", metavar="FORMAT", required=True)
     unc = sub.add_parser("unc", help="UNC MagTrack binary (11 FOB + 3 Faro readings per sample)",

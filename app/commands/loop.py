@@ -134,9 +134,9 @@ def _print(report: dict, cal) -> None:
                   f"{v['corrected_orientation_deg_mean']:.2f} deg ({v['test_samples']} samples)")
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser("loop", help="calibrate the transformation loop (receiver2tip, base2transmitter)",
-                              description="The paper's §3.5 loop: estimate the auxiliary transforms that close the "
+def configure(parser) -> None:
+    p = parser
+    p.description = ("The paper's §3.5 loop: estimate the auxiliary transforms that close the "
                                           "truth tracker's readings into the FOB's frame.")
     sub = p.add_subparsers(dest="loop_action", metavar="ACTION", required=True)
     c = sub.add_parser("calibrate", help="estimate the auxiliary transforms and print their errors",

@@ -17,9 +17,9 @@ from arreg.calib.readings_csv import Readings, read_readings, write_readings
 from arreg.calib.samples import summarize_samples
 
 
-def register(subparsers) -> None:
-    lut = subparsers.add_parser("lut", help="build, apply and evaluate correction tables",
-                                description="Correction tables from calibration samples (paper §4.2-§4.4).")
+def configure(parser) -> None:
+    lut = parser
+    lut.description = "Correction tables from calibration samples (paper §4.2-§4.4)."
     sub = lut.add_subparsers(dest="lut_command", metavar="ACTION", required=True)
 
     b = sub.add_parser("build", help="build a correction model from an interchange CSV",

@@ -13,9 +13,9 @@ NEW_METHODS = ["orientation-lut", "orientation-poly"]
 DEFAULT_BUDGETS = "1000,2000,4000,8000,12801,25000"
 
 
-def register(subparsers) -> None:
-    top = subparsers.add_parser("orientation", help="measure and correct orientation-dependent tracker error",
-                                description="The paper's §4.7 open problem on the simulated lab: how error depends "
+def configure(parser) -> None:
+    top = parser
+    top.description = ("The paper's §4.7 open problem on the simulated lab: how error depends "
                                             "on the receiver's orientation, and orientation-aware corrections.")
     sub = top.add_subparsers(dest="orientation_command", metavar="ACTION", required=True)
 

@@ -39,10 +39,9 @@ def run_report(args) -> int:
     return 0
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser(
-        "report", help="write a run's HTML report and metrics.json",
-        description="Read a run directory (the layout `arreg demo` writes: collection/, loop/, correction/, "
+def configure(parser) -> None:
+    p = parser
+    p.description = ("Read a run directory (the layout `arreg demo` writes: collection/, loop/, correction/, "
                     "evaluation/, camera/, pipeline/), recompute every metric from its files, and write "
                     "RUN_DIR/report.html (self-contained, plots embedded) and RUN_DIR/metrics.json. A step "
                     "that has not run gives a section saying so; a corrupt file is an error.")

@@ -8,10 +8,9 @@ from arreg.calib.errors import InputError
 from arreg.tracking.resources import lab_path
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser(
-        "restricted", help="orientation-restricted (hmd) vs general collections: the paper's §6 trade-off",
-        description="Build each correction method from a collection with the operator's general orientations "
+def configure(parser) -> None:
+    p = parser
+    p.description = ("Build each correction method from a collection with the operator's general orientations "
                     "(human) and from one restricted to the head rig's views of the board (hmd, arreg sim collect "
                     "--orientations hmd); score every model on independent test samples of both profiles. "
                     "bias = angle of the mean receiver-frame orientation error, the floor of a head-to-camera "

@@ -12,10 +12,9 @@ from arreg.app.pipeline.run import run_pipeline
 from arreg.calib.errors import InputError
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser(
-        "run", help="run the see-through pipeline and measure misregistration",
-        description="Per frame: tracker reading -> correction -> camera pose -> landmarks -> orientation "
+def configure(parser) -> None:
+    p = parser
+    p.description = ("Per frame: tracker reading -> correction -> camera pose -> landmarks -> orientation "
                     "correction -> overlay, for every variant side by side; misregistration measured from the "
                     "frames (pixels, mm on the fixture), comparison video (FFV1 + MP4) and stills. Sources: "
                     "--sim (simulated lab + FOB emulator), --video/--tracker-log/--calib (a recording), or "

@@ -110,9 +110,9 @@ def _at_least(minimum: int):
 _positive, _non_negative = _at_least(1), _at_least(0)
 
 
-def register(subparsers) -> None:
-    sim = subparsers.add_parser("sim", help="the simulated lab: survey its errors, collect sample sessions",
-                                description="The physics-based simulated lab that stands in for the FOB, Faro arm and room.")
+def configure(parser) -> None:
+    sim = parser
+    sim.description = "The physics-based simulated lab that stands in for the FOB, Faro arm and room."
     sub = sim.add_subparsers(dest="sim_command", metavar="SUBCOMMAND", required=True)
     survey = sub.add_parser("survey", help="print the lab's tracker errors beside the paper's",
                             description="Errors of the simulated FOB at random poses in the lab's survey region, by "
