@@ -80,8 +80,8 @@ def _roi_detect_ms(n_frames: int = 30, repeats: int = 3) -> tuple[float, float]:
     import cv2
 
     from arreg.app.pipeline.roi import RoiDetector
-    from arreg.app.pipeline.run import make_detector
-    from arreg.app.pipeline.sources import SimSource
+    from arreg.app.pipeline.frame import make_detector
+    from arreg.app.pipeline.sources.simulated import SimSource
     from arreg.app.render.context import create_context
     from arreg.calib.transforms import transform_from_pq
 
@@ -94,7 +94,7 @@ def _roi_detect_ms(n_frames: int = 30, repeats: int = 3) -> tuple[float, float]:
     try:
         for frame, _ in source.frames():
             gray = cv2.cvtColor(frame.image, cv2.COLOR_RGB2GRAY)
-            p, q, _ = source.tracker.poses_at(frame.t_s)
+            p, q, _ = source.tracker_records().poses_at(frame.t_s)
             pred = transform_from_pq(p[0], q[0]) @ source.cam2receiver
             best = [np.inf, np.inf]
             for _ in range(repeats):

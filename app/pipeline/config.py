@@ -3,8 +3,12 @@
 A configuration names the source (simulated lab, recording, live devices), the camera
 intrinsics, ``cam2receiver`` (from head-camera calibration), ``board2world`` (where the
 fixture is in the transmitter frame), correction models by name, the variants to compare
-and the frame count/size/rate. Paths stay paths until :mod:`arreg.app.pipeline.run` loads them,
-so a configuration is cheap to build, print and store with the results.
+and the frame count/size/rate. It is resolved when it is made: a camera or transform given
+as a file path is read then (a bad file is an error at once, naming it), the value becomes a
+:class:`~arreg.tracking.camera.model.CameraModel` or a (4, 4) array, and ``files`` keeps
+which file each came from (stored with the results). Correction models stay file names:
+:func:`arreg.app.pipeline.models.load_models` reads them (a simulated run fits the ones
+without a file).
 
 Variant names (see :mod:`arreg.app.pipeline.variants`): ``raw``, ``truth`` (simulation only),
 ``vision`` (pose from the landmarks alone), ``<model>`` for any key of ``models``, and
@@ -15,7 +19,7 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -23,9 +27,11 @@ import numpy as np
 from arreg.calib.errors import InputError
 from arreg.calib.input_files import load_json, load_toml
 from arreg.calib.pose_json import pose_from_json
-from arreg.tracking.camera.model import CameraModel
+from arreg.tracking.camera.model import CameraModel, load_camera
 
 SOURCES = ("sim", "recording", "live")
+# transform settings read from a head-camera JSON, and the key each has there
+TRANSFORM_KEYS = {"cam2receiver": "cam2receiver", "board2world": "board2transmitter"}
 DEFAULT_VARIANTS = ("raw", "lut", "lut+vision", "truth")
 # Tags whose corners the hybrid never uses: measured instead (the centre column of board.toml,
 # so measurement sits between correcting tags, and grid intersections everywhere else).
@@ -40,12 +46,14 @@ class PipelineConfig:
     ----------
     source : "sim" | "recording" | "live".
     lab : simulated lab name or TOML path (sim).
-    camera : the intrinsics the pipeline uses (CameraModel or camera JSON path, e.g. from
-        ``arreg calibrate camera``); None in sim = the simulator's own camera.
+    camera : the intrinsics the pipeline uses (a CameraModel; a camera JSON path, e.g. from
+        ``arreg calibrate camera``, or its dict, is read on construction); None in sim = the
+        simulator's own camera.
     sim_camera : the simulator's TRUE intrinsics (sim; None = ``hfov_deg`` pinhole at ``size``).
-    cam2receiver : (4, 4) or a head-camera JSON path; None in sim = the rig's truth
-        (:class:`arreg.app.pipeline.rig.Rig`; calibrate against that rig for an estimate).
-    board2world : (4, 4) fixture pose in the transmitter frame, or a JSON path; None in sim = truth.
+    cam2receiver : (4, 4), or a head-camera JSON path read on construction; None in sim = the
+        rig's truth (:class:`arreg.app.pipeline.rig.Rig`; calibrate against that rig for an estimate).
+    board2world : (4, 4) fixture pose in the transmitter frame, or a head-camera JSON path (its
+        ``board2transmitter``); None in sim = truth.
     models : correction model files by name, e.g. ``{"lut": "lut.npz", "orient": "o.npz"}``;
         in sim, a name without a file gets a quick model of that method (:mod:`arreg.app.pipeline.sim_models`).
     variants : what to compare, in display order.
@@ -91,14 +99,15 @@ class PipelineConfig:
     save_source : also save the frames, tracker log and calibration under ``source/`` in the
         output folder, replayable with ``arreg run --video`` (always on for live devices).
     video, tracker_log : recording source; camera_index, port : live source.
+    files : setting name -> the file its value was read from (filled on construction).
     """
 
     source: str = "sim"
     lab: str = "unc-lab"
-    camera: CameraModel | str | None = None
-    sim_camera: CameraModel | str | None = None
-    cam2receiver: np.ndarray | str | None = None
-    board2world: np.ndarray | str | None = None
+    camera: CameraModel | None = None
+    sim_camera: CameraModel | None = None
+    cam2receiver: np.ndarray | None = None
+    board2world: np.ndarray | None = None
     models: dict[str, str | None] = field(default_factory=lambda: {"lut": None})
     variants: list[str] = field(default_factory=lambda: list(DEFAULT_VARIANTS))
     n_frames: int = 300
@@ -129,6 +138,7 @@ class PipelineConfig:
     tracker_log: str | None = None
     camera_index: int | None = None
     port: str | None = None
+    files: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.source not in SOURCES:
@@ -146,6 +156,21 @@ class PipelineConfig:
         self.holdout_tags = tuple(int(t) for t in self.holdout_tags)
         self.dropouts = [(float(a), float(b)) for a, b in self.dropouts]
         self.drop_frames = sorted({int(i) for i in self.drop_frames})
+        self.files = dict(self.files)
+        for name in ("camera", "sim_camera"):
+            value = getattr(self, name)
+            if isinstance(value, (str, os.PathLike)):
+                self.files[name] = os.fspath(value)
+                setattr(self, name, load_camera(value))
+            elif isinstance(value, dict):
+                setattr(self, name, CameraModel.from_dict(value))
+        for name, key in TRANSFORM_KEYS.items():
+            value = getattr(self, name)
+            if isinstance(value, (str, os.PathLike)):
+                self.files[name] = os.fspath(value)
+                setattr(self, name, load_transform(value, key))
+            elif value is not None:
+                setattr(self, name, rigid_transform(value, None, name))
 
     @classmethod
     def simulated(cls, lab: str = "unc-lab", camera=None, cam2receiver=None, models=None, **kwargs) -> "PipelineConfig":
@@ -154,10 +179,12 @@ class PipelineConfig:
                    models=dict(models) if models is not None else {"lut": None}, **kwargs)
 
     def with_(self, **changes) -> "PipelineConfig":
-        return replace(self, **changes)
+        """A copy with ``changes``; a changed setting forgets the file its old value came from."""
+        files = {k: v for k, v in self.files.items() if k not in changes}
+        return replace(self, **{"files": files, **changes})
 
     def to_dict(self) -> dict:
-        """JSON-able (arrays as lists, a CameraModel as its dict)."""
+        """JSON-able (arrays as lists, a CameraModel as its dict); ``files`` says where they came from."""
         out = {}
         for f in fields(self):
             v = getattr(self, f.name)
@@ -182,13 +209,15 @@ def _from_mapping(d: dict, path) -> PipelineConfig:
     for key in ("camera", "sim_camera"):
         if isinstance(d.get(key), dict):
             d[key] = CameraModel.from_dict(d[key], path)
-    for key in ("cam2receiver", "board2world"):
+    for key in TRANSFORM_KEYS:
         if isinstance(d.get(key), list):
-            d[key] = _matrix(d[key], path, key)
+            d[key] = rigid_transform(d[key], path, key)
     if "size" in d:
         d["size"] = parse_size(d["size"], path)
     try:
         return PipelineConfig(**d)
+    except InputError:
+        raise  # a file the configuration names: the error names that file
     except (TypeError, ValueError) as exc:
         raise InputError(path, None, str(exc)) from None
 
@@ -211,7 +240,8 @@ def parse_size(value, path=None) -> tuple[int, int]:
         raise InputError(path, "size", f"expected WIDTHxHEIGHT, got {value!r}") from None
 
 
-def _matrix(value, path, where: str) -> np.ndarray:
+def rigid_transform(value, path, where: str) -> np.ndarray:
+    """``value`` as a (4, 4) rigid transform; InputError naming ``path`` and ``where`` otherwise."""
     try:
         m = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -243,14 +273,21 @@ def resolve_calib_dir(config: PipelineConfig, calib_dir: str | os.PathLike) -> P
     if not head.is_file():
         raise InputError(head, None, "missing (result of 'arreg calibrate head-camera')")
     camera = d / "camera.json" if (d / "camera.json").is_file() else head
-    has_camera = camera != head or "camera" in load_json(head)
-    if not has_camera:
+    if camera == head and "camera" not in load_json(head):
         raise InputError(d / "camera.json", None, "missing (camera intrinsics from 'arreg calibrate camera')")
     models = {p.stem: str(p) for p in sorted(d.glob("*.npz"))}
-    return replace(config, camera=str(camera), cam2receiver=load_transform(head, "cam2receiver"),
-                   board2world=load_transform(head, "board2transmitter"), models=models or config.models)
+    return config.with_(camera=str(camera), cam2receiver=str(head), board2world=str(head),
+                        models=models or config.models)
+
+
+def check_camera_size(camera: CameraModel, size: tuple[int, int], origin: str | None = None) -> CameraModel:
+    """``camera`` when its image size is ``size`` (width, height); InputError naming ``origin`` otherwise."""
+    if camera.size != tuple(size):
+        raise InputError(origin, "size", f"camera intrinsics are for {camera.width}x{camera.height}, "
+                                         f"frames are {size[0]}x{size[1]}")
+    return camera
 
 
 def config_summary(config: PipelineConfig) -> dict:
     """The configuration as stored in ``registration.json`` (arrays as lists)."""
-    return json.loads(json.dumps(config.to_dict(), default=lambda o: asdict(o) if hasattr(o, "__dataclass_fields__") else str(o)))
+    return json.loads(json.dumps(config.to_dict()))

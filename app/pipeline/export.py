@@ -18,9 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
+from arreg.app.pipeline.frame_times import write_frame_times
 from arreg.app.pipeline.recording import VideoWriter
 from arreg.calib.atomic_write import atomic_write
 from arreg.calib.correction import save_model
+from arreg.calib.pose_json import pose_to_json
 from arreg.tracking.camera.model import save_camera
 from arreg.tracking.fob.driver import FobReading
 from arreg.tracking.fob.log import LogWriter
@@ -30,8 +32,7 @@ def write_calib(calib_dir: Path, camera, cam2receiver: np.ndarray, board2world: 
     calib_dir.mkdir(parents=True, exist_ok=True)
     save_camera(calib_dir / "camera.json", camera)
     with atomic_write(calib_dir / "head_camera.json") as f:
-        json.dump({"cam2receiver": np.asarray(cam2receiver).tolist(),
-                   "board2transmitter": np.asarray(board2world).tolist(),
+        json.dump({"cam2receiver": pose_to_json(cam2receiver), "board2transmitter": pose_to_json(board2world),
                    "note": "written by arreg run (pipeline export)"}, f, indent=2)
         f.write("\n")
     for name, model in models.items():
@@ -68,6 +69,5 @@ class SourceExporter:
         records = none if tracker is None else (tracker.t_s, tracker.position_m, tracker.quat_wxyz)
         write_tracker_log(self.dir / "tracker_log.csv", *records,
                           {"video_t0_s": repr(float(t0_s)), "video_fps": repr(float(self.fps)), "port": port})
-        with atomic_write(self.dir / "frame_times.csv") as f:
-            f.write("frame,t_host_s\n" + "".join(f"{i},{float(t)!r}\n" for i, t in enumerate(self.times)))
+        write_frame_times(self.dir / "frame_times.csv", self.times)
         write_calib(self.dir / "calib", camera, cam2receiver, board2world, models)

@@ -52,6 +52,19 @@ def label_tile(image_rgb: np.ndarray, title: str, lines: list[str]) -> np.ndarra
     return out
 
 
+def _fmt(v: float, unit: str) -> str:
+    return "-" if not np.isfinite(v) else f"{v:.1f} {unit}"
+
+
+def labelled_tiles(rows: list[dict], images: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """One frame's composited images by variant, each labelled with its variant, status and
+    live error (``rows``: the frame's ``registration_frames.csv`` rows)."""
+    return {r["variant"]: label_tile(images[r["variant"]], r["variant"], [
+        f"{r['status']}  landmarks {r['n_landmarks_used']}  features {r['n_features_measured']}",
+        f"median {_fmt(r['px_median'], 'px')}  max {_fmt(r['px_max'], 'px')}  {_fmt(r['mm_mean'], 'mm')}"])
+        for r in rows}
+
+
 def tile(images: list[np.ndarray]) -> np.ndarray:
     """Images of equal size in a near-square grid (black where the grid is not full)."""
     n = len(images)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from arreg.app.pipeline.hybrid import Landmarks, hybrid_pose, pnp_pose, vision_pose
-from arreg.app.pipeline.tracker_stream import OK
+from arreg.app.pipeline.tracker_stream import OK, FrameReading
 from arreg.calib.transforms import transform_from_pq
 
 MODES = ("vision", "pnp")
@@ -73,10 +73,10 @@ class Variants:
     def names(self) -> list[str]:
         return [s.name for s in self.specs]
 
-    def _base_pose(self, base: str, position_m, quat_wxyz, status: str) -> VariantPose:
-        if status != OK:
-            return VariantPose(None, status)
-        p, q = position_m, quat_wxyz
+    def _base_pose(self, base: str, reading: FrameReading) -> VariantPose:
+        if reading.status != OK:
+            return VariantPose(None, reading.status)
+        p, q = reading.position_m, reading.quat_wxyz
         if base != "raw":
             model = self.models[base]
             if not bool(model.inside(p[None])[0]):
@@ -84,8 +84,8 @@ class Variants:
             p, q = model.correct_one(p, q)
         return VariantPose(transform_from_pq(p, q) @ self.cam2receiver, OK)
 
-    def poses(self, position_m: np.ndarray, quat_wxyz: np.ndarray, tracker_status: str,
-              landmarks: Landmarks, truth_cam2world: np.ndarray | None) -> dict[str, VariantPose]:
+    def poses(self, reading: FrameReading, landmarks: Landmarks,
+              truth_cam2world: np.ndarray | None) -> dict[str, VariantPose]:
         """Poses by variant name for one frame's interpolated tracker reading and landmarks."""
         bases: dict[str, VariantPose] = {}
         out = {}
@@ -99,7 +99,7 @@ class Variants:
                 out[s.name] = VariantPose(pose, OK if pose is not None else "no_landmarks", n if pose is not None else 0)
                 continue
             if s.base not in bases:
-                bases[s.base] = self._base_pose(s.base, position_m, quat_wxyz, tracker_status)
+                bases[s.base] = self._base_pose(s.base, reading)
             base = bases[s.base]
             if s.mode is None or base.cam2world is None:
                 out[s.name] = base

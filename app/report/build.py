@@ -24,7 +24,8 @@ from arreg.app.report.orientation import load_study, orientation_metrics, orient
 from arreg.app.report.other_sections import (camera_section, loop_section, provenance_section, registration_section,
                                        targets_section)
 from arreg.app.report.provenance import provenance
-from arreg.app.report.registration import load_frames, load_json, load_summary, pipeline_metrics, registration_metrics
+from arreg.app.pipeline.frames_csv import read_frames
+from arreg.app.report.registration import load_json, load_summary, pipeline_metrics, registration_metrics
 from arreg.app.report.targets import check_targets
 
 
@@ -56,7 +57,7 @@ def build_report(run_dir: str | os.PathLike, show_progress: bool = False) -> Rep
         intrinsics = _optional_json(layout.intrinsics_json, inputs)
         head_camera = _optional_json(layout.head_camera_json, inputs)
         summary = load_summary(layout.registration_json) if layout.registration_json.is_file() else None
-        frames = load_frames(layout.registration_frames_csv) if layout.registration_frames_csv.is_file() else None
+        frames = read_frames(layout.registration_frames_csv) if layout.registration_frames_csv.is_file() else None
         study = load_study(layout.orientation_study_json) if layout.orientation_study_json.is_file() else None
         stills = sorted(layout.stills.glob("*.png")) if layout.stills.is_dir() else []
         inputs += [p for p in (layout.orientation_study_json, layout.registration_json,

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from arreg.app.report import html as h
-from arreg.app.report.registration import FrameTable
+from arreg.app.pipeline.frames_csv import FrameTable
 
 MEANING = {
     "frame_gap": "frames dropped before this one (frame-time gap > 1.5 intervals)",

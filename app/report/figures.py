@@ -13,7 +13,7 @@ import numpy as np
 from arreg.calib.samples import MAX_NOISE_ORI, MAX_NOISE_POS_M, SampleSet
 from arreg.app.studies.orientation_plots import figure, save
 from arreg.app.report.calibration import SampleErrors
-from arreg.app.report.registration import FrameTable
+from arreg.app.pipeline.frames_csv import FrameTable
 
 MAX_ARROWS = 1500
 

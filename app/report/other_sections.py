@@ -10,7 +10,7 @@ from arreg.calib.errors import InputError
 from arreg.app.report import figures
 from arreg.app.report import html as h
 from arreg.app.report.faults_section import faults_section
-from arreg.app.report.registration import FrameTable
+from arreg.app.pipeline.frames_csv import FrameTable
 
 STILL_WIDTH_PX = 960
 SHORT_LIST = 6  # lists up to this long are shown inline; longer ones (matrices of stations) are elided

@@ -10,10 +10,10 @@ DROPOUT = (0.30, 0.20)  # s after the first frame: frames 9..15 have no tracker 
 
 
 @pytest.fixture(scope="session")
-def sim_run(tmp_path_factory):
+def sim_run(tmp_path_factory, ctx):
     out = tmp_path_factory.mktemp("sim_run")
     config = PipelineConfig.simulated("unc-lab", n_frames=N_FRAMES, variants=ALL_VARIANTS, dropouts=[DROPOUT],
                                       save_source=True, stills=[3])
-    result = run_pipeline(config, out, show_progress=False)
+    result = run_pipeline(config, out, show_progress=False, ctx=ctx)
     return config, out, result
 

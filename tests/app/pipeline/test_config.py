@@ -7,6 +7,7 @@ from arreg.app.pipeline.config import PipelineConfig, load_config, load_transfor
 from arreg.app.pipeline.variants import parse_variant
 from arreg.calib.errors import InputError
 from arreg.calib.pose_json import pose_to_json
+from arreg.tracking.camera.model import CameraModel
 
 
 def test_toml_and_json_files_round_trip(tmp_path):
@@ -55,10 +56,12 @@ def test_calib_dir_needs_its_files(tmp_path):
     (tmp_path / "head_camera.json").write_text(json.dumps({"cam2receiver": m, "board2transmitter": m}))
     with pytest.raises(InputError, match="camera.json.*missing"):
         resolve_calib_dir(PipelineConfig(), tmp_path)
+    camera = CameraModel.from_fov(640, 480, 60)
     (tmp_path / "head_camera.json").write_text(json.dumps({"cam2receiver": m, "board2transmitter": m,
-                                                           "camera": {}}))
+                                                           "camera": camera.to_dict()}))
     c = resolve_calib_dir(PipelineConfig(), tmp_path)  # the head-camera result carries its camera
-    assert c.camera == str(tmp_path / "head_camera.json") and c.models == {"lut": None}
+    assert c.files["camera"] == str(tmp_path / "head_camera.json") and c.models == {"lut": None}
+    np.testing.assert_array_equal(c.camera.K, camera.K)
     with pytest.raises(InputError, match="no such calibration folder"):
         resolve_calib_dir(PipelineConfig(), tmp_path / "nope")
 

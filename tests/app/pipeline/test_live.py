@@ -6,12 +6,12 @@ import cv2
 import numpy as np
 import pytest
 
-import arreg.app.pipeline.live as live
+import arreg.app.pipeline.sources.live as live
 from arreg.app.cli import main
 from arreg.app.pipeline.config import PipelineConfig
 from arreg.app.pipeline.rig import Rig
 from arreg.app.pipeline.run import run_pipeline
-from arreg.app.pipeline.sources import DEFAULT_SENSOR
+from arreg.app.pipeline.sources.simulated import DEFAULT_SENSOR
 from arreg.app.render.sim_camera import SimulatedCamera
 from arreg.calib.errors import InputError
 from arreg.calib.transforms import invert_transform
@@ -70,7 +70,7 @@ def test_live_run_reads_the_tracker_per_frame_and_saves_a_replayable_source(ctx,
     fake = FakeCapture([rgb[..., ::-1].copy() for _ in range(6)])  # ends before n_frames
     monkeypatch.setattr(live.cv2, "VideoCapture", fake)
     model = str(sim_run[1] / "source" / "calib" / "lut.npz")
-    result = run_pipeline(_config(rig, camera, models={"lut": model}, camera_index=0), tmp_path, show_progress=False)
+    result = run_pipeline(_config(rig, camera, models={"lut": model}, camera_index=0), tmp_path, show_progress=False, ctx=ctx)
     assert result["n_frames"] == 6 and fake.released and fake.index == 0
     assert fake.props == {cv2.CAP_PROP_FRAME_WIDTH: 640.0, cv2.CAP_PROP_FRAME_HEIGHT: 480.0}
     # A "still" receiver is not where the camera was: the numbers are wrong but present and marked ok;

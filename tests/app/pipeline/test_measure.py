@@ -5,7 +5,7 @@ import pytest
 from arreg.app.pipeline.measure import FeatureFinder, cross_points, drawn_pixels, measure
 from arreg.app.pipeline.overlay import Overlay, composite_sparse
 from arreg.app.pipeline.rig import Rig
-from arreg.app.pipeline.sources import DEFAULT_SENSOR
+from arreg.app.pipeline.sources.simulated import DEFAULT_SENSOR
 from arreg.app.render.renderer import composite
 from arreg.app.render.sim_camera import SimulatedCamera
 from arreg.calib import rotations as rot

@@ -8,10 +8,12 @@ import pytest
 
 from arreg.app.cli import build_parser
 from arreg.app.commands.run import build_config
-from arreg.app.pipeline import run as run_module
 from arreg.app.pipeline.config import PipelineConfig
+from arreg.app.pipeline.frame import FrameProcessor, FrameResult, Sensed
 from arreg.app.pipeline.overlay import Overlay
-from arreg.app.pipeline.run import FrameProcessor, Sensed, _overlapped, run_pipeline
+from arreg.app.pipeline.run import run_pipeline
+from arreg.app.pipeline.schedule import overlapped
+from arreg.app.pipeline.sources import SourceFrame
 from arreg.tracking.landmarks.apriltags import TagDetector
 
 N_FRAMES = 14
@@ -33,14 +35,14 @@ def _threads_of(monkeypatch, cls, name: str, seen: list) -> None:
     monkeypatch.setattr(cls, name, wrapper)
 
 
-def test_overlap_is_bit_identical_and_keeps_gl_on_the_main_thread(tmp_path, monkeypatch):
+def test_overlap_is_bit_identical_and_keeps_gl_on_the_main_thread(tmp_path, monkeypatch, ctx):
     main = threading.get_ident()
-    seq = run_pipeline(_config(overlap=False), tmp_path / "seq", show_progress=False)
+    seq = run_pipeline(_config(overlap=False), tmp_path / "seq", show_progress=False, ctx=ctx)
     detect_threads, draw_threads, read_threads = [], [], []
     _threads_of(monkeypatch, TagDetector, "detect", detect_threads)
     _threads_of(monkeypatch, Overlay, "draw", draw_threads)
     _threads_of(monkeypatch, Overlay, "read", read_threads)
-    ovl = run_pipeline(_config(overlap=True), tmp_path / "ovl", show_progress=False)
+    ovl = run_pipeline(_config(overlap=True), tmp_path / "ovl", show_progress=False, ctx=ctx)
 
     a, b = ((tmp_path / d / "registration_frames.csv").read_bytes() for d in ("seq", "ovl"))
     assert a == b
@@ -70,7 +72,8 @@ class _FakeProcessor:
     def tracker_reading(self, t_s):
         return None, None, "ok"
 
-    def sense(self, frame, reading):
+    def sense(self, item, reading):
+        frame = item.frame
         self.events.append(("sense start", frame.index))
         time.sleep(0.02)
         if frame.index == self.fail_at:
@@ -78,21 +81,21 @@ class _FakeProcessor:
         self.events.append(("sense end", frame.index))
         return Sensed([], None, 0.02)
 
-    def finish(self, frame, truth, reading, sensed, t_in, read_s, wait_s):
+    def finish(self, item, reading, sensed, t_in, read_s, wait_s):
         assert wait_s is not None and wait_s >= 0
-        self.events.append(("finish", frame.index))
-        return run_module.FrameResult([], {}, {}, {}, 0.0)
+        self.events.append(("finish", item.frame.index))
+        return FrameResult([], {}, {}, {}, 0.0)
 
 
 def _frames(events: list, n: int):
     for i in range(n):
         events.append(("pull", i))
-        yield SimpleNamespace(index=i, t_s=i / 30, image=None), None
+        yield SourceFrame(SimpleNamespace(index=i, t_s=i / 30, image=None))
 
 
 def test_next_frame_is_taken_only_after_the_sensing_and_order_is_kept():
     events, source_s = [], []
-    out = [f.index for f, _ in _overlapped(_FakeProcessor(events), _frames(events, 5), source_s)]
+    out = [f.frame.index for f, _ in overlapped(_FakeProcessor(events), _frames(events, 5), source_s)]
     assert out == [0, 1, 2, 3, 4] and len(source_s) == 5
     for k in range(1, 5):
         # frame k is pulled after frame k-1's sensing ended and before frame k-1 is finished
@@ -100,17 +103,17 @@ def test_next_frame_is_taken_only_after_the_sensing_and_order_is_kept():
     assert [e for e in events if e[0] == "finish"] == [("finish", k) for k in range(5)]
 
 
-def test_a_worker_failure_reaches_the_caller_and_writes_nothing(tmp_path, monkeypatch):
+def test_a_worker_failure_reaches_the_caller_and_writes_nothing(tmp_path, monkeypatch, ctx):
     events = []
     with pytest.raises(RuntimeError, match="frame 2"):
-        list(_overlapped(_FakeProcessor(events, fail_at=2), _frames(events, 5), []))
+        list(overlapped(_FakeProcessor(events, fail_at=2), _frames(events, 5), []))
     assert ("finish", 1) in events and ("finish", 2) not in events
 
-    def failing(self, frame, reading):
-        raise RuntimeError(f"detector failed on frame {frame.index}")
+    def failing(self, item, reading):
+        raise RuntimeError(f"detector failed on frame {item.frame.index}")
     monkeypatch.setattr(FrameProcessor, "sense", failing)
     with pytest.raises(RuntimeError, match="frame 0"):
-        run_pipeline(_config(overlap=True, n_frames=3), tmp_path / "x", show_progress=False)
+        run_pipeline(_config(overlap=True, n_frames=3), tmp_path / "x", show_progress=False, ctx=ctx)
     assert not (tmp_path / "x" / "registration_frames.csv").exists()
 
 

@@ -53,13 +53,13 @@ def _write_video(path, frames, fps):
 
 
 @pytest.fixture(scope="module")
-def base(sim_run, tmp_path_factory):
+def base(sim_run, tmp_path_factory, ctx):
     """A clean 30-frame recording (no faults) and what the base run saw."""
     out = tmp_path_factory.mktemp("faults_base")
     model = str(sim_run[1] / "source" / "calib" / "lut.npz")
     config = PipelineConfig.simulated("unc-lab", models={"lut": model}, n_frames=N, variants=["raw"],
                                       record=False, save_source=True)
-    result = run_pipeline(config, out, show_progress=False)
+    result = run_pipeline(config, out, show_progress=False, ctx=ctx)
     src = out / "source"
     log = read_log(src / "tracker_log.csv")
     times = np.loadtxt(src / "frame_times.csv", delimiter=",", skiprows=1)[:, 1]
@@ -240,7 +240,7 @@ def _sim_trajectory(path: Path, t0: float, leave_s: float):
 
 @pytest.mark.reliability
 def test_simulated_source_faults_are_marked(base, sim_run, campaign, tmp_path, capsys, ctx):
-    from arreg.app.pipeline.sources import SimSource
+    from arreg.app.pipeline.sources.simulated import SimSource
 
     model_path = str(sim_run[1] / "source" / "calib" / "lut.npz")
     n, drop, dropout, leave_s = 21, [2, 3], (0.15, 0.15), 0.45
@@ -266,7 +266,7 @@ def test_simulated_source_faults_are_marked(base, sim_run, campaign, tmp_path, c
     try:
         assert source.t0_s == t0
         frame_t = np.array([float(lut[i]["t_s"]) for i in sorted(lut)])
-        pos, _, status = source.tracker.poses_at(frame_t)
+        pos, _, status = source.tracker_records().poses_at(frame_t)
     finally:
         source.close()
     inside = load_model(model_path).inside(np.where(np.isfinite(pos), pos, 0.0))

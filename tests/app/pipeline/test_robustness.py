@@ -37,13 +37,13 @@ def _rows(path):
 
 
 @pytest.mark.slow
-def test_looking_away_with_motion_blur_is_marked_not_crashed(tmp_path, model_path):
+def test_looking_away_with_motion_blur_is_marked_not_crashed(tmp_path, model_path, ctx):
     _look_away_trajectory(tmp_path / "away.csv")
     config = PipelineConfig.simulated("unc-lab", models={"lut": model_path}, n_frames=16,
                                       variants=["raw", "lut+vision", "lut+pnp", "vision"],
                                       trajectory=str(tmp_path / "away.csv"), motion_blur_samples=2,
                                       exposure_s=1 / 60, record=False)
-    result = run_pipeline(config, tmp_path / "out", show_progress=False)
+    result = run_pipeline(config, tmp_path / "out", show_progress=False, ctx=ctx)
     rows = _rows(tmp_path / "out" / "registration_frames.csv")
     by = {(int(r["frame"]), r["variant"]): r for r in rows}
     first, last = by[(0, "lut+vision")], by[(15, "lut+vision")]
@@ -60,10 +60,10 @@ def test_looking_away_with_motion_blur_is_marked_not_crashed(tmp_path, model_pat
 
 
 @pytest.mark.slow
-def test_1280x720(tmp_path, model_path):
+def test_1280x720(tmp_path, model_path, ctx):
     config = PipelineConfig.simulated("unc-lab", models={"lut": model_path}, n_frames=6, size=(1280, 720),
                                       variants=["raw", "lut", "lut+vision", "truth"], record=True, stills=[2])
-    result = run_pipeline(config, tmp_path, show_progress=False)
+    result = run_pipeline(config, tmp_path, show_progress=False, ctx=ctx)
     v = result["variants"]
     assert v["lut+vision"]["frames"] == {"ok": 6}
     assert v["lut+vision"]["pixels"]["median"] <= 2.0 < v["raw"]["pixels"]["median"]
@@ -72,17 +72,17 @@ def test_1280x720(tmp_path, model_path):
 
 
 @pytest.mark.slow
-def test_tracker_latency_is_estimated_from_the_frames(tmp_path, model_path):
+def test_tracker_latency_is_estimated_from_the_frames(tmp_path, model_path, ctx):
     config = PipelineConfig.simulated("unc-lab", models={"lut": model_path}, n_frames=45, variants=["lut+vision"],
                                       sim_latency_s=0.05, tracker_latency_s=None, record=False)
-    result = run_pipeline(config, tmp_path, show_progress=False)
+    result = run_pipeline(config, tmp_path, show_progress=False, ctx=ctx)
     lat = result["tracker_latency"]
     assert lat["true_s"] == 0.05 and lat["estimate"]["correlation"] > 0.8
     assert abs(lat["used_s"] - 0.05) < 0.008
 
 
 def test_estimated_calibration_is_used_by_the_pipeline_not_by_the_simulator(ctx):
-    from arreg.app.pipeline.sources import SimSource
+    from arreg.app.pipeline.sources.simulated import SimSource
     from arreg.calib.transforms import transform_from
     from arreg.tracking.camera.model import CameraModel
 
@@ -105,10 +105,10 @@ def test_estimated_calibration_is_used_by_the_pipeline_not_by_the_simulator(ctx)
 
 
 @pytest.mark.slow
-def test_head_camera_tools_rig_with_lens_distortion(tmp_path):
+def test_head_camera_tools_rig_with_lens_distortion(tmp_path, ctx):
     config = PipelineConfig.simulated("unc-lab", models={}, rig="head", n_frames=4,
                                       variants=["raw", "raw+vision", "truth"], record=False)
-    result = run_pipeline(config, tmp_path, show_progress=False)
+    result = run_pipeline(config, tmp_path, show_progress=False, ctx=ctx)
     v = result["variants"]
     assert result["config"]["rig"] == "head"
     assert v["truth"]["pixels"]["median"] < 0.3  # distorted render, detection and projection agree

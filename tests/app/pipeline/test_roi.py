@@ -5,8 +5,8 @@ import pytest
 
 from arreg.app.pipeline.config import PipelineConfig
 from arreg.app.pipeline.roi import RoiDetector
-from arreg.app.pipeline.run import make_detector
-from arreg.app.pipeline.sources import SimSource
+from arreg.app.pipeline.frame import make_detector
+from arreg.app.pipeline.sources.simulated import SimSource
 from arreg.calib.transforms import transform_from_pq
 from arreg.tracking.camera.model import CameraModel
 
@@ -18,7 +18,7 @@ def frames(ctx):
     try:
         out = []
         for frame, truth in source.frames():
-            p, q, _ = source.tracker.poses_at(frame.t_s)
+            p, q, _ = source.tracker_records().poses_at(frame.t_s)
             out.append((cv2.cvtColor(frame.image, cv2.COLOR_RGB2GRAY), transform_from_pq(p[0], q[0]) @ source.cam2receiver))
         return source, make_detector(config, 640), out
     finally:

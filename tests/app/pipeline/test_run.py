@@ -8,7 +8,7 @@ import pytest
 
 from arreg.app.cli import main
 from arreg.app.pipeline.recording import label_band_px
-from arreg.app.pipeline.run import CSV_FIELDS
+from arreg.app.pipeline.frames_csv import COLUMNS
 from tests.app.pipeline.conftest import ALL_VARIANTS, DROPOUT, N_FRAMES
 
 
@@ -33,7 +33,7 @@ def test_contract_files_and_keys(sim_run):
         assert set(v["pose"]) == {"position_mm", "orientation_deg"}
         assert sum(v["frames"].values()) == N_FRAMES
     with open(out / "registration_frames.csv", newline="") as f:
-        assert tuple(next(csv.reader(f))) == CSV_FIELDS
+        assert tuple(next(csv.reader(f))) == COLUMNS
     assert len(_rows(out / "registration_frames.csv")) == N_FRAMES * len(ALL_VARIANTS)
 
 
@@ -111,18 +111,18 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
     assert e.value.code == 0
 
 
-def test_lossless_choice_grid_none_and_a_bad_name(sim_run, tmp_path):
+def test_lossless_choice_grid_none_and_a_bad_name(sim_run, tmp_path, ctx):
     from arreg.app.pipeline.config import PipelineConfig
     from arreg.app.pipeline.run import run_pipeline
     from arreg.calib.errors import InputError
 
     lut = {"lut": str(sim_run[1] / "source" / "calib" / "lut.npz")}
     cfg = PipelineConfig.simulated("unc-lab", models=lut, n_frames=2, variants=["raw", "lut"], stills=[])
-    r = run_pipeline(cfg.with_(lossless="grid"), tmp_path / "grid", show_progress=False)
+    r = run_pipeline(cfg.with_(lossless="grid"), tmp_path / "grid", show_progress=False, ctx=ctx)
     cap = cv2.VideoCapture(str(tmp_path / "grid" / "comparison.mkv"))
     assert r["recording"]["lossless"] == "grid" and cap.read()[1].shape == (480, 1280, 3)  # two tiles side by side
-    r = run_pipeline(cfg.with_(lossless="none"), tmp_path / "none", show_progress=False)
+    r = run_pipeline(cfg.with_(lossless="none"), tmp_path / "none", show_progress=False, ctx=ctx)
     assert r["recording"]["lossless_file"] is None and not (tmp_path / "none" / "comparison.mkv").exists()
     assert (tmp_path / "none" / "comparison.mp4").is_file()
     with pytest.raises(InputError, match="'lut\\+vision' is not a variant of this run"):
-        run_pipeline(cfg.with_(lossless="lut+vision"), tmp_path / "bad", show_progress=False)
+        run_pipeline(cfg.with_(lossless="lut+vision"), tmp_path / "bad", show_progress=False, ctx=ctx)

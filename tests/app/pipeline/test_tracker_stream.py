@@ -2,16 +2,17 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from arreg.app.pipeline.tracker_stream import DROPOUT, OK, OUT_OF_SPAN, TrackerStream, estimate_latency
+from arreg.app.pipeline.latency import estimate_latency
+from arreg.app.pipeline.tracker_stream import DROPOUT, OK, OUT_OF_SPAN, TrackerStream
 from arreg.calib import rotations as rot
 from arreg.tracking.fob.trajectory import head_motion
 
 
-def _stream(latency=0.0, rate=100.0, shift=0.0, duration=8.0):
+def _stream(rate=100.0, shift=0.0, duration=8.0):
     traj = head_motion()
     t = np.arange(0.0, duration, 1 / rate)
     p, q = traj.at(t)
-    return traj, TrackerStream(t + shift, p, q, latency_s=latency)
+    return traj, TrackerStream(t + shift, p, q)
 
 
 def test_interpolation_is_exact_for_linear_motion_and_constant_rate_rotation():
@@ -25,8 +26,8 @@ def test_interpolation_is_exact_for_linear_motion_and_constant_rate_rotation():
 
 
 def test_latency_reads_later_records():
-    traj, s = _stream(latency=0.03, shift=0.03)  # records stamped 30 ms late, and the stream knows it
-    p, q, status = s.poses_at([2.0, 3.5])
+    traj, s = _stream(shift=0.03)  # records stamped 30 ms late: the reader asks 30 ms later
+    p, q, status = s.poses_at(np.array([2.0, 3.5]) + 0.03)
     tp, tq = traj.at(np.array([2.0, 3.5]))
     assert np.all(status == OK)
     assert_allclose(p, tp, atol=2e-5)  # linear interpolation of a smooth 100 Hz trajectory
@@ -72,5 +73,18 @@ def test_duplicate_stamps_are_counted_and_gaps_summarised():
     s = TrackerStream(t, np.arange(21.0).reshape(7, 3), np.tile(rot.IDENTITY_WXYZ, (7, 1)), max_gap_s=0.1)
     assert_allclose(s.t_s, [0.0, 0.01, 0.02, 0.3, 0.31])
     assert_allclose(s.position_m[1], [9, 10, 11])  # the last record of the stamp is kept
-    f = s.with_latency(0.02).faults()
+    f = s.faults()
     assert f == {"records": 5, "duplicate_timestamps": 2, "gaps": 1, "longest_gap_s": pytest.approx(0.28)}
+
+
+def test_one_reading_is_the_batch_reading_bit_for_bit():
+    t = np.array([0.0, 0.01, 0.02, 0.5, 0.51, 0.52])
+    _, q = head_motion().at(t)
+    s = TrackerStream(t, np.random.default_rng(1).normal(size=(6, 3)), q, max_gap_s=0.1)
+    times = [0.0, 0.0031, 0.01, 0.0199, 0.2, 0.505, 0.52, -0.1, 0.6]
+    p, q, status = s.poses_at(times)
+    for k, time_s in enumerate(times):
+        r = s.reading_at(time_s)
+        assert r.status == status[k]
+        np.testing.assert_array_equal(r.position_m, p[k])
+        np.testing.assert_array_equal(r.quat_wxyz, q[k])

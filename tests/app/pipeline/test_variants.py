@@ -1,6 +1,7 @@
 import numpy as np
 from numpy.testing import assert_allclose
 
+from arreg.app.pipeline.tracker_stream import FrameReading
 from arreg.app.pipeline.hybrid import Landmarks
 from arreg.app.pipeline.rig import Rig
 from arreg.app.pipeline.variants import Variants
@@ -30,7 +31,7 @@ def _variants(names):
 
 def test_raw_and_model_poses_go_through_cam2receiver():
     p, q = np.array([0.4, 0.0, 0.5]), rot.quat_from_rotvec([0.1, 0.0, 0.0])
-    poses = _variants(["raw", "lut", "lut+vision"]).poses(p, q, "ok", NO_LANDMARKS, None)
+    poses = _variants(["raw", "lut", "lut+vision"]).poses(FrameReading(p, q, "ok"), NO_LANDMARKS, None)
     assert_allclose(poses["raw"].cam2world, transform_from_pq(p, q) @ RIG.cam2receiver)
     assert_allclose(poses["lut"].cam2world, transform_from_pq(p + [0.01, 0, 0], q) @ RIG.cam2receiver)
     # no landmarks: the hybrid keeps the table's pose and says so
@@ -40,12 +41,12 @@ def test_raw_and_model_poses_go_through_cam2receiver():
 
 def test_outside_the_table_and_missing_readings_give_no_pose():
     q = rot.IDENTITY_WXYZ
-    poses = _variants(["raw", "lut", "lut+pnp", "truth"]).poses(np.array([1.5, 0, 0.5]), q, "ok", NO_LANDMARKS, None)
+    poses = _variants(["raw", "lut", "lut+pnp", "truth"]).poses(FrameReading(np.array([1.5, 0, 0.5]), q, "ok"), NO_LANDMARKS, None)
     assert poses["raw"].status == "ok"
     assert poses["lut"].status == "outside_table" and poses["lut"].cam2world is None
     assert poses["lut+pnp"].status == "outside_table"
     assert poses["truth"].status == "no_truth" and poses["truth"].cam2world is None
     nan = np.full(3, np.nan)
-    poses = _variants(["raw", "lut+vision", "vision"]).poses(nan, np.full(4, np.nan), "dropout", NO_LANDMARKS, None)
+    poses = _variants(["raw", "lut+vision", "vision"]).poses(FrameReading(nan, np.full(4, np.nan), "dropout"), NO_LANDMARKS, None)
     assert poses["raw"].status == poses["lut+vision"].status == "dropout"
     assert poses["vision"].status == "no_landmarks"

@@ -14,7 +14,7 @@ from arreg.calib.samples import summarize_samples
 from arreg.app.studies import orientation_dependence as st
 from arreg.app.report.layout import OUTDOORS, TEST_SETS, RunLayout
 from arreg.app.report.orientation import write_study
-from arreg.app.report.registration import FRAME_COLUMNS
+from arreg.app.pipeline.frames_csv import COLUMNS
 from arreg.tracking.resources import lab_path
 from arreg.tracking.sim.lab import Lab
 from arreg.tracking.sim.operator import collect_readings
@@ -24,7 +24,7 @@ VARIANTS = {"raw": 20.0, "lut": 8.0, "lut+vision": 1.0, "truth": 0.2}  # median 
 
 def _write_frames(path, rng, n_frames: int = 30) -> dict[str, np.ndarray]:
     medians = {}
-    lines = [",".join(FRAME_COLUMNS + ("flags",))]
+    lines = [",".join(COLUMNS)]
     for name, level in VARIANTS.items():
         med = level * rng.lognormal(0.0, 0.3, n_frames)
         medians[name] = med

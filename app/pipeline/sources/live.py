@@ -1,31 +1,33 @@
-"""Live devices: a camera (OpenCV capture index) and a Flock of Birds on a serial port.
+"""Live devices as a pipeline source: a camera (OpenCV capture index) and a Flock of Birds.
 
 Frames are stamped with the host clock the tracker driver uses (``time.monotonic``, or a
-``sim://`` port's simulated clock) when the capture returns them; after each frame the
-tracker stream is read until it holds a record past ``frame time + latency`` (or
-``max_tracker_gap_s`` passes, which marks the frame a dropout). The headless OpenCV build
-has no window, so what the pipeline shows goes to files: the run's comparison videos, and
-``source/`` (frames, tracker log, frame times, calibration), replayable with ``--video``.
-The latency must be given (``--latency``): estimate it once on such a replay with
-``--latency auto``.
+``sim://`` port's simulated clock) when the capture returns them. The reading for a time is
+asked for after its frame arrived: the tracker is read until it holds a record past that
+time (or ``max_tracker_gap_s`` passes, which makes the frame a dropout), then interpolated
+over the last :data:`WINDOW_S` seconds of records. The headless OpenCV build has no window,
+so what the pipeline shows goes to files: the run's comparison videos, and ``source/``
+(frames, tracker log, frame times, calibration), replayable with ``--video``. The latency
+must be given (``--latency``): estimate it once on such a replay with ``--latency auto``.
 """
 from __future__ import annotations
 
+import bisect
 import time
 from typing import Iterator
 
 import cv2
 import numpy as np
 
-from arreg.app.pipeline.config import PipelineConfig
-from arreg.app.pipeline.sources import camera_from, transform_from_value
-from arreg.app.pipeline.tracker_stream import TrackerStream
+from arreg.app.pipeline.config import PipelineConfig, check_camera_size
+from arreg.app.pipeline.sources.base import SourceFrame
+from arreg.app.pipeline.tracker_stream import OUT_OF_SPAN, FrameReading, TrackerStream
 from arreg.calib.errors import InputError
 from arreg.tracking.camera.frame_sources import Frame
 from arreg.tracking.fob.driver import FobConfig, FobDriver, open_port
 from arreg.tracking.landmarks.layout import load_fixture
 
-WINDOW_S = 2.0  # tracker history kept for interpolation
+WINDOW_S = 2.0  # tracker history interpolated over
+PUMP_MARGIN_S = 0.02  # read records this far past the time asked for
 
 
 def open_capture(index: int, size: tuple[int, int]):
@@ -49,6 +51,8 @@ def open_capture(index: int, size: tuple[int, int]):
 
 
 class LiveSource:
+    """A camera and a FOB read as the frames come (see the module docstring)."""
+
     def __init__(self, config: PipelineConfig, ctx=None):
         if config.tracker_latency_s is None:
             raise InputError(None, "--latency", "a live run needs a fixed latency in seconds "
@@ -58,9 +62,8 @@ class LiveSource:
         self.config = config
         self.fps = config.fps
         self.fixture = load_fixture()
-        self.camera = camera_from(config.camera, config.size)
-        self.cam2receiver = transform_from_value(config.cam2receiver, "cam2receiver")
-        self.board2world = transform_from_value(config.board2world, "board2transmitter")
+        self.camera = check_camera_size(config.camera, config.size, config.files.get("camera"))
+        self.cam2receiver, self.board2world = config.cam2receiver, config.board2world
         self.capture = open_capture(config.camera_index, config.size)
         try:
             port = open_port(config.port)
@@ -71,23 +74,20 @@ class LiveSource:
         self.driver = FobDriver(port, FobConfig())
         self.driver.initialize()
         self._stream = self.driver.readings()
-        self._t: list[float] = []
+        self._t: list[float] = []  # every record read, in order
         self._p: list[np.ndarray] = []
         self._q: list[np.ndarray] = []
         self.t0_s = None
-        self.tracker = None
-        self.history = {"t": [], "p": [], "q": []}
         self._pump_until(self.clock())  # the stream is running before the first frame is taken
 
     def _pump_until(self, t_needed: float) -> None:
+        """Read records until one is past ``t_needed``, or the gap limit has passed."""
         deadline = self.clock() + self.config.max_tracker_gap_s + 0.5
         while (not self._t or self._t[-1] < t_needed) and self.clock() < deadline:
             r = next(self._stream)
             self._t.append(r.t_host_s), self._p.append(r.position_m), self._q.append(r.quat_wxyz)
-        while self._t and self._t[0] < t_needed - WINDOW_S:
-            self._t.pop(0), self._p.pop(0), self._q.pop(0)
 
-    def frames(self) -> Iterator[tuple[Frame, None]]:
+    def frames(self) -> Iterator[SourceFrame]:
         c = self.config
         for i in range(c.n_frames):
             ok, bgr = self.capture.read()
@@ -99,28 +99,26 @@ class LiveSource:
                                  f"is {bgr.shape[1]}x{bgr.shape[0]}, intrinsics are for "
                                  f"{self.camera.width}x{self.camera.height}")
             self.t0_s = t if self.t0_s is None else self.t0_s
-            self._pump_until(t + c.tracker_latency_s + 0.02)
-            self._record_new()
-            if len(self._t) >= 2:
-                self.tracker = TrackerStream(np.array(self._t), np.array(self._p), np.array(self._q),
-                                             c.tracker_latency_s, c.max_tracker_gap_s)
-            yield Frame(i, t, cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)), None
+            yield SourceFrame(Frame(i, t, cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)))
 
-    def _record_new(self) -> None:
-        """Keep every record for the saved tracker log (the interpolation window drops old ones)."""
-        h = self.history
-        last = h["t"][-1] if h["t"] else -np.inf
-        for t, p, q in zip(self._t, self._p, self._q):
-            if t > last:
-                h["t"].append(t), h["p"].append(p), h["q"].append(q)
+    def reading_at(self, t_s: float) -> FrameReading:
+        self._pump_until(t_s + PUMP_MARGIN_S)
+        start = bisect.bisect_left(self._t, t_s - WINDOW_S - PUMP_MARGIN_S)
+        if len(self._t) - start < 2:
+            return FrameReading.missing(OUT_OF_SPAN)
+        window = TrackerStream(np.array(self._t[start:]), np.array(self._p[start:]), np.array(self._q[start:]),
+                               self.config.max_tracker_gap_s)
+        return window.reading_at(t_s)
 
-    def recorded_tracker(self) -> TrackerStream | None:
+    def tracker_records(self) -> TrackerStream | None:
         """Every record the run read (None with fewer than two)."""
-        h = self.history
-        if len(h["t"]) < 2:
+        if len(self._t) < 2:
             return None
-        return TrackerStream(np.array(h["t"]), np.array(h["p"]), np.array(h["q"]),
+        return TrackerStream(np.array(self._t), np.array(self._p), np.array(self._q),
                              max_gap_s=self.config.max_tracker_gap_s)
+
+    def faults(self) -> None:
+        return None
 
     def close(self) -> None:
         self.driver.close()
