@@ -5,20 +5,16 @@ import argparse
 import json
 import math
 import sys
-from pathlib import Path
 
-from arreg.app.pipeline.config import PipelineConfig, load_config, parse_size, resolve_calib_dir
-from arreg.app.pipeline.run import run_pipeline
 from arreg.calib.errors import InputError
 
 
-def configure(parser) -> None:
-    p = parser
+def configure(p) -> None:
     p.description = ("Per frame: tracker reading -> correction -> camera pose -> landmarks -> orientation "
-                    "correction -> overlay, for every variant side by side; misregistration measured from the "
-                    "frames (pixels, mm on the fixture), comparison video (FFV1 + MP4) and stills. Sources: "
-                    "--sim (simulated lab + FOB emulator), --video/--tracker-log/--calib (a recording), or "
-                    "--camera/--port/--calib (live devices, recorded to files).")
+                     "correction -> overlay, for every variant side by side; misregistration measured from the "
+                     "frames (pixels, mm on the fixture), comparison video (FFV1 + MP4) and stills. Sources: "
+                     "--sim (simulated lab + FOB emulator), --video/--tracker-log/--calib (a recording), or "
+                     "--camera/--port/--calib (live devices, recorded to files).")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--sim", nargs="?", const="unc-lab", metavar="LAB",
                      help="simulated lab (default unc-lab when no other source is given)")
@@ -78,6 +74,8 @@ def _models(items: list[str]) -> dict:
 
 
 def _overrides(args) -> dict:
+    from arreg.app.pipeline.config import parse_size
+
     o = {}
     if args.variants:
         o["variants"] = [v.strip() for v in args.variants.split(",") if v.strip()]
@@ -118,7 +116,10 @@ def _overrides(args) -> dict:
     return o
 
 
-def build_config(args) -> PipelineConfig:
+def build_config(args):
+    """The :class:`~arreg.app.pipeline.config.PipelineConfig` the options describe."""
+    from arreg.app.pipeline.config import PipelineConfig, load_config, resolve_calib_dir
+
     base = load_config(args.config) if args.config else PipelineConfig()
     o = _overrides(args)
     if args.video:
@@ -186,8 +187,10 @@ def print_faults(faults: dict | None, file) -> None:
 
 
 def _run(args) -> int:
+    from arreg.app.pipeline.run import run_pipeline
+
     config = build_config(args)
-    out = Path(args.out)
+    out = args.out
     result = run_pipeline(config, out, show_progress=not args.quiet)
     print_table(result, sys.stderr if args.json else sys.stdout)
     if args.json:
