@@ -150,6 +150,77 @@ def _print_overlap(o: dict) -> None:
           f"at load {lo:.1f}-{hi:.1f}")
 
 
+# main before the house was rebuilt: the frame path the comparison measures against
+BASELINE_REV = "a3f60cb"
+HERE = Path(__file__).resolve().parent
+
+
+def _baseline_tree(rev: str) -> Path:
+    """A detached git worktree of ``rev`` under benchmarks/out (made once, reused)."""
+    import subprocess
+
+    tree = HERE / "out" / f"baseline-{rev}"
+    if not (tree / "app").is_dir():
+        tree.parent.mkdir(parents=True, exist_ok=True)
+        subprocess.run(["git", "-C", str(HERE.parent), "worktree", "add", "--force", "--detach", str(tree), rev],
+                       check=True, capture_output=True)
+    return tree
+
+
+def _child(which: str, tree: Path, model: str, out: Path, n_frames: int) -> dict:
+    import json
+    import subprocess
+    import sys
+
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    if which == "baseline":
+        env["PYTHONPATH"] = str(tree)
+    cmd = [sys.executable, str(HERE / "frame_path_child.py"), which, model, str(out), str(n_frames)]
+    done = subprocess.run(cmd, cwd=str(tree), env=env, capture_output=True, text=True, check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def before_after(tmp: Path, model: str, rev: str = BASELINE_REV, repeats: int = 5, n_frames: int = 90) -> dict:
+    """``lut+vision`` 640x480 sequential, this tree against the baseline revision ``rev``, each in
+    its own process, alternated ``repeats`` times on the same simulated frames (medians of the
+    repeats); the two ``registration_frames.csv`` must be byte-identical."""
+    trees = {"current": HERE.parent, "baseline": _baseline_tree(rev)}
+    for which, tree in trees.items():  # warm-up: numba compiles each tree's kernels once
+        _child(which, tree, model, tmp / f"warm-{which}", 4)
+    runs: dict[str, list[dict]] = {"baseline": [], "current": []}
+    load = [os.getloadavg()[0]]
+    for k in range(repeats):
+        for which in ("baseline", "current") if k % 2 == 0 else ("current", "baseline"):
+            runs[which].append(_child(which, trees[which], model, tmp / f"{which}{k}", n_frames))
+            load.append(os.getloadavg()[0])
+    csv = {w: (tmp / f"{w}0" / "registration_frames.csv").read_bytes() for w in runs}
+    out = {w: {"fps": float(np.median([r["fps"] for r in rs])),
+               "realtime_ratio": float(np.median([r["realtime_ratio"] for r in rs])),
+               "total_ms": float(np.median([r["timing_ms"]["total"] for r in rs])),
+               "timing_ms": {s: float(np.median([r["timing_ms"][s] for r in rs])) for s in STAGES},
+               "fps_repeats": [r["fps"] for r in rs]} for w, rs in runs.items()}
+    out.update(baseline_rev=rev, repeats=repeats, n_frames=n_frames, speedup=out["current"]["fps"] / out["baseline"]["fps"],
+               registration_frames_identical=csv["baseline"] == csv["current"],
+               load_average_1min=[min(load), max(load)])
+    return out
+
+
+def _print_before_after(o: dict) -> None:
+    lo, hi = o["load_average_1min"]
+    print(f"\nlut+vision 640x480 sequential, this tree vs {o['baseline_rev']} alternated on the same {o['n_frames']} "
+          f"frames, medians of {o['repeats']} runs, load average {lo:.1f}-{hi:.1f} on {os.cpu_count()} cpus:")
+    for which in ("baseline", "current"):
+        r = o[which]
+        t = r["timing_ms"]
+        print(f"  {which:9s} {r['fps']:6.1f} fps = {r['realtime_ratio']:.2f}x 30 fps (runs "
+              + ", ".join(f"{f:.1f}" for f in r["fps_repeats"]) + ") "
+              + " ".join(f"{s} {t[s]:.2f}" for s in STAGES))
+    ratio = o["current"]["realtime_ratio"]
+    print(f"  current / baseline {o['speedup']:.2f}x; registration_frames.csv identical: "
+          f"{o['registration_frames_identical']}; target >= 3.5x real time: {ratio:.2f}x "
+          f"{'MET' if ratio >= 3.5 else 'NOT MET'}")
+
+
 def main() -> dict:
     out: dict = {"load_average_1min": os.getloadavg()[0]}
     with tempfile.TemporaryDirectory() as d:
@@ -169,6 +240,7 @@ def main() -> dict:
                                                      variants=["raw", "lut", "lut+vision", "truth"]),
         }
         overlap = _overlap_vs_sequential(tmp, lut)
+        frame_path = before_after(tmp, lut["lut"])
         cached, uploaded = _overlay_upload_ms()
         whole, roi = _roi_detect_ms()
     rng = np.random.default_rng(0)
@@ -177,7 +249,7 @@ def main() -> dict:
     over[::16] = 255  # ~6 % coverage, like the grid overlay
     full = median_seconds(lambda: composite(frame, over), repeats=20)
     sparse = median_seconds(lambda: composite_sparse(frame, over), repeats=20)
-    out.update(runs=runs, overlap=overlap, composite_full_ms=full * 1e3, composite_sparse_ms=sparse * 1e3,
+    out.update(runs=runs, overlap=overlap, frame_path=frame_path, composite_full_ms=full * 1e3, composite_sparse_ms=sparse * 1e3,
                composite_speedup=full / sparse,
                tag_whole_frame_ms=whole, tag_roi_ms=roi, tag_roi_detect_ratio=whole / roi,
                overlay_cached_ms=cached, overlay_uploaded_ms=uploaded, overlay_cache_speedup=uploaded / cached,
@@ -196,6 +268,7 @@ def main() -> dict:
           f"(interleaved on the same frames): {whole / roi:.2f}x; overlay draw+read "
           f"{cached:.2f} ms with ribbons cached vs {uploaded:.2f} ms re-uploaded: {uploaded / cached:.2f}x")
     _print_overlap(overlap)
+    _print_before_after(frame_path)
     return out
 
 

@@ -30,6 +30,7 @@ from arreg.app.pipeline.roi import RoiDetector
 from arreg.app.pipeline.sources.base import Source, SourceFrame
 from arreg.app.pipeline.tracker_stream import OK, FrameReading
 from arreg.app.pipeline.variants import Variants
+from arreg.calib import rotations as rot
 from arreg.calib.transforms import transform_from_pq
 from arreg.tracking.landmarks.apriltags import TagDetector
 
@@ -142,6 +143,7 @@ class FrameProcessor:
                                            {p.status for p in poses.values()}))
         stage["detect"], stage["detect_wait"], stage["correct"] = read_s + sensed.detect_s, wait_s or 0.0, t2 - t1
         rows, images, errors, latency = [], {}, {}, float("nan")
+        truth_q = None if truth is None else rot.quat_from_matrix(truth[:3, :3])
         for name in self.variants.names:
             vp = poses[name]
             ta = td = time.perf_counter()
@@ -159,7 +161,7 @@ class FrameProcessor:
             if name == self.latency_variant:
                 latency = td - t_in
             te = time.perf_counter()
-            row, px, mm = measure(observed, vp.cam2world, cam, src.board2world, truth)
+            row, px, mm = measure(observed, vp.cam2world, cam, src.board2world, truth, truth_q)
             stage["measure"] += time.perf_counter() - te
             rows.append({"frame": frame.index, "t_s": frame.t_s, "variant": name, "status": vp.status,
                          "n_landmarks_used": vp.n_landmarks_used, **row, "flags": flags})

@@ -50,8 +50,13 @@ def near_edge(pixels: np.ndarray, camera: CameraModel, margin_px: float = EDGE_M
 
 
 def usable_detections(detections: list[TagDetection], camera: CameraModel) -> list[TagDetection]:
-    """Detections whose corners all lie ``EDGE_MARGIN_PX`` or more inside the image."""
-    return [d for d in detections if not near_edge(d.corners_px, camera)]
+    """Detections whose corners all lie ``EDGE_MARGIN_PX`` or more inside the image
+    (:func:`near_edge` for every tag at once)."""
+    if not detections:
+        return []
+    corners = np.array([d.corners_px for d in detections], float)
+    near = np.any((corners < EDGE_MARGIN_PX) | (corners > np.array(camera.size) - 1 - EDGE_MARGIN_PX), axis=(1, 2))
+    return [d for d, cut in zip(detections, near.tolist()) if not cut]
 
 
 def correction_landmarks(detections: list[TagDetection], fixture: Fixture, camera: CameraModel,

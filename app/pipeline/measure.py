@@ -108,9 +108,12 @@ NAN_ROW = {"n_features_measured": 0, "px_mean": np.nan, "px_median": np.nan, "px
 
 
 def measure(observed: Observed, cam2world: np.ndarray | None, camera: CameraModel, board2world: np.ndarray,
-            truth_cam2world: np.ndarray | None = None) -> tuple[dict, np.ndarray, np.ndarray]:
+            truth_cam2world: np.ndarray | None = None,
+            truth_quat_wxyz: np.ndarray | None = None) -> tuple[dict, np.ndarray, np.ndarray]:
     """Per-frame numbers for one variant, plus the per-feature px (N,) and mm (N,) errors.
 
+    ``truth_quat_wxyz``: the quaternion of ``truth_cam2world``'s rotation, when the caller
+    measures several variants of one frame (computed here otherwise).
     Returns the ``registration_frames.csv`` fields (NaN where not measurable).
     """
     row = dict(NAN_ROW)
@@ -119,8 +122,9 @@ def measure(observed: Observed, cam2world: np.ndarray | None, camera: CameraMode
         return row, px_err, mm_err
     if truth_cam2world is not None:
         row["pos_err_mm"] = 1000 * float(np.linalg.norm(cam2world[:3, 3] - truth_cam2world[:3, 3]))
-        row["ori_err_deg"] = float(rot.angle_between_deg(rot.quat_from_matrix(cam2world[:3, :3]),
-                                                         rot.quat_from_matrix(truth_cam2world[:3, :3])))
+        if truth_quat_wxyz is None:
+            truth_quat_wxyz = rot.quat_from_matrix(truth_cam2world[:3, :3])
+        row["ori_err_deg"] = float(rot.angle_between_deg(rot.quat_from_matrix(cam2world[:3, :3]), truth_quat_wxyz))
     if len(observed) == 0:
         return row, px_err, mm_err
     drawn = drawn_pixels(camera, cam2world, board2world, observed.board_points)

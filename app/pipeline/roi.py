@@ -64,7 +64,10 @@ class RoiDetector:
 
     def roi(self, cam2world: np.ndarray | None) -> tuple[int, int, int, int] | None:
         """Crop ``(x0, y0, x1, y1)`` (x1, y1 exclusive) for a predicted pose, or None (whole frame)."""
-        px = self.predict(cam2world)
+        return self._box(self.predict(cam2world))
+
+    def _box(self, px: np.ndarray | None) -> tuple[int, int, int, int] | None:
+        """:meth:`roi` of the predicted corner pixels."""
         if px is None:
             return None
         w, h = self.camera.size
@@ -78,10 +81,11 @@ class RoiDetector:
 
     def detect(self, gray: np.ndarray, cam2world: np.ndarray | None) -> list[TagDetection]:
         """Tags in the gray (H, W) frame, searched in the predicted crop first."""
-        box = self.roi(cam2world)
+        predicted = self.predict(cam2world)
+        box = self._box(predicted)
         if box is not None:
             found = self._in_crop(gray, box)
-            if found is not None and self._prediction_held(found, self.predict(cam2world)):
+            if found is not None and self._prediction_held(found, predicted):
                 self.crops += 1
                 return found
         self.fallbacks += 1

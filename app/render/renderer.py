@@ -61,7 +61,9 @@ class Renderer:
         self._flat = load_program(ctx, "flat")
         self._msaa = ctx.framebuffer(color_attachments=[ctx.renderbuffer(size, 4, samples=self.samples)],
                                      depth_attachment=ctx.depth_renderbuffer(size, samples=self.samples))
-        self._resolved = ctx.framebuffer(color_attachments=[ctx.renderbuffer(size, 4)])
+        # Without MSAA the draw target is read directly: resolving it would be a plain copy.
+        self._resolved = (self._msaa if self.samples == 0 else
+                          ctx.framebuffer(color_attachments=[ctx.renderbuffer(size, 4)]))
         self._quads: dict[str, tuple[moderngl.VertexArray, moderngl.Texture]] = {}
         self._keep: dict[str, np.ndarray] = {}
         self._lines: dict[str, tuple[Lines, moderngl.VertexArray, moderngl.Buffer]] = {}
@@ -107,7 +109,7 @@ class Renderer:
         for _, vao, vbo in self._lines.values():
             vao.release(), vbo.release()
         self._lines.clear()
-        for obj in (self._msaa, self._resolved, self._textured, self._flat):
+        for obj in {self._msaa, self._resolved, self._textured, self._flat}:
             obj.release()
 
     # --- drawing ----------------------------------------------------------------------
@@ -137,7 +139,8 @@ class Renderer:
                 self._flat["color"].value = tuple(lines.rgba)
                 self._line_resources(lines).render(moderngl.TRIANGLES)
             self.ctx.polygon_offset = (0.0, 0.0)
-        self.ctx.copy_framebuffer(self._resolved, self._msaa)
+        if self._resolved is not self._msaa:
+            self.ctx.copy_framebuffer(self._resolved, self._msaa)
         # Leave the caller's binding in place: a released framebuffer left bound breaks the next one.
         (previous or self.ctx.screen or self.ctx.detect_framebuffer(0)).use()
 

@@ -102,3 +102,12 @@ def test_sparse_composite_is_bit_identical(rng):
     over = rng.integers(0, 256, (48, 64, 4), dtype=np.uint8)
     over[..., 3][rng.random((48, 64)) < 0.7] = 0
     np.testing.assert_array_equal(composite_sparse(frame_rgb, over), composite(frame_rgb, over))
+
+
+def test_sparse_composite_is_bit_identical_for_every_overlay_and_alpha_byte():
+    values = np.arange(256, dtype=np.uint8)
+    over_v, alpha = (v.ravel() for v in np.meshgrid(values, values, indexing="ij"))
+    over = np.stack([over_v, 255 - over_v, over_v // 2, alpha], axis=-1).reshape(256, 256, 4)
+    for f in (0, 1, 127, 128, 254, 255):
+        frame_rgb = np.stack([np.full(256 * 256, f), 255 - over_v, over_v], axis=-1).astype(np.uint8).reshape(256, 256, 3)
+        np.testing.assert_array_equal(composite_sparse(frame_rgb, over), composite(frame_rgb, over))
