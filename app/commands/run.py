@@ -45,14 +45,14 @@ def configure(p) -> None:
                    help="simulated tracker dropout window, s after the first frame (repeatable)")
     p.add_argument("--motion-blur", type=int, metavar="N", help="simulated motion blur: renders per exposure")
     p.add_argument("--msaa", type=int, metavar="N",
-                   help="overlay anti-aliasing samples (default 0: fastest; 4: smooth lines, ~4x the render cost)")
+                   help="overlay anti-aliasing samples (default 0: fastest; 4: smooth lines, several times the render cost)")
     p.add_argument("--overlap", action=argparse.BooleanOptionalAction, default=None,
                    help="detect the next frame's tags on a worker thread while this frame is corrected and "
                         "rendered: more throughput, one frame more latency, same results (default: off)")
     p.add_argument("--no-record", action="store_true", help="skip the videos and stills")
     p.add_argument("--lossless", metavar="WHAT",
                    help="what the lossless comparison.mkv holds: 'auto' (default: the hybrid variant's composited "
-                        "frames, unlabelled), a variant name, 'grid' (every variant, labelled; ~7x the bytes) "
+                        "frames, unlabelled), a variant name, 'grid' (every variant, labelled; many times the bytes) "
                         "or 'none'")
     p.add_argument("--save-source", action="store_true",
                    help="also save frames + tracker log + calibration under OUT/source (replay with --video)")

@@ -72,30 +72,28 @@ class PipelineConfig:
     motion_blur_samples : renders averaged per frame over the exposure (1 = none; sim).
     exposure_s : exposure time for motion blur (sim).
     hfov_deg : the simulated camera's horizontal field of view (sim, when ``camera`` is None).
-    overlay_samples : MSAA samples of the overlay render. 0 (default): lines snap to whole pixels
-        (drawn crossings within 0.3 px median of their projection, which is what is measured) and
-        rendering costs 2.4 ms at 640x480 on llvmpipe; 4: smooth lines within 0.15 px, ~10 ms
-        (the MSAA resolve), which alone drops ``lut+vision`` below 2x real time on 2 cores.
+    overlay_samples : MSAA samples of the overlay render. 0 (default): lines snap to whole pixels,
+        which costs little since what is measured is the projection of the drawn points, not the
+        drawn pixels; 4: smoother lines for viewing, at several times the render cost on a
+        software rasteriser (the MSAA resolve; figures in benchmarks/RESULTS.md).
     tag_decimate, tag_threads : AprilTag quad decimation (None = 3 at 640 px wide, scaled) and threads.
     tag_roi : detect tags in the crop the raw tracker pose predicts, whole frame as fallback
         whenever a tag could be lost (:mod:`arreg.app.pipeline.roi`; never used with lens distortion).
-        On the pipeline rig the tags plus the raw tracker's error margin span ~77 % of the frame:
-        measured 1.13-1.17x faster detection (whole frame 3.6-3.8 ms, crop 3.2 ms, alternated
-        on the same frames, ``python -m benchmarks.run pipeline``); more when the fixture is
-        small in the frame. False: always the whole frame.
+        The detector's cost grows with the pixels searched, so the gain grows as the fixture gets
+        smaller in the frame (``python -m benchmarks.run pipeline`` measures it). False: always
+        the whole frame.
     overlap : detect the tags of frame k+1 on a worker thread while the main thread (which owns
-        the GL context) corrects, renders, composites and measures frame k (:mod:`arreg.app.pipeline.run`).
-        The results are bit-identical to ``False`` (one frame after another on one thread).
-        Off by default: in see-through AR latency is registration error, and overlap finishes
-        frame k only after frame k+1 has arrived (measured 9.7 -> 17.1 ms frame-in to
-        composited-out, plus up to a frame period with a camera) for 1.12x throughput on an
-        idle second core (3.23x vs 2.88x a 30 fps source; nothing on a loaded machine). Turn it
-        on to process recordings faster.
+        the GL context) corrects, renders, composites and measures frame k
+        (:mod:`arreg.app.pipeline.schedule`). The results are bit-identical to ``False`` (one frame
+        after another on one thread). Off by default: in see-through AR latency is registration
+        error, and overlap finishes frame k only after frame k+1 has arrived (plus up to a frame
+        period with a camera) for a small gain in throughput, and only with an idle second core
+        (benchmarks/RESULTS.md). Turn it on to process recordings faster.
     record : write comparison videos and stills; stills : frame indices to save as PNG.
     lossless : what the lossless ``comparison.mkv`` holds (:mod:`arreg.app.pipeline.recording`):
         "auto" (the first ``+vision`` / vision variant's composited frames, unlabelled, at the
-        camera's size), a variant name, "grid" (every variant, labelled: ~7x the bytes with
-        7 variants) or "none".
+        camera's size), a variant name, "grid" (every variant, labelled: about as many times the
+        bytes as there are variants) or "none".
     save_source : also save the frames, tracker log and calibration under ``source/`` in the
         output folder, replayable with ``arreg run --video`` (always on for live devices).
     video, tracker_log : recording source; camera_index, port : live source.

@@ -5,8 +5,8 @@ NOT in ``holdout_tags`` are correction landmarks; the held-out tags' corners and
 intersection are never used for correction, only for measuring (:mod:`arreg.app.pipeline.measure`).
 A tag whose corners come within ``EDGE_MARGIN_PX`` of the image border is not used at all
 (:func:`usable_detections`, applied before correction and measurement): a tag cut by the
-border still decodes, with the cut corner snapped to the wrong place (measured at 1280x720:
-corners 5-6 px inside the border, 4-22 px from the truth).
+border still decodes, with the cut corner snapped to the wrong place, a few pixels inside the
+border and far from the truth (benchmarks/RESULTS.md).
 
 * :func:`hybrid_pose`: the paper's hybrid, via :func:`arreg.calib.ray_alignment.correct_orientation`:
   position from the (corrected) tracker, orientation turned so the rays to 1 landmark

@@ -7,9 +7,9 @@ like the simulation:
 * grid intersections (full crosses only: not on the board's border, not next to a tag's
   quiet zone or a circle), predicted from the board pose of all detected tags and then
   refined by ``cv2.cornerSubPix`` on the frame; refinement converges to the same crossing
-  from 1 px away (measured: ~0.1 px median, 0.3 px p95 vs the render's truth at 640x480,
-  independent of the seed), so the measurement does not inherit the pose it was seeded
-  from. Refinements that move more than ``MAX_REFINE_SHIFT_PX`` are dropped.
+  from a pixel away whatever the seed (the tests check it against the render's truth), so
+  the measurement does not inherit the pose it was seeded from. Refinements that move more
+  than ``MAX_REFINE_SHIFT_PX`` are dropped.
 
 Drawn features are the overlay's: their exact image positions are the projection of the
 virtual grid's 3D points through the variant's pose (``CameraModel.project_from``); the

@@ -10,10 +10,9 @@ What ``comparison.mkv`` holds (``lossless``): by default ONE variant's composite
 the camera's resolution, without labels (the hybrid, ``lut+vision``: exactly the image the
 pipeline produced, overlay over the camera frame, so its registration can be re-measured);
 ``"grid"`` the labelled grid of every variant as in the MP4; ``"none"`` no lossless file.
-Measured on the demo (7 variants, 640x480, the simulated sensor's noise is what FFV1 pays
-for): the grid was 3.44 MB per frame (1.04 GB for 300 frames), one variant is 0.49 MB
-(~150 MB); FFV1's range coder with large contexts saves only 3 % for 2-3x the encoding time. Files appear complete or not at all:
-videos are encoded to a temporary name in the output folder and renamed on close.
+One variant keeps the lossless file a fraction of the grid's size (FFV1 pays for the simulated
+sensor's noise; sizes in benchmarks/RESULTS.md). Files appear complete or not at all: videos
+are encoded to a temporary name in the output folder and renamed on close.
 """
 from __future__ import annotations
 

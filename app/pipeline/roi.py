@@ -17,8 +17,8 @@ whole frame, so a bad prediction costs time, never landmarks, when:
 * the camera has lens distortion (the detector undistorts the whole frame first).
 
 The crop's origin is a multiple of ``ALIGN_PX`` so the detector's decimation and threshold
-tiles fall on the same pixels as in the whole frame: measured, the corners are then within
-3e-5 px of a whole-frame detection's (the tests check 1e-3 px).
+tiles fall on the same pixels as in the whole frame, so the crop's corners agree with a
+whole-frame detection's (the tests check 1e-3 px).
 """
 from __future__ import annotations
 
