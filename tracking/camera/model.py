@@ -70,12 +70,13 @@ class CameraModel:
         return uv.reshape(-1, 2)
 
     def project_from(self, world2cam: ArrayLike, points_world: ArrayLike) -> np.ndarray:
-        """Pixels (N, 2) of world points (N, 3) seen from a camera pose ``world2cam`` (4, 4)."""
+        """Pixels (N, 2) of world points (N, 3) seen from a camera pose ``world2cam`` (4, 4).
+
+        The points are moved into the camera frame with the matrix itself, then projected: a
+        Rodrigues vector for ``cv2.projectPoints`` would only be turned back into this matrix."""
         m = np.asarray(world2cam, dtype=float)
-        rvec, _ = cv2.Rodrigues(m[:3, :3])
         p = np.asarray(points_world, dtype=float).reshape(-1, 3)
-        uv, _ = cv2.projectPoints(p, rvec, m[:3, 3], self.K, self.dist)
-        return uv.reshape(-1, 2)
+        return self.project(p @ m[:3, :3].T + m[:3, 3])
 
     def to_dict(self) -> dict:
         return {"format": FORMAT, "width": self.width, "height": self.height,
