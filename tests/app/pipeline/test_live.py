@@ -1,13 +1,11 @@
 """The live source wired to a FOB on a sim:// port and a stand-in camera (no devices here)."""
-import json
-from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
 
 import arreg.app.pipeline.sources.live as live
-from arreg.app.cli import main
+from tests.app.camera_fakes import FakeCapture
 from arreg.app.pipeline.config import PipelineConfig
 from arreg.app.pipeline.rig import Rig
 from arreg.app.pipeline.run import run_pipeline
@@ -18,39 +16,6 @@ from arreg.calib.transforms import invert_transform
 from arreg.tracking.camera.model import CameraModel
 from arreg.tracking.fob.log import read_log
 from arreg.tracking.landmarks.layout import load_fixture
-
-
-class FakeCapture:
-    """cv2.VideoCapture look-alike (the calls LiveSource makes, with their return types):
-    serves a few BGR frames, then end of stream, like a camera unplugged."""
-
-    def __init__(self, frames, opened=True):
-        self.frames, self.opened, self.released = list(frames), opened, False
-        self.props: dict[int, float] = {}
-        self.index = None
-
-    def __call__(self, index):  # stands in for the class: cv2.VideoCapture(index)
-        assert isinstance(index, int)
-        self.index = index
-        return self
-
-    def isOpened(self) -> bool:
-        return self.opened and not self.released
-
-    def set(self, prop: int, value: float) -> bool:
-        self.props[prop] = float(value)
-        return True
-
-    def get(self, prop: int) -> float:
-        return self.props.get(prop, 0.0)
-
-    def read(self):
-        if not self.isOpened() or not self.frames:
-            return False, None
-        return True, self.frames.pop(0)
-
-    def release(self) -> None:
-        self.released = True
 
 
 def _config(rig, camera, **kw):
@@ -96,35 +61,3 @@ def test_live_needs_a_fixed_latency_and_a_camera(monkeypatch):
     with pytest.raises(InputError, match="cannot open the camera"):
         live.LiveSource(_config(rig, camera, camera_index=3))
     assert closed.index == 3 and closed.released
-
-
-def test_cli_live_run_through_a_stand_in_camera(ctx, tmp_path, monkeypatch, capsys, sim_run):
-    calib = sim_run[1] / "source" / "calib"
-    rig = Rig.default()
-    sim = SimulatedCamera(CameraModel.from_fov(640, 480, 60), load_fixture(), DEFAULT_SENSOR, rig.room2world,
-                          rig.board2room, ctx=ctx)
-    _, cam2world = rig.camera_trajectory(1.0, rate_hz=10)
-    try:
-        frames = [sim.capture(invert_transform(c), np.random.default_rng(k))[..., ::-1].copy()
-                  for k, c in enumerate(cam2world[:3])]
-    finally:
-        sim.renderer.release()
-    fake = FakeCapture(frames)
-    monkeypatch.setattr(live.cv2, "VideoCapture", fake)
-    code = main(["run", "--camera", "2", "--port", "sim://unc-lab?trajectory=still", "--calib", str(calib),
-                 "--latency", "0", "--variants", "raw,lut+vision", "--no-record", "--quiet", "--json",
-                 "--out", str(tmp_path)])
-    result = json.loads(capsys.readouterr().out)
-    assert code == 0 and fake.index == 2 and fake.released
-    assert result["n_frames"] == 3 and result["faults"]["frames_in"] == 3 and result["faults"]["video"] is None
-    assert (tmp_path / "source" / "video.mkv").is_file()
-
-
-def test_cli_camera_index_that_does_not_exist_is_one_line(tmp_path, capfd, sim_run):
-    calib = sim_run[1] / "source" / "calib"
-    index = next(i for i in range(40, 64) if not Path(f"/dev/video{i}").exists())
-    code = main(["run", "--camera", str(index), "--port", "sim://unc-lab", "--calib", str(calib), "--latency", "0",
-                 "--quiet", "--out", str(tmp_path / "out")])
-    err = capfd.readouterr().err  # fd level: OpenCV's own C++ warnings would land here too
-    assert code == 2 and err == f"arreg: error: camera {index}: cannot open the camera (no such device, or it is busy)\n"
-    assert not (tmp_path / "out" / "registration.json").exists()

@@ -6,8 +6,6 @@ from types import SimpleNamespace
 
 import pytest
 
-from arreg.app.cli import build_parser
-from arreg.app.commands.run import build_config
 from arreg.app.pipeline.config import PipelineConfig
 from arreg.app.pipeline.frame import FrameProcessor, FrameResult, Sensed
 from arreg.app.pipeline.overlay import Overlay
@@ -115,10 +113,3 @@ def test_a_worker_failure_reaches_the_caller_and_writes_nothing(tmp_path, monkey
     with pytest.raises(RuntimeError, match="frame 0"):
         run_pipeline(_config(overlap=True, n_frames=3), tmp_path / "x", show_progress=False, ctx=ctx)
     assert not (tmp_path / "x" / "registration_frames.csv").exists()
-
-
-def test_cli_overlap_flag_default_off_for_latency():
-    parser = build_parser()
-    assert build_config(parser.parse_args(["run", "--sim"])).overlap is False
-    assert build_config(parser.parse_args(["run", "--sim", "--overlap"])).overlap is True
-    assert build_config(parser.parse_args(["run", "--sim", "--no-overlap"])).overlap is False

@@ -6,10 +6,9 @@ import cv2
 import numpy as np
 import pytest
 
-from arreg.app.cli import main
 from arreg.app.pipeline.recording import label_band_px
 from arreg.app.pipeline.frames_csv import COLUMNS
-from tests.app.pipeline.conftest import ALL_VARIANTS, DROPOUT, N_FRAMES
+from tests.app.conftest import ALL_VARIANTS, DROPOUT, N_FRAMES
 
 
 def _rows(path):
@@ -78,37 +77,6 @@ def test_lossless_video_and_stills_agree_bit_for_bit(sim_run):
     assert np.abs(frames[3][:band].astype(int) - still[:band]).max() > 50  # the band is not in the lossless file
     mp4 = cv2.VideoCapture(str(out / "comparison.mp4"))
     assert mp4.isOpened() and int(mp4.get(cv2.CAP_PROP_FRAME_COUNT)) == N_FRAMES
-
-
-def test_replaying_the_saved_source_measures_the_same(sim_run, tmp_path, capsys):
-    _, out, result = sim_run
-    src = out / "source"
-    code = main(["run", "--video", str(src / "video.mkv"), "--tracker-log", str(src / "tracker_log.csv"),
-                 "--calib", str(src / "calib"), "--variants", "raw,lut,lut+vision,vision", "--no-record",
-                 "--quiet", "--json", "--out", str(tmp_path)])
-    assert code == 0
-    replay = json.loads(capsys.readouterr().out)
-    a = {(r["frame"], r["variant"]): r for r in _rows(out / "registration_frames.csv")}
-    b = {(r["frame"], r["variant"]): r for r in _rows(tmp_path / "registration_frames.csv")}
-    assert len(b) == 4 * N_FRAMES
-    for key, r in b.items():
-        assert r["status"] == a[key]["status"], key
-        if r["status"] == "ok":
-            # the log stores micrometres and 1e-7 quaternion steps: agreement to a few hundredths of a pixel
-            assert abs(float(r["px_median"]) - float(a[key]["px_median"])) < 0.02, key
-        assert r["pos_err_mm"] == "nan"  # no truth in a recording
-    assert replay["variants"]["lut+vision"]["frames"] == result["variants"]["lut+vision"]["frames"]
-
-
-def test_cli_errors_are_one_line(tmp_path, capsys):
-    assert main(["run", "--video", "x.mkv"]) == 2
-    assert "needs --tracker-log" in capsys.readouterr().err
-    assert main(["run", "--video", "x.mkv", "--tracker-log", "y.csv", "--calib", str(tmp_path)]) == 2
-    err = capsys.readouterr().err
-    assert err.startswith("arreg: error:") and "head_camera.json" in err and err.count("\n") == 1
-    with pytest.raises(SystemExit) as e:
-        main(["run", "--help"])
-    assert e.value.code == 0
 
 
 def test_lossless_choice_grid_none_and_a_bad_name(sim_run, tmp_path, ctx):

@@ -1,4 +1,4 @@
-"""One short simulated run shared by the pipeline tests (rendering is the slow part)."""
+"""One short simulated pipeline run shared by the pipeline and command tests (rendering is the slow part)."""
 import pytest
 
 from arreg.app.pipeline.config import PipelineConfig
