@@ -79,7 +79,7 @@ class Variants:
         p, q = reading.position_m, reading.quat_wxyz
         if base != "raw":
             model = self.models[base]
-            if not bool(model.inside(p[None])[0]):
+            if not model.inside_one(p):
                 return VariantPose(None, "outside_table")
             p, q = model.correct_one(p, q)
         return VariantPose(transform_from_pq(p, q) @ self.cam2receiver, OK)

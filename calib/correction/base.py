@@ -94,9 +94,14 @@ class CorrectionModel:
         return p + delta, apply_orientation_error(q, err, self.error_frame)
 
     def correct_one(self, position_m, quat_wxyz) -> tuple[np.ndarray, np.ndarray]:
-        """One reading: position (3,), quaternion (4,) -> corrected (3,), (4,)."""
+        """One reading: position (3,), quaternion (4,) -> corrected (3,), (4,). Methods read
+        per frame override it with scalar code where numpy's call overhead dominates."""
         p, q = self.correct(np.asarray(position_m, float)[None], np.asarray(quat_wxyz, float)[None])
         return p[0], q[0]
+
+    def inside_one(self, position_m) -> bool:
+        """:meth:`inside` for one position (3,); overridden like :meth:`correct_one`."""
+        return bool(self.inside(np.asarray(position_m, float)[None])[0])
 
 
 def register(cls: type[CorrectionModel]) -> type[CorrectionModel]:

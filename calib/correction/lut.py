@@ -95,6 +95,17 @@ class LutModel(CorrectionModel):
         base, _ = self.table.locate(p)
         return in_box & self._cell_ok[base]
 
+    def inside_one(self, position_m) -> bool:
+        """:meth:`inside` for one position, in scalar code (same cell, same answer)."""
+        t = self.table
+        cell = 0
+        for k in range(3):
+            f = (float(position_m[k]) - t._origin[k]) * t._inv
+            if not 0.0 <= f <= t.shape[k] - 1:  # False for NaN too
+                return False
+            cell += min(int(f), t.shape[k] - 2) * t.strides[k]
+        return bool(self._cell_ok[cell])
+
     def correct(self, position_m, quat_wxyz) -> tuple[np.ndarray, np.ndarray]:
         if self.corners != "slerp":
             return super().correct(position_m, quat_wxyz)

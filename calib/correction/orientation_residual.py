@@ -183,6 +183,9 @@ class OrientationResidualModel(CorrectionModel):
     def inside(self, position_m: np.ndarray) -> np.ndarray:
         return self.base.inside(position_m)
 
+    def inside_one(self, position_m) -> bool:
+        return self.base.inside_one(position_m)
+
     def to_arrays(self) -> dict[str, np.ndarray]:
         return {**{_BASE_PREFIX + k: v for k, v in self.base.to_arrays().items()}, **self.arrays}
 

@@ -20,6 +20,9 @@ class ShiftModel:
     def inside(self, p):
         return np.asarray(p)[:, 0] < 1.0
 
+    def inside_one(self, p):
+        return bool(self.inside(np.asarray(p)[None])[0])
+
     def correct_one(self, p, q):
         return np.asarray(p) + [0.01, 0, 0], q
 

@@ -121,3 +121,17 @@ def test_lut_table_sign_flips_do_not_change_the_correction(models):
     _, a = model.correct(p, q)
     _, b = flipped.correct(p, q)
     assert_allclose(rot.angle_between_deg(a, b), 0.0, atol=1e-6)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_one_reading_is_inside_exactly_where_the_batch_is(method, models):
+    model = models[method]
+    rng = np.random.default_rng(15)
+    lo, hi = (model.grid.origin_m, model.grid.origin_m + model.grid.resolution_m * (np.array(model.grid.shape) - 1)) \
+        if method == "lut" else (np.full(3, -0.7), np.full(3, 0.7))
+    p = rng.uniform(lo - 0.2, hi + 0.2, (400, 3))
+    p[:8] = np.where(rng.random((8, 3)) < 0.5, lo, hi)  # on the box's faces and corners
+    p[8, 1] = np.nan
+    batch = model.inside(p)
+    assert batch.any() and not batch.all()
+    assert [model.inside_one(x) for x in p] == batch.tolist()
