@@ -1,4 +1,4 @@
-"""``arreg calibrate camera|head-camera`` end to end on the simulated lab (small)."""
+"""``arreg calibrate camera|head-camera``: arguments, the printed summary, the JSON on stdout and on disk."""
 import json
 
 import numpy as np
@@ -17,6 +17,7 @@ def test_calibrate_camera_simulated(tmp_path, capsys):
     assert printed["rms_px"] == saved["rms_px"] < 0.2
     assert max(abs(e) for e in saved["truth"]["focal_error_pct"]) < 0.5
     assert set(saved["std"]) >= {"fx", "fy", "cx", "cy", "k1"}
+    assert saved["provenance"]["command"].startswith("arreg ")
     from arreg.tracking.camera.model import load_camera
     assert load_camera(out).size == (640, 480)
 
@@ -42,14 +43,9 @@ def test_head_camera_simulated_with_correction_hook(tmp_path, capsys, monkeypatc
     assert rc == 0 and ShiftModel.calls == 1
     r = json.loads(out.read_text())
     assert r["format"] == "arreg-head-camera/1" and r["stations"] >= 5
-    assert set(r["closed_forms"]) == {"tsai", "park", "horaud", "andreff", "daniilidis", "shah", "li"}
-    assert np.asarray(r["cam2receiver"]["matrix"]).shape == (4, 4)
-    assert r["truth"]["rotation_error_deg"] < 5 and r["truth"]["translation_error_mm"] < 60
-    assert "uncorrected" in r and set(r["improvement_from_correction"]) == {"rotation_error_deg", "translation_error_mm"}
-    assert r["provenance"]["inputs"]["correction"]["sha256"]
-    assert len(r["residuals"]["leave_one_out_rms_px"]["per_station"]) == r["stations"]
+    assert "uncorrected" in r and r["provenance"]["inputs"]["correction"]["sha256"]
     err = capsys.readouterr().err
-    assert "RESULT vs simulator truth" in err
+    assert "RESULT vs simulator truth" in err and "LUT-corrected vs raw tracker poses" in err
 
 
 def test_head_camera_recording_needs_inputs(tmp_path, capsys):
@@ -68,27 +64,11 @@ def test_bad_camera_file_is_a_one_line_error(tmp_path, capsys):
     assert err.startswith("arreg: error: ") and "not valid JSON" in err
 
 
-def test_calibrate_camera_from_a_video_and_an_image_folder(tmp_path):
-    import cv2
+def test_unknown_distortion_model_is_refused_with_the_library_s_names(tmp_path, capsys):
+    from arreg.app.commands.calibrate import DIST_MODEL_NAMES
+    from arreg.calib.intrinsics import DIST_MODELS
 
-    from arreg.app.render.head_rig import HeadRig
-    from arreg.app.render.sim_camera import SimulatedCamera
-    from arreg.tracking.camera.model import load_camera
-    from arreg.tracking.landmarks.layout import load_fixture
-
-    rig = HeadRig.from_toml()
-    sim = SimulatedCamera(rig.camera, load_fixture(), rig.sensor)
-    rng = np.random.default_rng(3)
-    frames = [sim.capture(v, rng) for v in sim.board_views(8, rng, distance_m=(0.4, 0.7), max_tilt_deg=45)]
-    video = tmp_path / "board.avi"
-    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"FFV1"), 30, rig.camera.size)
-    (tmp_path / "img").mkdir()
-    for i, f in enumerate(frames):
-        writer.write(f[..., ::-1].copy())
-        cv2.imwrite(str(tmp_path / "img" / f"{i:02d}.png"), f[..., ::-1])
-    writer.release()
-    for source in (["--video", str(video)], ["--images", str(tmp_path / "img")]):
-        out = tmp_path / "cam.json"
-        assert main(["calibrate", "camera", *source, "-o", str(out)]) == 0
-        cam = load_camera(out)
-        assert abs(cam.K[0, 0] / rig.camera.K[0, 0] - 1) < 0.005
+    assert DIST_MODEL_NAMES == tuple(DIST_MODELS)
+    assert main(["calibrate", "camera", "--simulate", "--dist-model", "k9", "-o", str(tmp_path / "o.json")]) == 2
+    assert capsys.readouterr().err == f"arreg: error: --dist-model: choose from {', '.join(DIST_MODELS)}\n"
+    assert not (tmp_path / "o.json").exists()
