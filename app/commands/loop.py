@@ -2,104 +2,48 @@
 from __future__ import annotations
 
 import json
-import sys
 
-import numpy as np
-
-from arreg.calib import rotations as rot
 from arreg.calib.errors import InputError
-from arreg.calib.importers.auxiliary_json import aux_to_json, save_auxiliary
-from arreg.calib.loop_calibration import PROCEDURES
-from arreg.calib.transforms import Pose
+
+PROCEDURES = ("hand-eye", "paper")  # arreg.calib.loop_calibration.PROCEDURES, refused before numpy loads
 
 
-def _load(args):
-    """(PairedSamples, lab or None, provenance) from a journal or a direct simulation."""
-    from arreg.app.collection.paired import PairedSamples
-    from arreg.tracking.resources import lab_path
-
-    lab_name = args.lab
-    if args.journal:
-        samples, meta = PairedSamples.from_journal(args.journal)
-        if lab_name is None and str(meta.get("port", "")).startswith("sim://"):
-            lab_name = meta.get("lab")
-        provenance = {"journal": args.journal, "seed": meta.get("seed"), "lab": meta.get("lab")}
-    elif lab_name:
-        samples = None
-        provenance = {"simulated": True, "lab": lab_name, "seed": args.seed, "samples": args.samples}
-    else:
+def run_calibrate(args) -> int:
+    if not args.journal and not args.lab:
         raise InputError(None, "arguments", "give a JOURNAL (arreg collect) or --lab to simulate a session")
-    lab = None
-    if lab_name:
-        from arreg.tracking.sim.lab import Lab
-        lab = Lab.from_toml(lab_path(lab_name))
-    if samples is None:
-        samples = PairedSamples.simulate(lab, args.samples, args.seed)
-    return samples, lab, provenance
+    from arreg.app.calibration import loop
+
+    source = loop.journal_samples(args.journal, args.lab) if args.journal else \
+        loop.simulated_samples(args.lab, args.samples, args.seed)
+    if source.lab is None and args.procedure == "paper":
+        raise InputError(None, "--procedure paper", "needs the simulated lab's square touches (--lab)")
+    if source.lab is None and args.recalibrate:
+        raise InputError(None, "--recalibrate", "measuring the effect needs the simulator's truth (--lab)")
+    result = loop.calibrate_loop(source, args.procedure, args.count, args.max_distance, args.method, args.square,
+                                 args.seed, args.recalibrate)
+    if args.output:
+        result.save(args.output)
+    if args.json:
+        print(json.dumps(result.to_json(), indent=2))
+        return 0
+    _print(result)
+    return 0
 
 
-def _fmt_pose(pose: Pose) -> str:
+def _fmt_pose(pose) -> str:
+    import numpy as np
+
+    from arreg.calib import rotations as rot
+
     e = np.degrees(rot.euler_zyx_from_quat(pose.quat_wxyz))
     p = pose.position_m
     return f"[{p[0]:+.4f} {p[1]:+.4f} {p[2]:+.4f}] m  zyx [{e[0]:+7.2f} {e[1]:+7.2f} {e[2]:+7.2f}] deg"
 
 
-def run_calibrate(args) -> int:
-    from arreg.app.collection import loop_study as study
-    from arreg.app.collection.sim_placement import touch_square
+def _print(result) -> None:
+    from arreg.calib.transforms import Pose
 
-    samples, lab, provenance = _load(args)
-    truth_aux = None
-    if lab is not None:
-        from arreg.calib.auxiliary import AuxiliaryTransforms
-        truth_aux = AuxiliaryTransforms(lab.faro.receiver2tip, lab.faro.base2transmitter)
-    # Noise cut-offs need the truth closed by *some* loop; the tracker's share does not depend on it.
-    quiet = samples.subset(study.quiet(samples, truth_aux or _identity()))
-    if len(quiet) < 3:
-        raise InputError(args.journal, None, f"only {len(quiet)} quiet samples: need at least 3")
-    square = None
-    if args.procedure == "paper":
-        if lab is None:
-            raise InputError(None, "--procedure paper", "needs the simulated lab's square touches (--lab)")
-        square = touch_square(lab, args.square, np.random.default_rng([args.seed, 2**31]))
-    try:
-        cal = study.calibrate_loop(quiet, args.procedure, args.count, args.max_distance, args.method, square)
-    except ValueError as exc:
-        raise InputError(args.journal, None, str(exc)) from None
-    res = cal.residuals
-    report = {
-        "procedure": cal.procedure, "samples": len(samples), "quiet_samples": len(quiet), "poses_used": len(cal.used),
-        "max_used_distance_m": float(np.linalg.norm(quiet.averaged()[1][cal.used, :3, 3], axis=1).max()),
-        **aux_to_json(cal.aux),
-        "residuals": res.summary(), "loop_check": study.loop_check(cal, quiet), "provenance": provenance}
-    if cal.frame2base is not None:
-        report["frame2base_rms_mm"] = 1000 * cal.frame2base.rms_m
-        report["frame2transmitter_rms_mm"] = 1000 * cal.frame2transmitter.rms_m
-    if lab is not None:
-        report["errors_vs_truth"] = study.errors_vs_truth(cal, lab.faro)
-    if args.recalibrate:
-        if lab is None:
-            raise InputError(None, "--recalibrate", "measuring the effect needs the simulator's truth (--lab)")
-        from arreg.calib.correction import build_model
-        effect = study.recalibration_study(quiet, lab.faro, lambda s: build_model("lut", s), args.count,
-                                           args.max_distance, args.method)
-        effect.pop("aux_recalibrated")
-        report["recalibration"] = effect
-    if args.output:
-        save_auxiliary(args.output, cal.aux, {k: v for k, v in report.items() if k not in ("receiver2tip", "base2transmitter")})
-    if args.json:
-        print(json.dumps(report, indent=2))
-        return 0
-    _print(report, cal)
-    return 0
-
-
-def _identity():
-    from arreg.calib.auxiliary import AuxiliaryTransforms
-    return AuxiliaryTransforms.identity()
-
-
-def _print(report: dict, cal) -> None:
+    report, cal = result.to_json(), result.calibration
     r = report["residuals"]
     print(f"loop calibration ({report['procedure']}): {report['poses_used']} of {report['quiet_samples']} quiet "
           f"samples used (nearest the transmitter, up to {report['max_used_distance_m']:.2f} m)")

@@ -1,12 +1,11 @@
-import json
-
+"""Loop calibration on simulated samples, judged against the simulator's truth."""
 import numpy as np
 import pytest
 
-from arreg.app.cli import main
-from arreg.app.collection import loop_study as study
+from arreg.app.calibration import loop as study
 from arreg.app.collection.paired import PairedSamples
 from arreg.calib.auxiliary import AuxiliaryTransforms
+from arreg.calib.errors import InputError
 from arreg.calib.importers.auxiliary_json import load_auxiliary
 from arreg.tracking.resources import lab_path
 from arreg.tracking.sim.lab import Lab
@@ -25,7 +24,7 @@ def samples(lab):
 def test_hand_eye_on_simulated_lab_is_close_to_truth(lab, samples):
     true_aux = AuxiliaryTransforms(lab.faro.receiver2tip, lab.faro.base2transmitter)
     quiet = samples.subset(study.quiet(samples, true_aux))
-    cal = study.calibrate_loop(quiet, "hand-eye", count=150)
+    cal = study.solve_loop(quiet, "hand-eye", count=150)
     err = study.errors_vs_truth(cal, lab.faro)
     # Near the transmitter the lab's distortion is a few mm; the estimate must be that good.
     assert err["receiver2tip"]["position_mm"] < 10 and err["base2transmitter"]["position_mm"] < 10
@@ -37,25 +36,7 @@ def test_hand_eye_on_simulated_lab_is_close_to_truth(lab, samples):
 
 def test_paper_procedure_needs_square(samples):
     with pytest.raises(ValueError, match="square-touch"):
-        study.calibrate_loop(samples, "paper")
-
-
-def test_cli_writes_aux_usable_by_import_and_collect(tmp_path, capsys):
-    out = tmp_path / "aux.json"
-    assert main(["loop", "calibrate", "--lab", "unc-lab", "--samples", "400", "--count", "100", "-o", str(out),
-                 "--json"]) == 0
-    report = json.loads(capsys.readouterr().out)
-    assert report["poses_used"] == 100 and set(report["errors_vs_truth"]) == {"receiver2tip", "base2transmitter"}
-    aux = load_auxiliary(out)
-    assert aux.receiver2tip.src == "receiver"
-    assert main(["loop", "calibrate", "--lab", "unc-lab", "--samples", "300", "--procedure", "paper"]) == 0
-    text = capsys.readouterr().out
-    assert "frame2base" in text and "error vs truth" in text and "square touch" in text
-
-
-def test_cli_needs_a_source(capsys):
-    assert main(["loop", "calibrate"]) == 2
-    assert "give a JOURNAL" in capsys.readouterr().err
+        study.solve_loop(samples, "paper")
 
 
 def test_recalibration_study_reports_both_passes(lab, samples):
@@ -68,3 +49,28 @@ def test_recalibration_study_reports_both_passes(lab, samples):
         assert 0 < effect[name]["corrected_position_mm_mean"] < 40
         assert effect[name]["aux_errors"]["base2transmitter"]["position_mm"] < 15
     assert effect["aux_recalibrated"].receiver2tip.src == "receiver"
+
+
+def test_workflow_report_and_auxiliary_file(tmp_path):
+    result = study.calibrate_loop(study.simulated_samples("unc-lab", 400, seed=0), count=100)
+    report = result.to_json()
+    assert report["poses_used"] == 100 and set(report["errors_vs_truth"]) == {"receiver2tip", "base2transmitter"}
+    assert report["provenance"] == {"simulated": True, "lab": "unc-lab", "seed": 0, "samples": 400}
+    assert report["quiet_samples"] <= report["samples"] and "recalibration" not in report
+    result.save(tmp_path / "aux.json")
+    aux = load_auxiliary(tmp_path / "aux.json")
+    assert aux.receiver2tip.src == "receiver"
+    np.testing.assert_allclose(aux.base2transmitter.as_matrix(), result.aux.base2transmitter.as_matrix(), atol=1e-12)
+
+
+def test_workflow_paper_procedure_and_its_limits():
+    source = study.simulated_samples("unc-lab", 300, seed=0)
+    report = study.calibrate_loop(source, "paper").to_json()
+    assert "frame2base" in report["errors_vs_truth"] and report["frame2base_rms_mm"] > 0
+    real = study.LoopSamples(source.samples, None, {})
+    with pytest.raises(ValueError, match="square touches"):
+        study.calibrate_loop(real, "paper")
+    with pytest.raises(ValueError, match="truth"):
+        study.calibrate_loop(real, recalibrate=True)
+    with pytest.raises(InputError, match="quiet samples"):
+        study.calibrate_loop(study.LoopSamples(source.samples.subset(np.arange(2)), None, {}, "j.sqlite"))
