@@ -25,12 +25,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from arreg.app.calibration.result_file import PathLike, provenance, write_json
+from arreg.app.calibration.provenance import PathLike, provenance
 from arreg.calib import rotations as rot
 from arreg.calib.errors import InputError
 from arreg.calib.hand_eye import residuals_between
 from arreg.calib.head_camera import NoiseModel, Station, board2cam_pnp, solve_head_camera
 from arreg.calib.head_camera_checks import board_consistency, leave_one_out, station_warnings
+from arreg.calib.json_output import write_json
 from arreg.calib.metrics import orientation_bias_deg
 from arreg.calib.pose_json import pose_to_json
 from arreg.calib.transforms import pq_from_transform, transform_from_pq

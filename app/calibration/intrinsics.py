@@ -16,9 +16,10 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from arreg.app.calibration.result_file import PathLike, provenance, write_json
+from arreg.app.calibration.provenance import PathLike, provenance
 from arreg.calib.errors import InputError
 from arreg.calib.intrinsics import DIST_MODELS, IntrinsicsResult, calibrate_intrinsics
+from arreg.calib.json_output import write_json
 from arreg.tracking.camera.model import CameraModel
 from arreg.tracking.landmarks.apriltags import TagDetector
 from arreg.tracking.landmarks.board_pose import correspondences
