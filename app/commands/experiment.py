@@ -5,14 +5,16 @@ import json
 import math
 import sys
 
-from arreg.app.studies.paper_experiments import EXPERIMENTS, TARGETS, Context
+# arreg.app.studies.paper_experiments.EXPERIMENTS, in its order, named here so that --help and a
+# wrong name cost no numpy (a test keeps the two equal)
+EXPERIMENT_NAMES = ("dependent", "independent", "outdoor", "orientation", "resolution")
 
 
 def configure(parser) -> None:
     p = parser
     p.description = ("Run the paper's §4.2-§4.7 experiments on the simulated UNC lab (and the "
                                           "outdoor lab) and print our numbers beside the paper's.")
-    p.add_argument("name", choices=[*EXPERIMENTS, "all"], help="experiment to run")
+    p.add_argument("name", choices=[*EXPERIMENT_NAMES, "all"], help="experiment to run")
     p.add_argument("--lab", default="unc-lab", help="lab TOML or name under assets/labs (default unc-lab)")
     p.add_argument("--outdoor-lab", default="outdoors", help="metal-poor lab for 'outdoor' (default outdoors)")
     p.add_argument("--samples", type=int, default=12801, help="calibration samples to collect (default 12801)")
@@ -43,6 +45,8 @@ def _before_after(name: str, r: dict) -> list[str]:
 
 
 def _report(name: str, r: dict) -> list[str]:
+    from arreg.app.studies.paper_experiments import TARGETS
+
     if name == "dependent":
         return _before_after(name, r)
     if name == "independent":
@@ -88,15 +92,13 @@ def _report(name: str, r: dict) -> list[str]:
 
 
 def _run(args) -> int:
+    from arreg.app.studies.paper_experiments import Context, run_experiments
+
     ctx = Context(lab=args.lab, outdoor_lab=args.outdoor_lab, samples=args.samples, test_samples=args.test_samples,
                   seed=args.seed)
-    names = list(EXPERIMENTS) if args.name == "all" else [args.name]
-    results = {}
-    for name in names:
-        print(f"running {name} ...", file=sys.stderr, flush=True)
-        results[name] = EXPERIMENTS[name](ctx)
-        if not args.json:
-            print("\n".join(_report(name, results[name])) + "\n")
+    names = None if args.name == "all" else [args.name]
+    result = run_experiments(ctx, names, on_start=lambda name: print(f"running {name} ...", file=sys.stderr, flush=True),
+                             on_done=None if args.json else lambda name, r: print("\n".join(_report(name, r)) + "\n"))
     if args.json:
-        print(json.dumps(results, indent=2, default=float))
+        print(json.dumps(result.to_json(), indent=2, default=float))
     return 0

@@ -1,11 +1,14 @@
-"""``arreg orientation study|compare|budget``: orientation-dependent error on the simulated lab (issue 7)."""
+"""``arreg orientation study|compare|budget``: orientation-dependent error on the simulated lab.
+
+Each action parses, calls one function of :mod:`arreg.app.studies.orientation_results` and
+prints its table (or, with ``--json``, its JSON form).
+"""
 from __future__ import annotations
 
 import json
 import sys
 from pathlib import Path
 
-from arreg.calib.atomic_write import atomic_write
 from arreg.calib.errors import InputError
 from arreg.tracking.resources import lab_path
 
@@ -32,7 +35,7 @@ def configure(parser) -> None:
     s.add_argument("--out", help="directory for study.json and PNG plots")
     s.set_defaults(func=_study)
 
-    c = sub.add_parser("compare", help="every method on independent test data (the issue's targets)",
+    c = sub.add_parser("compare", help="every method on independent test data, against the 3D table and no correction",
                        description="Build lut and the orientation-aware methods on --train samples from --lab; "
                                    "score them on --test independent samples from --test-lab (default: --lab).")
     _common(c)
@@ -106,11 +109,6 @@ def _out_dir(path: str | None) -> Path | None:
     return out
 
 
-def _write_json(path: Path, data) -> None:
-    with atomic_write(path, "w") as handle:
-        json.dump(data, handle, indent=2)
-
-
 def _emit(args, data, table_lines: list[str]) -> None:
     if args.json:
         print(json.dumps(data, indent=2))
@@ -119,20 +117,19 @@ def _emit(args, data, table_lines: list[str]) -> None:
 
 
 def _study(args) -> int:
-    from arreg.app.studies import orientation_dependence as st
     lab = _load_lab(args.lab)
     if args.per_axis < 1 or args.az_step <= 0 or args.el_step <= 0:
         raise InputError(None, "--per-axis/--az-step/--el-step", "must be positive")
+    rolls = _numbers(args.rolls, "--rolls")
     out = _out_dir(args.out)
-    angles = st.orientation_grid(args.az_step, args.el_step, rolls_deg=_numbers(args.rolls, "--rolls"))
-    studies = st.fixed_position_study(lab, st.study_positions(lab, args.per_axis), angles, seed=args.seed)
-    rows = [s.stats for s in studies]
-    data = {"lab": lab.name, "receiver_serial": lab.receiver_serial, "positions": rows}
-    lines = [f"{lab.name} (receiver {lab.receiver_serial}): {len(angles)} orientations at each position",
+    from arreg.app.studies.orientation_results import sweep_positions
+
+    result = sweep_positions(lab, args.per_axis, args.az_step, args.el_step, rolls, seed=args.seed)
+    lines = [f"{lab.name} (receiver {lab.receiver_serial}): {result.orientations} orientations at each position",
              f"{'position (m)':>22} {'ori err':>8} {'3D left':>8} {'expl.':>6} {'left':>6}"
              f" | {'pos err':>8} {'3D left':>8} {'expl.':>6} {'left':>6}",
              f"{'':>22} {'deg':>8} {'deg':>8} {'%':>6} {'deg':>6} | {'mm':>8} {'mm':>8} {'%':>6} {'mm':>6}"]
-    for r in rows:
+    for r in (s.stats for s in result.studies):
         p = "[" + ", ".join(f"{v:5.2f}" for v in r["position_m"]) + "]"
         lines.append(f"{p:>22} {r['orientation_error_deg']['mean']:8.2f} {r['orientation_left_by_3d_deg']:8.2f}"
                      f" {100 * r['orientation_explained_by_orientation']:6.1f}"
@@ -142,11 +139,9 @@ def _study(args) -> int:
     lines.append("3D left: RMS about the mean over orientations (what a position-only correction must leave); "
                  "expl.: share of it a model of orientation explains (held-out); left: what that model leaves.")
     if out is not None:
-        from arreg.app.studies.orientation_plots import plot_error_maps, plot_error_vs_angles
-        _write_json(out / "study.json", data)
-        plots = plot_error_maps(studies, out) + [plot_error_vs_angles(studies, out)]
-        lines.append(f"wrote {out / 'study.json'} and {len(plots)} plots in {out}")
-    _emit(args, data, lines)
+        written = result.save(out)
+        lines.append(f"wrote {written[0]} and {len(written) - 1} plots in {out}")
+    _emit(args, result.to_json(), lines)
     return 0
 
 
@@ -163,65 +158,52 @@ def _compare_lines(rows: list[dict]) -> list[str]:
 
 
 def _compare(args) -> int:
-    from arreg.app.studies import orientation_dependence as st
     lab = _load_lab(args.lab)
     test_lab = _load_lab(args.test_lab) if args.test_lab else lab
     methods = _methods(args.methods)
     if args.train < 10 or args.test < 1:
         raise InputError(None, "--train/--test", "need at least 10 training and 1 test sample")
-    train = st.collected_samples(lab, args.train, 2 * args.seed + 1, args.source)
-    test = st.collected_samples(test_lab, args.test, 2 * args.seed + 2, args.source)
-    rows = st.compare_methods(train, test, methods, provenance={"lab": lab.name, "receiver_serial": lab.receiver_serial})
-    warning = None
-    if test_lab.receiver_serial != lab.receiver_serial:
-        warning = (f"arreg: warning: test receiver {test_lab.receiver_serial} but the models were built for "
-                   f"{lab.receiver_serial}")
-        print(warning, file=sys.stderr)
-    data = {"train_lab": lab.name, "test_lab": test_lab.name, "train_samples": args.train, "source": args.source,
-            "receiver_mismatch": warning is not None, "methods": rows}
+    from arreg.app.studies.orientation_results import compare_on_test_lab
+
+    result = compare_on_test_lab(lab, test_lab, args.train, args.test, methods, args.seed, args.source)
+    if result.receiver_mismatch:
+        print(f"arreg: warning: test receiver {result.test_receiver} but the models were built for "
+              f"{result.train_receiver}", file=sys.stderr)
+    rows = result.rows
     lines = [f"trained on {args.train} {args.source} samples from {lab.name} ({lab.receiver_serial}), tested on "
              f"{rows[0]['evaluated']} quiet samples from {test_lab.name} ({test_lab.receiver_serial}) inside the lut table"]
-    _emit(args, data, lines + _compare_lines(rows))
+    _emit(args, result.to_json(), lines + _compare_lines(rows))
     return 0
 
 
 def _budget(args) -> int:
-    from arreg.app.studies import orientation_dependence as st
-    from arreg.app.progress import progress
     lab = _load_lab(args.lab)
     budgets = sorted(set(_numbers(args.budgets, "--budgets", int)))
     if budgets[0] < 10:
         raise InputError(None, "--budgets", "every budget needs at least 10 samples")
     methods = _methods(args.methods)
     out = _out_dir(args.out)
-    train = st.collected_samples(lab, budgets[-1], 2 * args.seed + 1, args.source)
-    test = st.collected_samples(lab, args.test, 2 * args.seed + 2, args.source)
+    from arreg.app.progress import progress
+    from arreg.app.studies.orientation_dependence import PAPER_6D_FACTOR, PAPER_SAMPLES
+    from arreg.app.studies.orientation_results import sample_budget
+
     with progress() as bar:
         task = bar.add_task("budget", total=len(budgets) * len(methods), status="")
-        rows = st.budget_curve(train, test, budgets, methods, on_step=lambda: bar.advance(task))
-    # the reference: the paper's table at the largest budget up to the paper's 12801 samples
-    paper_budget = max([n for n in budgets if n <= st.PAPER_SAMPLES], default=budgets[0])
-    ref = [r for r in rows if r["method"] == "lut" and r["samples"] == paper_budget]
-    matches = {}
-    if ref:
-        target = ref[0]["orientation_deg"]
-        matches = {m: st.samples_to_match(rows, m, target) for m in methods}
-    data = {"lab": lab.name, "source": args.source, "budgets": budgets, "rows": rows, "paper_6d_samples": st.PAPER_6D_FACTOR * st.PAPER_SAMPLES,
-            "samples_to_match_lut_orientation": {"lut_samples": ref[0]["samples"] if ref else None,
-                                                 "lut_orientation_deg": ref[0]["orientation_deg"] if ref else None,
-                                                 "by_method": matches}}
+        result = sample_budget(lab, budgets, args.test, methods, args.seed, args.source,
+                               on_step=lambda: bar.advance(task))
     lines = [f"{'samples':>8} {'method':<18}{'pos mm':>9}{'ori deg':>9}{'worse pos':>10}{'worse ori':>10}"]
-    for r in rows:
+    for r in result.rows:
         lines.append(f"{r['samples']:>8} {r['method']:<18}{r['position_mm']:9.2f}{r['orientation_deg']:9.3f}"
                      f"{r['worse_position']:>10}{r['worse_orientation']:>10}")
+    ref = result.reference
     if ref:
-        lines.append(f"paper's 6D-table estimate: {st.PAPER_6D_FACTOR} x {st.PAPER_SAMPLES} = "
-                     f"{st.PAPER_6D_FACTOR * st.PAPER_SAMPLES} samples; samples each method needs to match lut's "
-                     f"{ref[0]['orientation_deg']:.3f} deg at {ref[0]['samples']}: "
-                     + ", ".join(f"{m} {n if n is not None else '>' + str(budgets[-1])}" for m, n in matches.items()))
+        lines.append(f"paper's 6D-table estimate: {PAPER_6D_FACTOR} x {PAPER_SAMPLES} = "
+                     f"{PAPER_6D_FACTOR * PAPER_SAMPLES} samples; samples each method needs to match lut's "
+                     f"{ref['orientation_deg']:.3f} deg at {ref['samples']}: "
+                     + ", ".join(f"{m} {n if n is not None else '>' + str(budgets[-1])}"
+                                 for m, n in result.samples_to_match.items()))
     if out is not None:
-        from arreg.app.studies.orientation_plots import plot_budget
-        _write_json(out / "budget.json", data)
-        lines.append(f"wrote {out / 'budget.json'} and {plot_budget(rows, out)}")
-    _emit(args, data, lines)
+        written = result.save(out)
+        lines.append(f"wrote {written[0]} and {written[1]}")
+    _emit(args, result.to_json(), lines)
     return 0

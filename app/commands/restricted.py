@@ -37,31 +37,31 @@ def _lines(rows: list[dict]) -> list[str]:
 
 
 def run(args) -> int:
-    from arreg.app.progress import progress
-    from arreg.app.studies.restricted_orientations import restricted_tradeoff
-    from arreg.calib.correction import method_names
-    from arreg.tracking.sim.lab import Lab
-    from arreg.tracking.sim.operator import ORIENTATION_PROFILES
-
     path = lab_path(args.lab)
     if not path.exists():
         raise InputError(str(path), None, "no such lab file")
     if args.train < 10 or args.test < 1:
         raise InputError(None, "--train/--test", "need at least 10 training and 1 test sample")
+    from arreg.calib.correction import method_names
+
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     unknown = [m for m in methods if m not in method_names()]
     if not methods or unknown:
         raise InputError(None, "--methods", f"unknown or no method {unknown}: expected some of {', '.join(method_names())}")
+    from arreg.app.progress import progress
+    from arreg.app.studies.restricted_orientations import restricted_tradeoff
+    from arreg.tracking.sim.lab import Lab
+    from arreg.tracking.sim.operator import ORIENTATION_PROFILES
+
     lab = Lab.from_toml(path)
     with progress() as bar:
         task = bar.add_task("build", total=len(methods) * len(ORIENTATION_PROFILES), status="")
-        rows = restricted_tradeoff(lab, args.train, args.test, args.seed, methods,
-                                   on_step=lambda: bar.update(task, advance=1))
+        result = restricted_tradeoff(lab, args.train, args.test, args.seed, methods,
+                                     on_step=lambda: bar.update(task, advance=1))
     if args.json:
-        print(json.dumps({"lab": lab.name, "train_samples": args.train, "test_samples": args.test,
-                          "seed": args.seed, "rows": rows}, indent=2))
+        print(json.dumps(result.to_json(), indent=2))
     else:
-        print(f"lab {lab.name}: {args.train} training samples per profile; rows of one test profile share its "
-              f"quiet test samples inside every model", file=sys.stderr)
-        print("\n".join(_lines(rows)))
+        print(f"lab {result.lab}: {result.train_samples} training samples per profile; rows of one test profile "
+              f"share its quiet test samples inside every model", file=sys.stderr)
+        print("\n".join(_lines(result.rows)))
     return 0

@@ -1,4 +1,4 @@
-"""How tracker error depends on orientation, measured with the simulated lab (paper §4.7, issue 7).
+"""How tracker error depends on orientation, measured with the simulated lab (paper §4.7).
 
 Three experiments, all on :class:`arreg.tracking.sim.lab.Lab` physics:
 
@@ -7,14 +7,15 @@ Three experiments, all on :class:`arreg.tracking.sim.lab.Lab` physics:
   error, and how much of what a position-only (3D) correction must leave is explained by a
   model of orientation at that position;
 * :func:`compare_methods` — every correction method trained on one set and scored on an
-  independent one (the issue's targets);
+  independent one, against the 3D table and against no correction;
 * :func:`budget_curve` — error after correction against the number of collection samples.
 
 The §4.7 sweeps use *still* samples (11 FOB and 3 arm readings at one true pose, each
 with the lab's own noise, through the simulator's FOB and arm models). Methods are
 compared on the simulated operator's collection sessions by default (or still samples).
 Test samples are scored only when quiet by the paper's §3.2 cut-offs (a moving sample's
-truth does not match its tracker readings).
+truth does not match its tracker readings). :mod:`arreg.app.studies.orientation_results` runs
+these as ``arreg orientation study|compare|budget`` does.
 """
 from __future__ import annotations
 

@@ -9,7 +9,8 @@
   elevation — if orientation error depended on position only it would not vary;
 * ``resolution`` (§4.2): the table-resolution metric.
 
-All share one :class:`Context`, which collects each data set once.
+All share one :class:`Context`, which collects each data set once; :func:`run_experiments`
+runs several of them (``arreg experiment``).
 """
 from __future__ import annotations
 
@@ -198,3 +199,29 @@ def resolution(ctx: Context) -> dict:
 
 EXPERIMENTS = {"dependent": dependent, "independent": independent, "outdoor": outdoor,
                "orientation": orientation, "resolution": resolution}
+
+
+@dataclass(frozen=True)
+class ExperimentResults:
+    """Each experiment's result by name: ours beside the paper's (the shapes of the functions above)."""
+
+    results: dict[str, dict]
+
+    def to_json(self) -> dict:
+        """The results by name; numpy numbers in them are made plain by ``json.dumps(..., default=float)``."""
+        return self.results
+
+
+def run_experiments(ctx: Context, names=None, on_start=None, on_done=None) -> ExperimentResults:
+    """Run ``names`` (default: all, in :data:`EXPERIMENTS`' order) on one context.
+
+    ``on_start(name)`` before and ``on_done(name, result)`` after each experiment.
+    """
+    results = {}
+    for name in EXPERIMENTS if names is None else names:
+        if on_start is not None:
+            on_start(name)
+        results[name] = EXPERIMENTS[name](ctx)
+        if on_done is not None:
+            on_done(name, results[name])
+    return ExperimentResults(results)

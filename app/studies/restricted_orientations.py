@@ -1,4 +1,4 @@
-"""Tables from restricted orientations (paper §6, issue 7 §2): the outside-looking-in trade-off.
+"""Tables from restricted orientations (paper §6): the outside-looking-in trade-off.
 
 Every correction method is built twice on the simulated lab — from a collection with the
 operator's ``human`` orientations and from one restricted to the head rig's ``hmd`` views of
@@ -9,15 +9,12 @@ orientations it was built for and worse elsewhere.
 Besides the mean errors, each row gives the *receiver-frame orientation bias*: the angle of
 the mean orientation error over the test samples. Only the tracker sees the receiver's axes,
 so that part of its error goes whole into a head-to-camera calibration's rotation (the floor
-``arreg calibrate head-camera`` prints).
-
-Measured on unc-lab (12801 training samples per profile, seed 0): on hmd test poses the
-restricted orientation-lut leaves 0.12 deg mean / 0.02 deg bias vs 1.05 / 0.97 deg for the
-general one, and the head-camera calibration (20 stations, seeds 0-2) reaches 0.04 deg /
-0.4 mm vs 0.89 deg / 1.4 mm; on general test poses the restricted tables are worse
-(orientation-lut 1.56 vs 0.15 deg) — the trade-off the paper predicts.
+``arreg calibrate head-camera`` prints). What the trade-off measured on unc-lab is in
+``benchmarks/RESULTS.md`` (restricted orientations).
 """
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -35,10 +32,26 @@ def profile_samples(lab, n: int, seed: int, profile: str) -> SampleSet:
     return summarize_samples(collect_readings(lab, n, seed, profile=profile))
 
 
+@dataclass(frozen=True)
+class RestrictedTradeoff:
+    """Every training profile x method x test profile, as rows ``{train, test, method, evaluated,
+    position_mm, orientation_deg, orientation_bias_deg, ...}`` (see :func:`restricted_tradeoff`)."""
+
+    lab: str
+    train_samples: int
+    test_samples: int
+    seed: int
+    rows: list[dict]
+
+    def to_json(self) -> dict:
+        return {"lab": self.lab, "train_samples": self.train_samples, "test_samples": self.test_samples,
+                "seed": self.seed, "rows": self.rows}
+
+
 def restricted_tradeoff(lab, train_n: int, test_n: int, seed: int = 0, methods=DEFAULT_METHODS,
-                        on_step=None) -> list[dict]:
-    """Rows ``{train, test, method, evaluated, position_mm, orientation_deg, orientation_bias_deg, ...}``
-    for every training profile x method x test profile.
+                        on_step=None) -> RestrictedTradeoff:
+    """Build every method from ``train_n`` samples of each orientation profile of ``lab``; score each
+    model on ``test_n`` independent samples of each profile.
 
     Training sessions use seed ``2 seed + 1``, test sessions ``2 seed + 2`` (independent). Each
     test profile's quiet samples are scored only where *every* model has data, so all rows of
@@ -63,4 +76,4 @@ def restricted_tradeoff(lab, train_n: int, test_n: int, seed: int = 0, methods=D
                          "orientation_bias_deg": orientation_bias_deg(test.truth_quat_wxyz, q),
                          "orientation_bias_before_deg": orientation_bias_deg(test.truth_quat_wxyz,
                                                                              test.tracker_quat_wxyz)})
-    return rows
+    return RestrictedTradeoff(lab.name, train_n, test_n, seed, rows)

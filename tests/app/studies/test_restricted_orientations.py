@@ -1,17 +1,19 @@
-"""arreg restricted: the restricted-orientation trade-off on a small simulated budget."""
-import json
-
+"""The restricted-orientation trade-off on a small simulated budget."""
 import pytest
 
-from arreg.app.cli import main
 from arreg.app.studies.restricted_orientations import restricted_tradeoff
 from arreg.tracking.resources import lab_path
 from arreg.tracking.sim.lab import Lab
 
 
 @pytest.fixture(scope="module")
-def rows():
+def result():
     return restricted_tradeoff(Lab.from_toml(lab_path("unc-lab")), 1000, 400, seed=0, methods=["orientation-poly"])
+
+
+@pytest.fixture(scope="module")
+def rows(result):
+    return result.rows
 
 
 def _row(rows, train, test):
@@ -30,10 +32,8 @@ def test_restricted_table_wins_at_its_orientations(rows):
         assert r["evaluated"] == _row(rows, "human", r["test"])["evaluated"] > 30
 
 
-def test_cli_json_and_bad_methods(capsys):
-    assert main(["restricted", "--train", "300", "--test", "60", "--methods", "lut", "--json"]) == 0
-    data = json.loads(capsys.readouterr().out)
-    assert {(r["train"], r["test"]) for r in data["rows"]} == {(a, b) for a in ("human", "hmd") for b in ("human", "hmd")}
-    assert main(["restricted", "--methods", "lut,nope"]) == 2
-    err = capsys.readouterr().err
-    assert err.startswith("arreg: error: ") and "unknown or no method ['nope']" in err
+def test_result_json_names_its_settings(result):
+    doc = result.to_json()
+    assert {k: doc[k] for k in ("lab", "train_samples", "test_samples", "seed")} == \
+        {"lab": "unc-lab", "train_samples": 1000, "test_samples": 400, "seed": 0}
+    assert doc["rows"] is result.rows

@@ -1,11 +1,8 @@
 """The experiments on a small simulated collection (the full 12801-sample run is `arreg experiment all`)."""
-import json
-
 import numpy as np
 import pytest
 
-from arreg.app.cli import main
-from arreg.app.studies.paper_experiments import EXPERIMENTS, Context
+from arreg.app.studies.paper_experiments import EXPERIMENTS, Context, run_experiments
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +35,12 @@ def test_outdoor_orientation_resolution_have_numbers(results):
     assert res["points"] > 0 and res["position_mm_mean"] > 0
 
 
-def test_cli_resolution_json(capsys):
-    assert main(["experiment", "resolution", "--samples", "800", "--json"]) == 0
-    r = json.loads(capsys.readouterr().out)
-    assert r["resolution"]["paper"]["position_mm_mean"] == 4.7
+def test_run_experiments_runs_the_named_ones_in_order():
+    started, done = [], []
+    ctx = Context(samples=800, test_samples=30, seed=3)
+    result = run_experiments(ctx, ["resolution", "dependent"], on_start=started.append,
+                             on_done=lambda name, r: done.append((name, r)))
+    assert started == ["resolution", "dependent"] and [n for n, _ in done] == started
+    doc = result.to_json()
+    assert list(doc) == started and doc["resolution"] is done[0][1]
+    assert doc["resolution"]["paper"]["position_mm_mean"] == 4.7

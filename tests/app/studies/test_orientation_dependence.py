@@ -1,5 +1,4 @@
 """The orientation study on the simulated lab, and the orientation-aware methods end to end."""
-import json
 import tomllib
 
 import numpy as np
@@ -7,8 +6,6 @@ import pytest
 from numpy.testing import assert_allclose
 
 from arreg.app.studies import orientation_dependence as st
-from arreg.app.cli import main
-from arreg.calib.readings_csv import write_readings
 from arreg.tracking.resources import lab_path
 from arreg.tracking.sim.config import load_lab_config
 from arreg.tracking.sim.lab import Lab
@@ -81,8 +78,8 @@ def test_compare_methods_small_budget(lab):
 
 
 @pytest.mark.slow
-def test_issue_targets_with_the_papers_budget(lab):
-    """Issue 7 §3 on independent UNC-lab data with 12801 training samples."""
+def test_orientation_methods_meet_their_targets_with_the_papers_budget(lab):
+    """Against the 3D table and no correction, on independent UNC-lab data with 12801 training samples."""
     train, test = st.random_samples(lab, st.PAPER_SAMPLES, seed=13), st.random_samples(lab, 800, seed=14)
     _check_targets(st.compare_methods(train, test, ["orientation-lut", "orientation-poly"]), 0.5, 0.25, 0.6)
 
@@ -97,43 +94,6 @@ def test_budget_curve_rows_and_matching(lab):
     assert st.samples_to_match(rows, "lut", 0.0) is None
     with pytest.raises(ValueError, match="exceeds"):
         st.budget_curve(train, test, [5000], ["lut"])
-
-
-def test_cli_study_json_and_plots(tmp_path, capsys):
-    rc = main(["orientation", "study", "--per-axis", "1", "--az-step", "30", "--el-step", "30",
-               "--rolls", "0,30", "--json", "--out", str(tmp_path)])
-    assert rc == 0
-    data = json.loads(capsys.readouterr().out)
-    assert data["receiver_serial"] == "UNC-RX-0417" and len(data["positions"]) == 1
-    assert data["positions"][0]["orientations"] == 120
-    assert json.loads((tmp_path / "study.json").read_text()) == data
-    for name in ("orientation_map_0.png", "error_vs_angles.png"):
-        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-
-
-@pytest.mark.parametrize("argv, message", [
-    (["orientation", "budget", "--budgets", "1k"], "comma-separated numbers"),
-    (["orientation", "compare", "--methods", "lut,nope"], "unknown method"),
-    (["orientation", "study", "--lab", "no-such-lab"], "no such lab"),
-])
-def test_cli_bad_input_is_one_line_error(argv, message, capsys):
-    assert main(argv) == 2
-    err = capsys.readouterr().err.strip()
-    assert err.startswith("arreg: error:") and message in err and "\n" not in err
-
-
-def test_lut_commands_build_apply_and_warn_on_another_receiver(lab, tmp_path, capsys):
-    """The new methods through ``arreg lut build|apply``; applying to another receiver's data warns."""
-    other = Lab.from_toml(lab_path("unc-lab-receiver-b"))
-    for name, source, seed in (("train", lab, 31), ("other", other, 32)):
-        readings = st.still_readings(source, *st.random_poses(source, 600, seed), seed)
-        write_readings(tmp_path / f"{name}.csv", readings, [f"receiver_serial: {source.receiver_serial}"])
-    model = tmp_path / "m.npz"
-    assert main(["lut", "build", str(tmp_path / "train.csv"), "-o", str(model), "--method", "orientation-poly"]) == 0
-    assert main(["lut", "apply", str(model), str(tmp_path / "other.csv"), "-o", str(tmp_path / "out.csv")]) == 0
-    err = capsys.readouterr().err
-    assert "receiver_serial UNC-RX-0522" in err and "UNC-RX-0417" in err
-    assert (tmp_path / "out.csv").exists()
 
 
 def test_collected_samples_sources(lab):

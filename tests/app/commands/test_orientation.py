@@ -1,0 +1,29 @@
+"""``arreg orientation study|compare|budget``: JSON, files written, bad input."""
+import json
+
+import pytest
+
+from arreg.app.cli import main
+
+
+def test_cli_study_json_and_plots(tmp_path, capsys):
+    rc = main(["orientation", "study", "--per-axis", "1", "--az-step", "30", "--el-step", "30",
+               "--rolls", "0,30", "--json", "--out", str(tmp_path)])
+    assert rc == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["receiver_serial"] == "UNC-RX-0417" and len(data["positions"]) == 1
+    assert data["positions"][0]["orientations"] == 120
+    assert json.loads((tmp_path / "study.json").read_text()) == data
+    for name in ("orientation_map_0.png", "error_vs_angles.png"):
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["orientation", "budget", "--budgets", "1k"], "comma-separated numbers"),
+    (["orientation", "compare", "--methods", "lut,nope"], "unknown method"),
+    (["orientation", "study", "--lab", "no-such-lab"], "no such lab"),
+])
+def test_cli_bad_input_is_one_line_error(argv, message, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("arreg: error:") and message in err and "\n" not in err
