@@ -12,7 +12,8 @@ from arreg.calib.errors import InputError
 from arreg.calib.readings_csv import read_readings
 from arreg.calib.samples import summarize_samples
 from arreg.app.studies import orientation_dependence as st
-from arreg.app.demo import DemoConfig, step_orientation
+from arreg.app.demo import DemoConfig
+from arreg.app.demo.steps import step_orientation
 from arreg.app.report.build import build_report
 from arreg.app.report.layout import RunLayout
 from arreg.app.report.orientation import aware_method_rows, load_study, mapped_positions

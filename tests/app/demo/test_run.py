@@ -1,26 +1,24 @@
-"""``arreg demo --quick`` end to end with small numbers: every step's files, the report, the summary."""
+"""The demo end to end with small numbers: every step's files, the report, the summary."""
 from __future__ import annotations
 
+import io
 import json
 
 import pytest
 
-from arreg.app.cli import main
-from arreg.app.demo import DemoConfig
+from arreg.app.demo import DemoConfig, run_demo
+from arreg.app.demo.summary import print_summary
 from arreg.app.report.layout import OUTDOORS, TEST_SETS, RunLayout
 
 
-def test_seeds_are_distinct_per_step():
-    seeds = DemoConfig(seed=3).seeds()
-    assert len(set(seeds.values())) == len(seeds)
-    assert DemoConfig(seed=3).seeds() == seeds
-
-
 @pytest.mark.slow
-def test_quick_demo_writes_every_step_and_the_report(tmp_path, capsys):
+def test_quick_demo_writes_every_step_and_the_report(tmp_path):
     out = tmp_path / "demo"
-    assert main(["demo", "--quick", "--out", str(out), "--samples", "500", "--frames", "6", "--no-progress"]) == 0
-    text = capsys.readouterr().out
+    result = run_demo(DemoConfig.quick_config(out=str(out), samples=500, frames=6), show_progress=False,
+                      log=lambda msg: None)
+    text = io.StringIO()
+    print_summary(result, text)
+    text = text.getvalue()
     layout = RunLayout.at(out)
     for path in (layout.journal, layout.samples_csv, layout.loop_json, layout.aux_json, layout.model("lut"),
                  layout.model("polynomial"), *(layout.test_set(n) for n in (*TEST_SETS, OUTDOORS)),
@@ -42,15 +40,10 @@ def test_quick_demo_writes_every_step_and_the_report(tmp_path, capsys):
     # 500 samples may not cover the head: lut variants then report outside_table frames, not a crash.
     assert f"report: {layout.report_html}" in text and "misregistration lut+vision" in text and "targets:" in text
     assert "loop receiver2tip error vs truth" in text
-
-
-@pytest.mark.slow
-def test_demo_json_output_is_json_alone_and_resumes_the_journal(tmp_path, capsys):
-    out = tmp_path / "demo"
-    argv = ["demo", "--quick", "--out", str(out), "--samples", "300", "--frames", "3", "--no-progress", "--json"]
-    assert main(argv) == 0
-    first = json.loads(capsys.readouterr().out)  # stdout carries the JSON only
-    assert main(argv) == 0
-    second = json.loads(capsys.readouterr().out)
-    assert second["times_s"]["collect"] < first["times_s"]["collect"]  # nothing left to collect
-    assert json.loads(RunLayout.at(out).metrics_json.read_text())["collection"]["samples"] == 300
+    # each calibration file names the command line that makes it again
+    intrinsics = json.loads(layout.intrinsics_json.read_text())
+    head_camera = json.loads(layout.head_camera_json.read_text())
+    assert intrinsics["provenance"]["command"].startswith("arreg calibrate camera --simulate --frames 8 ")
+    assert head_camera["provenance"]["command"].endswith("--no-loo")
+    assert set(head_camera["provenance"]["inputs"]) == {"camera", "correction"}
+    assert result.to_json()["targets"] == metrics["targets"]

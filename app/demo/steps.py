@@ -1,0 +1,187 @@
+"""The demo's steps, each a function of the configuration and the run's layout (see :mod:`arreg.app.demo`).
+
+The calibration steps call the library's workflows (:mod:`arreg.app.calibration`) and record in
+each result's provenance the ``arreg`` command line that makes the same file.
+"""
+from __future__ import annotations
+
+import contextlib
+import io
+import sys
+from concurrent.futures import ProcessPoolExecutor
+
+from arreg.app.demo.config import ORIENTATION_METHOD, THROUGHPUT_FRAMES, DemoConfig
+from arreg.app.report.layout import OUTDOORS, TEST_SETS, RunLayout
+from arreg.calib.json_output import write_json
+
+
+def _note(message: str) -> None:
+    """Progress goes to stderr: the demo's stdout carries only the summary or the JSON."""
+    print(message, file=sys.stderr)
+
+
+def _command_line(*argv) -> str:
+    """The ``arreg`` command line that makes what a step made, for the result's provenance."""
+    return " ".join(["arreg", *map(str, argv)])
+
+
+def run_command(argv: list, echo: bool = False) -> str:
+    """Run an ``arreg`` sub-command in-process and return its stdout; InputError propagates.
+
+    Its stdout is captured; ``echo`` copies it to stderr, where the progress goes.
+    """
+    from arreg.app.cli import build_parser
+
+    args = build_parser().parse_args([str(a) for a in argv])
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        rc = int(args.func(args) or 0)
+    if echo:
+        sys.stderr.write(out.getvalue())
+    if rc != 0:
+        raise RuntimeError(f"arreg {' '.join(map(str, argv))} exited with {rc}")
+    return out.getvalue()
+
+
+def step_collect(cfg: DemoConfig, layout: RunLayout, show_progress: bool = True) -> None:
+    """Collect through the FOB protocol into the journal (resuming one that is there), then export."""
+    layout.collection.mkdir(parents=True, exist_ok=True)
+    argv = ["collect", "--lab", cfg.lab, "--samples", cfg.samples, "--journal", layout.journal,
+            "--seed", cfg.seeds()["collect"]]
+    if layout.journal.exists():
+        argv.append("--resume")
+    if not show_progress:
+        argv.append("--no-progress")
+    # lead: call the collection library function once it lands
+    run_command(argv, echo=True)
+    # lead: call the collection library function once it lands
+    run_command(["collect", "export", layout.journal, "-o", layout.samples_csv], echo=True)
+
+
+def step_tests(cfg: DemoConfig, layout: RunLayout) -> None:
+    """The held-out sets (simulated sessions, independent seeds): three in the lab, one outdoors."""
+    seeds = cfg.seeds()
+    jobs = [(cfg.lab, cfg.test_samples, name) for name in TEST_SETS] + [(cfg.outdoor_lab, cfg.outdoor_samples, OUTDOORS)]
+    for lab, n, name in jobs:
+        # lead: call the collection library function once it lands
+        run_command(["sim", "collect", "--lab", lab, "--samples", n, "--seed", seeds[name], "--quiet",
+                     "-o", layout.test_set(name)])
+
+
+def step_loop(cfg: DemoConfig, layout: RunLayout) -> dict:
+    """Loop calibration on the journal's samples: ``loop/aux.json`` and the report in ``loop/loop.json``."""
+    from arreg.app.calibration.loop import calibrate_loop, journal_samples
+
+    result = calibrate_loop(journal_samples(layout.journal, cfg.lab))
+    result.save(layout.aux_json)
+    report = result.to_json()
+    write_json(layout.loop_json, report)
+    return report
+
+
+def _build_one(method: str, samples, provenance: dict, out: str) -> str:
+    from arreg.calib.correction import build_model, save_model
+
+    save_model(build_model(method, samples, provenance=provenance), out)
+    return method
+
+
+def step_correction(cfg: DemoConfig, layout: RunLayout, pool: ProcessPoolExecutor | None) -> None:
+    """Every method from the same samples; the CSV is read once, models are built in parallel."""
+    from arreg.calib.correction.provenance import provenance_of
+    from arreg.calib.readings_csv import read_readings
+    from arreg.calib.samples import summarize_samples
+
+    readings = read_readings(layout.samples_csv)
+    samples = summarize_samples(readings, str(layout.samples_csv))
+    prov = provenance_of(layout.samples_csv, readings)
+    layout.correction.mkdir(parents=True, exist_ok=True)
+    jobs = [(m, samples, prov, str(layout.model(m))) for m in cfg.methods]
+    if pool is None:
+        for job in jobs:
+            _build_one(*job)
+    else:
+        for f in [pool.submit(_build_one, *job) for job in jobs]:
+            f.result()
+
+
+def step_orientation(cfg: DemoConfig, layout: RunLayout) -> None:
+    """The §4.7 sweeps at several positions on the run's simulated lab, to ``orientation/study.json``."""
+    from arreg.app.report.orientation import write_study
+    from arreg.app.studies.orientation_results import sweep_positions
+    from arreg.tracking.resources import lab_path
+    from arreg.tracking.sim.lab import Lab
+
+    lab = Lab.from_toml(lab_path(cfg.lab))
+    seed = cfg.seeds()["orientation"]
+    sweeps = sweep_positions(lab, cfg.orientation_per_axis, cfg.orientation_az_step_deg, cfg.orientation_el_step_deg,
+                             seed=seed)
+    settings = {"per_axis": cfg.orientation_per_axis, "az_step_deg": cfg.orientation_az_step_deg,
+                "el_step_deg": cfg.orientation_el_step_deg,
+                "rolls_deg": sorted(set(sweeps.studies[0].angles_deg[:, 2].tolist()))}
+    write_study(layout.orientation_study_json, lab, sweeps.studies, seed, settings)
+
+
+def step_intrinsics(cfg: DemoConfig, layout: RunLayout) -> None:
+    """Camera intrinsics from rendered views of the board, to ``camera/intrinsics.json``."""
+    from arreg.app.calibration.intrinsics import calibrate_camera, rendered_views
+    from arreg.tracking.landmarks.layout import load_fixture
+
+    seed = cfg.seeds()["camera"]
+    fixture = load_fixture()
+    command = _command_line("calibrate", "camera", "--simulate", "--frames", cfg.camera_views, "--seed", seed,
+                            "-o", layout.intrinsics_json)
+    result = calibrate_camera(rendered_views(fixture, cfg.camera_views, seed), fixture, seed=seed, command=command)
+    result.save(layout.intrinsics_json)
+    _note(f"intrinsics from {len(result.fit.per_view_rms_px)} of {result.frames_read} views: "
+          f"RMS {result.fit.rms_px:.3f} px, focal length error {result.focal_error_pct()[0]:+.3f} %")
+
+
+def step_head_camera(cfg: DemoConfig, layout: RunLayout) -> None:
+    """Head-to-camera from simulated stations, tracker poses corrected by the best model built."""
+    from arreg.app.calibration.head_camera import calibrate_head_camera, simulated_stations
+    from arreg.tracking.landmarks.layout import load_fixture
+
+    aware = layout.model(ORIENTATION_METHOD)
+    model = aware if aware.is_file() else layout.model("lut")  # --quick builds no orientation-aware table
+    seed = cfg.seeds()["camera"]
+    argv = ["calibrate", "head-camera", "--simulate", "--lab", cfg.lab, "--camera", layout.intrinsics_json,
+            "--correction", model, "--stations", cfg.stations, "--seed", seed, "-o", layout.head_camera_json]
+    stations = simulated_stations(load_fixture(), cfg.lab, camera=layout.intrinsics_json, n_stations=cfg.stations,
+                                  seed=seed, correction=model, log=_note)
+    result = calibrate_head_camera(stations, with_leave_one_out=not cfg.quick, seed=seed,
+                                   command=_command_line(*argv, *(["--no-loo"] if cfg.quick else [])),
+                                   inputs={"camera": layout.intrinsics_json, "correction": model})
+    result.save(layout.head_camera_json)
+    truth = result.main.truth_error
+    _note(f"head-to-camera from {result.main.stations} stations: rotation error {truth['rotation_error_deg']:.3f} deg, "
+          f"translation error {truth['translation_error_mm']:.2f} mm vs the simulator's truth")
+
+
+def _pipeline_config(cfg: DemoConfig, layout: RunLayout, variants: list[str], n_frames: int, **kw):
+    from arreg.app.pipeline.config import PipelineConfig
+
+    models = {m: str(layout.model(m)) for m in ("lut", ORIENTATION_METHOD) if layout.model(m).is_file()}
+    return PipelineConfig.simulated(lab=cfg.lab, camera=str(layout.intrinsics_json),
+                                    cam2receiver=str(layout.head_camera_json), rig="head", models=models,
+                                    variants=variants, n_frames=n_frames, size=cfg.size,
+                                    seed=cfg.seeds()["pipeline"], **kw)
+
+
+def step_throughput(cfg: DemoConfig, layout: RunLayout) -> dict:
+    """``lut+vision`` alone (rendering and measurement, no recording): the throughput the report judges."""
+    from arreg.app.pipeline.run import run_pipeline
+
+    config = _pipeline_config(cfg, layout, ["lut+vision"], min(THROUGHPUT_FRAMES, cfg.frames), record=False)
+    return run_pipeline(config, layout.throughput, show_progress=False)
+
+
+def step_pipeline(cfg: DemoConfig, layout: RunLayout, show_progress: bool = True) -> dict:
+    """The see-through pipeline over the rig's head trajectory, every variant on the same frames."""
+    from arreg.app.pipeline.run import run_pipeline
+
+    # raw+vision is the paper's Figure 2a (FOB position, landmark orientation), lut+vision its 2b;
+    # the orientation-aware table runs alone to show what it does without landmarks.
+    aware = [ORIENTATION_METHOD, f"{ORIENTATION_METHOD}+vision"] if layout.model(ORIENTATION_METHOD).is_file() else []
+    variants = ["raw", "raw+vision", "lut", "lut+vision", *aware, "truth"]
+    return run_pipeline(_pipeline_config(cfg, layout, variants, cfg.frames), layout.pipeline, show_progress=show_progress)
