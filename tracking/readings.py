@@ -1,18 +1,28 @@
 """A batch of tracker readings: the one container from a device driver to the pipeline.
 
 A tracker delivers readings in batches: one read of the serial port gives the records that
-arrived (usually one per bird), a tracker log is one batch, a POINT reply is one. A batch of
-one is still a batch; nothing downstream restacks per-record objects.
+arrived (usually one per bird), a POINT reply is one, a tracker log is one, so is what a truth
+tracker returns for a sample. A batch of one is still a batch; nothing downstream restacks
+per-record objects, and a batch is deliberately not iterable record by record (index it, or
+use its arrays).
 
-Frames and units: ``position_m`` is the receiver origin in the transmitter frame (metres),
-``quat_wxyz`` the unit quaternion ``q_receiver2transmitter`` (scalar first). The device
-boundary that made the batch (the record decoder, a file reader) has already normalised it.
+Frames and units: each reading is the pose of frame ``src`` in frame ``dst``: ``position_m``
+the origin of ``src`` in ``dst`` (metres), ``quat_wxyz`` the unit quaternion ``q_src2dst``
+(scalar first). For the magnetic tracker that is ``receiver2transmitter``; a truth tracker
+reports its own pose (the Faro arm: ``tip2base``). The boundary that made the batch (the
+record decoder, a file reader) has already normalised the quaternions; nothing downstream
+normalises them again.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Iterable
 
 import numpy as np
+
+from arreg.calib.transforms import Pose
+
+_ARRAYS = ("t_host_s", "bird", "position_m", "quat_wxyz", "button")
 
 
 @dataclass(frozen=True)
@@ -22,10 +32,11 @@ class TrackerReadings:
     Parameters
     ----------
     t_host_s : (N,) host clock when the reading's bytes were read, seconds.
-    bird : (N,) int, the sensor's bus address (0 for a standalone bird).
+    bird : (N,) int, the sensor's bus address (0 for a standalone bird or a one-sensor device).
     position_m : (N, 3), or None when the output format has no position.
-    quat_wxyz : (N, 4) receiver2transmitter, or None when the format has no orientation.
+    quat_wxyz : (N, 4) ``src2dst``, or None when the format has no orientation.
     button : (N,) int button bytes, or None without BUTTON MODE.
+    src, dst : the frames (``receiver``/``transmitter`` for the magnetic tracker).
     """
 
     t_host_s: np.ndarray
@@ -33,6 +44,8 @@ class TrackerReadings:
     position_m: np.ndarray | None
     quat_wxyz: np.ndarray | None
     button: np.ndarray | None = None
+    src: str = "receiver"
+    dst: str = "transmitter"
 
     def __post_init__(self) -> None:
         n = len(self.t_host_s)
@@ -44,16 +57,22 @@ class TrackerReadings:
             if np.shape(value) != shape:
                 raise ValueError(f"{name} has shape {np.shape(value)}, expected {shape}")
 
+    __iter__ = None  # one batch, not a sequence of per-record objects
+
     @classmethod
     def empty(cls, position: bool = True, orientation: bool = True) -> "TrackerReadings":
         return cls(np.zeros(0), np.zeros(0, dtype=int), np.zeros((0, 3)) if position else None,
                    np.zeros((0, 4)) if orientation else None)
 
     @classmethod
-    def concat(cls, batches: list["TrackerReadings"]) -> "TrackerReadings":
-        """One batch of every reading of ``batches``, in order (they must share a format)."""
+    def concat(cls, batches: Iterable["TrackerReadings"]) -> "TrackerReadings":
+        """One batch of every reading of ``batches``, in order (they must share a format and frames)."""
+        batches = list(batches)
         if not batches:
             return cls.empty()
+        frames = {(b.src, b.dst) for b in batches}
+        if len(frames) > 1:
+            raise ValueError(f"cannot join batches of different frames: {sorted(frames)}")
 
         def join(name):
             parts = [getattr(b, name) for b in batches]
@@ -63,7 +82,7 @@ class TrackerReadings:
                 raise ValueError(f"cannot join batches with and without {name}")
             return np.concatenate(parts)
 
-        return cls(*(join(n) for n in ("t_host_s", "bird", "position_m", "quat_wxyz", "button")))
+        return cls(**{n: join(n) for n in _ARRAYS}, src=batches[0].src, dst=batches[0].dst)
 
     def __len__(self) -> int:
         return len(self.t_host_s)
@@ -72,13 +91,15 @@ class TrackerReadings:
         """A batch of the readings ``index`` selects (a slice, a boolean mask or indices);
         an integer gives a batch of one."""
         if isinstance(index, (int, np.integer)):
-            index = slice(index, index + 1 if index != -1 else None)
+            n = len(self)
+            if not -n <= index < n:
+                raise IndexError(f"reading {index} of a batch of {n}")
+            index = slice(index % n, index % n + 1)
 
         def pick(value):
             return None if value is None else value[index]
 
-        return TrackerReadings(self.t_host_s[index], self.bird[index], pick(self.position_m),
-                               pick(self.quat_wxyz), pick(self.button))
+        return TrackerReadings(**{n: pick(getattr(self, n)) for n in _ARRAYS}, src=self.src, dst=self.dst)
 
     def birds(self) -> list[int]:
         """The bird addresses present, lowest first."""
@@ -86,3 +107,9 @@ class TrackerReadings:
 
     def of_bird(self, bird: int) -> "TrackerReadings":
         return self[self.bird == bird]
+
+    def pose(self, i: int) -> Pose:
+        """Reading ``i`` as a :class:`~arreg.calib.transforms.Pose` named ``src2dst``."""
+        if self.position_m is None or self.quat_wxyz is None:
+            raise ValueError("these readings' format lacks position or orientation")
+        return Pose(self.position_m[i], self.quat_wxyz[i], self.src, self.dst)
