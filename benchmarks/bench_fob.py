@@ -3,9 +3,10 @@
 Both turn the same 20000 group-mode POSITION/QUATERNION records (15 bytes each, two
 birds, fed in 4 KiB chunks, a typical serial read) into signed words; the baseline is
 :func:`arreg.tracking.fob.parser.naive_parse`, a per-byte state machine with the same framing
-rules. The parser is also timed through to metres and quaternions. Also: latency from the last byte of a record to a :class:`FobReading`-ready pose
-(parser feed of one record + decode to metres/quaternion), and in-process emulator
-throughput (driver POINT and STREAM through the protocol bytes on the UNC lab).
+rules. The parser is also timed through to metres and quaternions. Also: latency from the
+last byte of a record to its pose (parser feed of one record + decode to metres/quaternion),
+and in-process emulator throughput (driver POINT and STREAM through the protocol bytes on the
+UNC lab, each read a :class:`~arreg.tracking.readings.TrackerReadings` batch).
 """
 from __future__ import annotations
 

@@ -1,7 +1,9 @@
 """Truth trackers: whatever tells the collector where the receiver really was.
 
 :class:`TruthTracker` is the interface the collector drives: ``read(count)`` returns that many
-readings of the device's *own* pose (the Faro arm: ``tip2base``), ``aux`` the auxiliary
+readings of the device's *own* pose (the Faro arm: ``tip2base``) as one
+:class:`~arreg.tracking.readings.TrackerReadings` batch, the magnetic tracker's type with
+frames ``tip``/``base``; ``aux`` the auxiliary
 transforms that close them into ``receiver2transmitter`` (paper §3.5), and ``describe()``
 what goes into the journal. Implementations:
 
@@ -13,7 +15,6 @@ what goes into the journal. Implementations:
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -22,21 +23,7 @@ from numpy.typing import ArrayLike
 from arreg.calib import rotations as rot
 from arreg.calib.auxiliary import AuxiliaryTransforms
 from arreg.calib.importers.auxiliary_json import aux_to_json
-
-
-@dataclass(frozen=True)
-class TruthReadings:
-    """``count`` readings of the truth device's pose (e.g. ``tip2base``).
-
-    t_host_s : (n,) host time of each reading, seconds; position_m : (n, 3); quat_wxyz : (n, 4).
-    """
-
-    t_host_s: np.ndarray
-    position_m: np.ndarray
-    quat_wxyz: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.t_host_s)
+from arreg.tracking.readings import TrackerReadings
 
 
 class TruthTracker(Protocol):
@@ -44,8 +31,9 @@ class TruthTracker(Protocol):
 
     aux: AuxiliaryTransforms
 
-    def read(self, count: int) -> TruthReadings:
-        """The next ``count`` readings (blocking as long as the device needs)."""
+    def read(self, count: int) -> TrackerReadings:
+        """The next ``count`` readings of the device's own pose (``tip2base``; bird 0), blocking
+        as long as the device needs."""
         ...
 
     def describe(self) -> dict:
@@ -74,14 +62,14 @@ class SimFaroTruth:
         z = np.asarray(normals, float).reshape(-1, 6)
         self._pending += list(zip(p, q, z))
 
-    def read(self, count: int) -> TruthReadings:
+    def read(self, count: int) -> TrackerReadings:
         if count > len(self._pending):
             raise RuntimeError(f"simulated arm: {count} readings asked, {len(self._pending)} poses held")
         taken, self._pending = self._pending[:count], self._pending[count:]
         p, q, z = (np.array(c) for c in zip(*taken))
         tip_p, tip_e = self.faro.read_from_normals(p, q, z)
         quat = rot.quat_from_euler_zyx(tip_e[:, 0], tip_e[:, 1], tip_e[:, 2])
-        return TruthReadings(np.full(count, float(self._clock())), tip_p, quat)
+        return _tip2base(np.full(count, float(self._clock())), tip_p, quat)
 
     def describe(self) -> dict:
         return {"kind": "simulated-faro", "position_sigma_m": self.faro.position_sigma_m,
@@ -102,12 +90,12 @@ class ReplayTruth:
         self.name = name
         self._next = 0
 
-    def read(self, count: int) -> TruthReadings:
+    def read(self, count: int) -> TrackerReadings:
         lo, hi = self._next, self._next + count
         if hi > len(self._p):
             raise EOFError(f"{self.name}: log ends after {len(self._p)} readings ({count} more asked at {lo})")
         self._next = hi
-        return TruthReadings(self._t[lo:hi], self._p[lo:hi], self._q[lo:hi])
+        return _tip2base(self._t[lo:hi], self._p[lo:hi], self._q[lo:hi])
 
     def seek(self, index: int) -> None:
         """Continue from reading ``index`` (resuming a replayed session)."""
@@ -115,3 +103,8 @@ class ReplayTruth:
 
     def describe(self) -> dict:
         return {"kind": "replay", "name": self.name, "readings": len(self._p), "aux": aux_to_json(self.aux)}
+
+
+def _tip2base(t_host_s: np.ndarray, position_m: np.ndarray, quat_wxyz: np.ndarray) -> TrackerReadings:
+    """Readings of a one-sensor truth device's own pose."""
+    return TrackerReadings(t_host_s, np.zeros(len(t_host_s), dtype=int), position_m, quat_wxyz, src="tip", dst="base")

@@ -17,7 +17,8 @@ import numpy as np
 from arreg.calib.metrics import orientation_noise, position_noise_m
 from arreg.calib.samples import MAX_NOISE_ORI, MAX_NOISE_POS_M, TRUTH_MAX_NOISE_ORI, TRUTH_MAX_NOISE_POS_M
 from arreg.app.collection.journal import Journal, SampleRecord
-from arreg.tracking.truth import TruthReadings, TruthTracker
+from arreg.tracking.readings import TrackerReadings
+from arreg.tracking.truth import TruthTracker
 
 
 class Operator(Protocol):
@@ -74,26 +75,29 @@ def take_sample(k: int, fob, truth: TruthTracker, n_tracker: int, n_truth: int, 
     so every reading carries its own receive time at no real cost.
     """
     sleep = getattr(fob.port, "sleep", time.sleep)
-    tracker = []
-    for i in range(n_tracker):
-        if i:
-            sleep(period_s)
-        r = fob.point()[0]
-        tracker.append([r.t_host_s, *r.position_m, *r.quat_wxyz])
-    tracker = np.asarray(tracker, dtype=float)
-    parts = []
-    for i in range(n_truth):  # one at a time, so each truth reading has its own time too
-        if i:
-            sleep(period_s)
-        parts.append(truth.read(1))
-    raw = TruthReadings(*(np.concatenate([getattr(r, f) for r in parts])
-                          for f in ("t_host_s", "position_m", "quat_wxyz")))
+    bird = fob.config.addresses[0]  # a collection pairs one receiver with the truth tracker
+
+    def spaced(read, n: int) -> TrackerReadings:
+        batches = []
+        for i in range(n):
+            if i:
+                sleep(period_s)
+            batches.append(read())
+        return TrackerReadings.concat(batches)
+
+    tracker = spaced(lambda: fob.point().of_bird(bird), n_tracker)
+    raw = spaced(lambda: truth.read(1), n_truth)  # one at a time: each truth reading has its own time too
     pos, quat = truth.aux.receiver2transmitter_pq(raw.position_m, raw.quat_wxyz)
-    closed = np.column_stack([raw.t_host_s, pos, quat])
-    raw_rows = np.column_stack([raw.t_host_s, raw.position_m, raw.quat_wxyz])
-    noise = (float(position_noise_m(tracker[:, 1:4])), float(orientation_noise(tracker[:, 4:8])),
-             float(position_noise_m(closed[:, 1:4])), float(orientation_noise(closed[:, 4:8])))
-    return SampleRecord(k, tracker, closed, raw_rows, cutoffs.keep(noise), noise)
+    noise = (float(position_noise_m(tracker.position_m)), float(orientation_noise(tracker.quat_wxyz)),
+             float(position_noise_m(pos)), float(orientation_noise(quat)))
+    return SampleRecord(k, _rows(tracker.t_host_s, tracker.position_m, tracker.quat_wxyz),
+                        _rows(raw.t_host_s, pos, quat), _rows(raw.t_host_s, raw.position_m, raw.quat_wxyz),
+                        cutoffs.keep(noise), noise)
+
+
+def _rows(t_s: np.ndarray, position_m: np.ndarray, quat_wxyz: np.ndarray) -> np.ndarray:
+    """The journal's (N, 8) ``t, x, y, z, qw, qx, qy, qz`` layout."""
+    return np.column_stack([t_s, position_m, quat_wxyz]).astype(float)
 
 
 def collect(journal: Journal, fob, truth: TruthTracker, samples: Iterable[int], n_tracker: int, n_truth: int,

@@ -122,7 +122,7 @@ def open_session(port: str, lab: str | None, seed: int, n_tracker: int, n_truth:
     try:
         fob.initialize()
         meta["fob"] = {"config": {k: (v.name if hasattr(v, "name") else v) for k, v in asdict(fob.config).items()},
-                       "info": fob.info().as_dict()}
+                       "info": fob.info().to_json()}
     except Exception:
         fob.close()
         raise

@@ -232,6 +232,8 @@ def _stations_simulated(args, fixture):
 
 
 def _stations_recorded(args, fixture):
+    from dataclasses import replace
+
     from arreg.tracking.camera.model import load_camera
     from arreg.tracking.camera.frame_sources import open_source
     from arreg.tracking.camera.stations import stations_from_recording
@@ -243,13 +245,12 @@ def _stations_recorded(args, fixture):
         raise InputError(None, "--camera", "required with --video (run 'arreg calibrate camera' first)")
     _check_positive("--every", args.every)
     camera = load_camera(args.camera)
-    log = read_log(args.tracker_log)
-    p, q = log.position_m, log.quat_wxyz
+    readings = read_log(args.tracker_log).readings
     if args.correction:
-        p, q = _correct(args, p, q)
-    log = type(log)(log.t_host_s, log.bird, p, q, log.meta)
-    stations, frames = stations_from_recording(open_source(args.video), log, fixture, camera, args.video_start_s,
-                                               args.latency_s, args.every)
+        p, q = _correct(args, readings.position_m, readings.quat_wxyz)
+        readings = replace(readings, position_m=p, quat_wxyz=q)
+    stations, frames = stations_from_recording(open_source(args.video), readings, fixture, camera,
+                                               args.video_start_s, args.latency_s, args.every)
     name = "corrected" if args.correction else "raw"
     return {name: (stations, None)}, camera, None, {"frames_used": frames}
 

@@ -10,6 +10,9 @@ system; the sensors listed are the birds) and measures the wait after AUTO-CONFI
 polling the flock status, so ``arreg fob info --port P`` works against a standalone bird,
 a flock, an ERT flock, or ``arreg emulate fob --link P`` alike. ``--birds``, ``--ert/--no-ert``
 and ``--autoconfig-wait`` override the detection.
+
+The work is the driver's (:mod:`arreg.tracking.fob.driver`) and
+:func:`arreg.tracking.fob.log.record_log`; this module parses, calls them and prints.
 """
 from __future__ import annotations
 
@@ -17,15 +20,6 @@ import argparse
 import json
 import signal
 import sys
-
-from arreg.calib.atomic_write import atomic_write
-from arreg.calib.errors import InputError
-from arreg.tracking.fob.detect import open_detected
-from arreg.tracking.fob.driver import FobDriver, FobError
-from arreg.tracking.fob.log import LogWriter
-from arreg.tracking.fob.records import Format
-
-from arreg.app.progress import progress
 
 
 def _port_options(p) -> None:
@@ -44,8 +38,12 @@ def _port_options(p) -> None:
                         "0.6 s minimum, 10 s bound)")
 
 
-def _driver(args) -> FobDriver:
+def _driver(args):
     """Detect what is on the port (ERT, birds, addressing), then configure and initialise it."""
+    from arreg.calib.errors import InputError
+    from arreg.tracking.fob.detect import open_detected
+    from arreg.tracking.fob.records import Format
+
     try:
         return open_detected(args.port, birds=args.birds, ert=args.ert, autoconfig_wait=args.autoconfig_wait,
                              baud=args.baud, hemisphere=args.hemisphere, quaternion=args.quaternion,
@@ -60,19 +58,21 @@ def _sigterm_as_interrupt() -> None:
     signal.signal(signal.SIGTERM, handler)
 
 
-def _fail(exc: FobError | str) -> int:
+def _fail(exc) -> int:
     print(f"arreg: error: {exc}", file=sys.stderr)
     return 1
 
 
 def info(args) -> int:
+    from arreg.tracking.fob.driver import FobError
+
     try:
         with _driver(args) as fob:
             result = fob.info()
     except FobError as exc:
         return _fail(exc)
     if args.json:
-        print(json.dumps(result.as_dict()))
+        print(json.dumps(result.to_json()))
         return 0
     for u in result.units:
         s = u["status"]
@@ -85,19 +85,26 @@ def info(args) -> int:
     return 0
 
 
+def _print_readings(batch, as_json: bool) -> None:
+    """One line per reading of ``batch`` (a JSON object with ``as_json``)."""
+    for t, bird, p, q in zip(batch.t_host_s.tolist(), batch.bird.tolist(), batch.position_m.tolist(),
+                             batch.quat_wxyz.tolist()):
+        if as_json:
+            print(json.dumps({"t": round(t, 6), "bird": bird, "position_m": [round(v, 6) for v in p],
+                              "quaternion_wxyz": [round(v, 7) for v in q]}), flush=True)
+        else:
+            print(f"{t:12.4f}  bird {bird:>2}  pos [{p[0]:+.4f} {p[1]:+.4f} {p[2]:+.4f}] m  "
+                  f"q [{q[0]:+.4f} {q[1]:+.4f} {q[2]:+.4f} {q[3]:+.4f}]", flush=True)
+
+
 def stream(args) -> int:
+    from arreg.tracking.fob.driver import FobError
+
     _sigterm_as_interrupt()
     try:
         with _driver(args) as fob:
-            for r in fob.readings(args.count):
-                if args.json:
-                    print(json.dumps({"t": round(r.t_host_s, 6), "bird": r.bird,
-                                      "position_m": [round(float(v), 6) for v in r.position_m],
-                                      "quaternion_wxyz": [round(float(v), 7) for v in r.quat_wxyz]}), flush=True)
-                else:
-                    p, q = r.position_m, r.quat_wxyz
-                    print(f"{r.t_host_s:12.4f}  bird {r.bird:>2}  pos [{p[0]:+.4f} {p[1]:+.4f} {p[2]:+.4f}] m  "
-                          f"q [{q[0]:+.4f} {q[1]:+.4f} {q[2]:+.4f} {q[3]:+.4f}]", flush=True)
+            for batch in fob.readings(args.count):
+                _print_readings(batch, args.json)
     except FobError as exc:
         return _fail(exc)
     except KeyboardInterrupt:
@@ -106,33 +113,24 @@ def stream(args) -> int:
 
 
 def record(args) -> int:
+    from arreg.app.progress import progress
+    from arreg.tracking.fob.driver import FobError
+    from arreg.tracking.fob.log import record_log
+
     _sigterm_as_interrupt()
-    lost = None  # a device failure mid-recording: what was read so far is still kept
     try:
-        with _driver(args) as fob, atomic_write(args.output, "w", encoding="utf-8") as handle:
-            writer = LogWriter(handle, {"port": args.port, "quaternion": args.quaternion,
-                                        "birds": ",".join(map(str, fob.config.addresses))})
-            with progress(disable=args.count is None) as bar:
-                task = bar.add_task("record", total=args.count, status="")
-                try:
-                    for r in fob.readings(args.count):
-                        writer.write([r])
-                        bar.advance(task)
-                except KeyboardInterrupt:
-                    pass  # a normal end of recording: keep what was read
-                except FobError as exc:
-                    lost = exc  # the driver could not recover: keep what was read, then fail
-            health = fob.health()
-            summary = {"output": str(args.output), "rows": writer.rows, "reinitialisations": fob.reinitialisations,
-                       "resyncs": fob.parser.resyncs, "events": health["events"],
-                       "error": None if lost is None else str(lost)}
+        with _driver(args) as fob, progress(disable=args.count is None) as bar:
+            task = bar.add_task("record", total=args.count, status="")
+            summary = record_log(fob, args.output, args.count, args.port,
+                                 on_readings=lambda batch: bar.advance(task, len(batch)))
     except FobError as exc:
         return _fail(exc)
-    events = ", ".join(f"{e['kind']} at {e['t_s']:.1f} s" for e in summary["events"]) or "no recovery events"
-    print(json.dumps(summary) if args.json else f"wrote {summary['rows']} readings to {args.output} "
-          f"({summary['resyncs']} resyncs, {summary['reinitialisations']} re-initialisations; {events})")
-    if lost is not None:
-        return _fail(f"recording stopped after {summary['rows']} readings (kept in {args.output}): {lost}")
+    s = summary
+    events = ", ".join(f"{e['kind']} at {e['t_s']:.1f} s" for e in s.events) or "no recovery events"
+    print(json.dumps(s.to_json()) if args.json else f"wrote {s.rows} readings to {args.output} "
+          f"({s.resyncs} resyncs, {s.reinitialisations} re-initialisations; {events})")
+    if s.error is not None:
+        return _fail(f"recording stopped after {s.rows} readings (kept in {args.output}): {s.error}")
     return 0
 
 

@@ -24,8 +24,8 @@ from arreg.calib.atomic_write import atomic_write
 from arreg.calib.correction import save_model
 from arreg.calib.pose_json import pose_to_json
 from arreg.tracking.camera.model import save_camera
-from arreg.tracking.fob.driver import FobReading
 from arreg.tracking.fob.log import LogWriter
+from arreg.tracking.readings import TrackerReadings
 
 
 def write_calib(calib_dir: Path, camera, cam2receiver: np.ndarray, board2world: np.ndarray, models: dict) -> None:
@@ -43,7 +43,7 @@ def write_tracker_log(path: Path, t_s: np.ndarray, position_m: np.ndarray, quat_
                       meta: dict) -> None:
     with atomic_write(path) as f:
         w = LogWriter(f, {k: str(v) for k, v in meta.items()})
-        w.write(FobReading(float(t), 0, p, q) for t, p, q in zip(t_s, position_m, quat_wxyz))
+        w.write(TrackerReadings(np.asarray(t_s, float), np.zeros(len(t_s), dtype=int), position_m, quat_wxyz))
 
 
 class SourceExporter:

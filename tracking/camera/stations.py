@@ -43,7 +43,8 @@ def station_from_frame(image: np.ndarray, receiver2transmitter: np.ndarray, fixt
 def stations_from_recording(frames, log, fixture: Fixture, camera: CameraModel, video_start_s: float | None = None,
                             latency_s: float = 0.0, every: int = 1, min_tags: int = 2,
                             detector: TagDetector | None = None) -> tuple[list[Station], list[int]]:
-    """Stations from a frame source and a :class:`arreg.tracking.fob.log.TrackerLog`.
+    """Stations from a frame source and tracker readings (:class:`arreg.tracking.readings.TrackerReadings`,
+    e.g. a tracker log's).
 
     ``video_start_s``: host time of frame 0 (default: the log's first time). ``latency_s`` is
     added to frame times (tracker-to-video delay). Returns the stations and their frame indices.

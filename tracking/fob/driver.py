@@ -7,10 +7,14 @@ required waits; group mode on; per bird format and hemisphere through RS232 TO F
 report rate; EXAMINE flock status (every unit accessible and running) and the error
 code. POSITION SCALING is never sent to an ERT system (the ERT is fixed at 144 in).
 
-Readings are :class:`FobReading`: host receive time (monotonic), FBB address (0 for a
-standalone unit), ``receiver2transmitter`` position in metres and quaternion (w, x, y, z).
-The device's quaternion is conjugated by default (``quaternion="conjugate"``, see
-:mod:`arreg.tracking.fob.records` for why); ``"as-is"`` reads it like VRPN.
+Readings come as :class:`~arreg.tracking.readings.TrackerReadings`, one batch per read of
+the port: host receive time (monotonic; every record of a read has the time its bytes were
+read), FBB address (0 for a standalone unit), ``receiver2transmitter`` position in metres
+and quaternion (w, x, y, z), normalised once, by the record decoder. :meth:`FobDriver.point`
+gives one batch (one reading per bird); :meth:`FobDriver.readings` yields a batch per read
+that delivered good records. The device's quaternion is conjugated by default
+(``quaternion="conjugate"``, see :mod:`arreg.tracking.fob.records` for why); ``"as-is"``
+reads it like VRPN.
 
 :meth:`FobDriver.readings` streams and recovers on its own, reporting every incident as
 a :class:`RecoveryEvent` in :attr:`FobDriver.events` (and a log warning):
@@ -46,12 +50,12 @@ import numpy as np
 import serial
 
 from arreg.calib.errors import InputError
-from arreg.calib.transforms import Pose
 from arreg.tracking.fob import commands as cmd
 from arreg.tracking.fob import examine as ex
-from arreg.tracking.fob.parser import StreamParser
+from arreg.tracking.fob.parser import RecordBatch, StreamParser
 from arreg.tracking.fob.records import Format, Layout, decode_pose
 from arreg.tracking.fob.scaling import POSITION_FULL_SCALE_IN, UNIT_FULL_SCALE, from_word
+from arreg.tracking.readings import TrackerReadings
 
 log = logging.getLogger(__name__)
 
@@ -103,26 +107,8 @@ class RecoveryEvent:
         """Seconds from noticing the incident to the first good record after it."""
         return None if self.first_record_t_s is None else self.first_record_t_s - self.t_s
 
-    def as_dict(self) -> dict:
+    def to_json(self) -> dict:
         return {**asdict(self), "gap_s": self.gap_s, "recovery_s": self.recovery_s}
-
-
-@dataclass(frozen=True)
-class FobReading:
-    """One record. Position (3,) metres and quaternion (4,) (w, x, y, z), receiver2transmitter;
-    either is None when the format lacks it."""
-
-    t_host_s: float
-    bird: int
-    position_m: np.ndarray | None
-    quat_wxyz: np.ndarray | None
-    button: int | None = None
-
-    @property
-    def receiver2transmitter(self) -> Pose:
-        if self.position_m is None or self.quat_wxyz is None:
-            raise ValueError("this reading's format lacks position or orientation")
-        return Pose(self.position_m, self.quat_wxyz, "receiver", "transmitter")
 
 
 @dataclass(frozen=True)
@@ -193,7 +179,7 @@ class FobInfo:
     units: list[dict]  # per FBB address: model id, revision, status, crystal, rate, error
     flock: list[ex.UnitStatus]
 
-    def as_dict(self) -> dict:
+    def to_json(self) -> dict:
         return {"units": self.units, "flock": [vars(u) for u in self.flock]}
 
 
@@ -370,7 +356,8 @@ class FobDriver:
 
     # --- readings ----------------------------------------------------------------------
 
-    def _to_readings(self, batch, t: float, streaming: bool = False) -> list[FobReading]:
+    def _to_readings(self, batch: RecordBatch, t: float, streaming: bool = False) -> TrackerReadings:
+        """The plausible records of ``batch`` as readings, all received at ``t``."""
         keep = self._plausible(batch)
         self.implausible += int(np.count_nonzero(~keep))
         if streaming and self.config.distrust_after_discard and batch.after_discard is not None:
@@ -380,11 +367,10 @@ class FobDriver:
             keep &= ~batch.after_discard
         pos, quat = decode_pose(batch.words[keep], self.config.format, self.config.full_scale_in,
                                 self.config.quaternion)
-        birds = batch.address[keep] if batch.address is not None else np.zeros(int(keep.sum()), dtype=int)
-        button = None if batch.button is None else batch.button[keep]
-        return [FobReading(t, int(birds[i]), None if pos is None else pos[i], None if quat is None else quat[i],
-                           None if button is None else int(button[i]))
-                for i in range(len(birds))]
+        n = int(np.count_nonzero(keep))
+        bird = np.zeros(n, dtype=int) if batch.address is None else batch.address[keep].astype(int)
+        button = None if batch.button is None else batch.button[keep].astype(int)
+        return TrackerReadings(np.full(n, t), bird, pos, quat, button)
 
     def _plausible(self, batch) -> np.ndarray:
         """(M,) bool: records that can be what the device sent.
@@ -408,7 +394,7 @@ class FobDriver:
             keep &= np.abs(m @ m.transpose(0, 2, 1) - np.eye(3)).max(axis=(1, 2)) < PLAUSIBLE_TOL
         return keep
 
-    def point(self) -> list[FobReading]:
+    def point(self) -> TrackerReadings:
         """One reading per bird (group mode: all birds, lowest address first)."""
         if self.streaming:
             self.stop()
@@ -419,7 +405,7 @@ class FobDriver:
         data = self._read_exact(n * self.config.layout.n_bytes, "POINT")
         t = self._now()
         # the reply is complete: its last record needs no next phasing byte
-        readings = self._to_readings(self.parser.feed(data), t) + self._to_readings(self.parser.flush(), t)
+        readings = self._to_readings(_join(self.parser.feed(data), self.parser.flush()), t)
         if len(readings) != n:
             raise FobError(f"POINT: {len(readings)} well-framed record(s) of {n} expected")
         return readings
@@ -436,8 +422,12 @@ class FobDriver:
         self._sleep(0.02)
         self.port.reset_input_buffer()
 
-    def readings(self, count: int | None = None) -> Iterator[FobReading]:
-        """Stream readings (``count`` of them, or forever), recovering from faults (see the module doc)."""
+    def readings(self, count: int | None = None) -> Iterator[TrackerReadings]:
+        """Stream readings (``count`` of them, or forever), recovering from faults (see the module doc).
+
+        One batch per read of the port that delivered good records; with ``count`` the last
+        batch is cut so that exactly ``count`` readings come out.
+        """
         c = self.config
         self.start_stream()
         chunk = c.layout.n_bytes * len(c.addresses)
@@ -471,17 +461,17 @@ class FobDriver:
                 resync_event.detail = f"{resync_event.attempts} sync loss(es) within {c.resync_window_s:g} s"
                 log.info("Flock of Birds: %s", resync_event.detail)
             good = self._to_readings(batch, t, streaming=True)
-            if good:
+            if len(good):
                 last_record = t
                 discarded_at_record = self.parser.discarded_bytes
                 for event in open_events:
                     event.first_record_t_s = t
                 open_events.clear()
-                for reading in good:
-                    yield reading
-                    emitted += 1
-                    if count is not None and emitted >= count:
-                        return
+                if count is not None and emitted + len(good) >= count:
+                    yield good[:count - emitted]
+                    return
+                emitted += len(good)
+                yield good
             lost_bytes = self.parser.discarded_bytes - discarded_at_record
             if t - last_record >= c.stall_s:
                 self._recover("stall", f"no record for {t - last_record:.1f} s", last_record, open_events)
@@ -541,7 +531,7 @@ class FobDriver:
         return {"records": p.records, "resyncs": p.resyncs, "discarded_bytes": p.discarded_bytes,
                 "implausible": self.implausible, "distrusted": self.distrusted,
                 "reinitialisations": self.reinitialisations, "reopenings": self.reopenings,
-                "events": [e.as_dict() for e in self.events]}
+                "events": [e.to_json() for e in self.events]}
 
     def close(self) -> None:
         """Stop streaming, put the flock to SLEEP, close the port (errors ignored)."""
@@ -560,7 +550,7 @@ class FobDriver:
         self.close()
 
 
-def _join(a, b):
+def _join(a: RecordBatch, b: RecordBatch) -> RecordBatch:
     """Two record batches as one (b is usually the single record a flush gave)."""
     if not len(b):
         return a

@@ -14,40 +14,47 @@ Format: UTF-8 CSV. Leading ``#`` lines carry metadata as ``# key=value`` (at lea
 * ``x y z``: receiver origin in the transmitter frame, metres; ``q``: unit quaternion
   ``q_receiver2transmitter`` (w, x, y, z).
 
+The writer takes :class:`~arreg.tracking.readings.TrackerReadings` batches as the driver
+yields them; the reader gives one batch back. The file is a boundary: the reader rejects a
+quaternion whose norm is off by more than the written digits explain and normalises the
+rest, so nothing downstream normalises again.
+
 The file is written atomically (:func:`arreg.calib.atomic_write.atomic_write`): it appears
 complete when recording ends (count reached, Ctrl-C or SIGTERM), never half-written.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import os
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import IO, Iterable
+from typing import IO, Callable
 
 import numpy as np
 
+from arreg.calib.atomic_write import atomic_write
 from arreg.calib.errors import InputError
-from arreg.tracking.fob.numeric_csv import read_numeric_csv
+from arreg.tracking.fob.driver import FobDriver, FobError
+from arreg.tracking.fob.numeric_csv import read_numeric_csv, unit_quaternions
+from arreg.tracking.readings import TrackerReadings
 
 FORMAT_ID = "arreg-fob-log-1"
 HEADER = ("t_host_s", "bird", "x", "y", "z", "qw", "qx", "qy", "qz")
+_ROW = "%.6f,%d,%.6f,%.6f,%.6f,%.7f,%.7f,%.7f,%.7f\n"
 
 
-@dataclass
+@dataclass(frozen=True)
 class TrackerLog:
-    """Rows of a tracker log: t (N,), bird (N,), position_m (N, 3), quat_wxyz (N, 4)."""
+    """A tracker log: its readings (one batch, receiver2transmitter) and its ``# key=value`` metadata."""
 
-    t_host_s: np.ndarray
-    bird: np.ndarray
-    position_m: np.ndarray
-    quat_wxyz: np.ndarray
+    readings: TrackerReadings
     meta: dict[str, str] = field(default_factory=dict)
 
     def __len__(self) -> int:
-        return len(self.t_host_s)
+        return len(self.readings)
 
 
 class LogWriter:
-    """Write rows to an open text file; ``meta`` goes into the comment header."""
+    """Write reading batches to an open text file; ``meta`` goes into the comment header."""
 
     def __init__(self, handle: IO[str], meta: dict[str, str]):
         self.handle = handle
@@ -56,13 +63,58 @@ class LogWriter:
         lines += [f"# {k}={v}" for k, v in meta.items()]
         handle.write("\n".join(lines) + "\n" + ",".join(HEADER) + "\n")
 
-    def write(self, readings: Iterable) -> None:
-        """Rows for :class:`~arreg.tracking.fob.driver.FobReading` objects (position and orientation formats)."""
-        for r in readings:
-            p, q = r.position_m, r.quat_wxyz
-            self.handle.write(f"{r.t_host_s:.6f},{r.bird},{p[0]:.6f},{p[1]:.6f},{p[2]:.6f},"
-                              f"{q[0]:.7f},{q[1]:.7f},{q[2]:.7f},{q[3]:.7f}\n")
-            self.rows += 1
+    def write(self, readings: TrackerReadings) -> None:
+        """One row per reading (formats with position and orientation)."""
+        if readings.position_m is None or readings.quat_wxyz is None:
+            raise ValueError("a tracker log needs readings with position and orientation")
+        if (readings.src, readings.dst) != ("receiver", "transmitter"):
+            raise ValueError(f"a tracker log holds receiver2transmitter, not {readings.src}2{readings.dst}")
+        p, q = readings.position_m, readings.quat_wxyz
+        self.handle.write("".join(_ROW % (t, b, *pi, *qi)
+                                  for t, b, pi, qi in zip(readings.t_host_s.tolist(), readings.bird.tolist(),
+                                                          p.tolist(), q.tolist())))
+        self.rows += len(readings)
+
+
+@dataclass(frozen=True)
+class RecordingSummary:
+    """What :func:`record_log` wrote, and how the link behaved meanwhile."""
+
+    output: str
+    rows: int
+    reinitialisations: int
+    resyncs: int
+    events: list[dict]  # the driver's recovery events (:meth:`RecoveryEvent.to_json`)
+    error: str | None  # the device failure that ended the recording, if one did
+
+    def to_json(self) -> dict:
+        return asdict(self)
+
+
+def record_log(fob: FobDriver, path: str | os.PathLike, count: int | None = None, port: str = "",
+               on_readings: Callable[[TrackerReadings], None] | None = None) -> RecordingSummary:
+    """Stream ``count`` readings (or until Ctrl-C / SIGTERM as KeyboardInterrupt) into a log at ``path``.
+
+    A recording is precious: when the driver gives up mid-recording (:class:`FobError`), what
+    was read is still written, complete, and the summary carries the error. ``port`` goes
+    into the metadata; ``on_readings`` sees each batch once it is written.
+    """
+    lost = None
+    with atomic_write(path, "w", encoding="utf-8") as handle:
+        writer = LogWriter(handle, {"port": port, "quaternion": fob.config.quaternion,
+                                    "birds": ",".join(map(str, fob.config.addresses))})
+        try:
+            for batch in fob.readings(count):
+                writer.write(batch)
+                if on_readings is not None:
+                    on_readings(batch)
+        except KeyboardInterrupt:
+            pass  # a normal end of recording: keep what was read
+        except FobError as exc:
+            lost = exc  # the driver could not recover: keep what was read
+    health = fob.health()
+    return RecordingSummary(str(path), writer.rows, fob.reinitialisations, health["resyncs"], health["events"],
+                            None if lost is None else str(lost))
 
 
 def read_log(path: str | Path) -> TrackerLog:
@@ -73,4 +125,5 @@ def read_log(path: str | Path) -> TrackerLog:
     bad = np.flatnonzero(np.diff(a[:, 0]) < 0)
     if bad.size:
         raise InputError(path, f"line {linenos[bad[0] + 1]}", "time goes backwards")
-    return TrackerLog(a[:, 0], a[:, 1].astype(int), a[:, 2:5], a[:, 5:9], meta)
+    quat = unit_quaternions(path, a[:, 5:9], linenos)
+    return TrackerLog(TrackerReadings(a[:, 0], a[:, 1].astype(int), a[:, 2:5], quat), meta)

@@ -19,7 +19,7 @@ import numpy as np
 
 from arreg.calib import rotations as rot
 from arreg.calib.errors import InputError
-from arreg.tracking.fob.numeric_csv import read_numeric_csv
+from arreg.tracking.fob.numeric_csv import read_numeric_csv, unit_quaternions
 
 HEADER = ("t", "x", "y", "z", "qw", "qx", "qy", "qz")
 NAMES = ("head", "still")
@@ -77,10 +77,8 @@ def read_trajectory(path: str | Path) -> Trajectory:
     a, linenos, _ = read_numeric_csv(path, HEADER, "trajectory")
     if len(a) == 0:
         raise InputError(path, None, "no trajectory rows")
-    bad = np.flatnonzero(np.abs(np.linalg.norm(a[:, 4:], axis=1) - 1.0) > 1e-3)
-    if bad.size:
-        raise InputError(path, f"line {linenos[bad[0]]}", "quaternion is not unit length")
+    quat = unit_quaternions(path, a[:, 4:], linenos)
     bad = np.flatnonzero(np.diff(a[:, 0]) <= 0)
     if bad.size:
         raise InputError(path, f"line {linenos[bad[0] + 1]}", "time must increase strictly")
-    return Trajectory(a[:, 0], a[:, 1:4], rot.normalize(a[:, 4:]))
+    return Trajectory(a[:, 0], a[:, 1:4], quat)

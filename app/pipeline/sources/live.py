@@ -84,8 +84,8 @@ class LiveSource:
         """Read records until one is past ``t_needed``, or the gap limit has passed."""
         deadline = self.clock() + self.config.max_tracker_gap_s + 0.5
         while (not self._t or self._t[-1] < t_needed) and self.clock() < deadline:
-            r = next(self._stream)
-            self._t.append(r.t_host_s), self._p.append(r.position_m), self._q.append(r.quat_wxyz)
+            batch = next(self._stream)
+            self._t.extend(batch.t_host_s), self._p.extend(batch.position_m), self._q.extend(batch.quat_wxyz)
 
     def frames(self) -> Iterator[SourceFrame]:
         c = self.config

@@ -21,7 +21,6 @@ from arreg.calib.errors import InputError
 from arreg.tracking.camera.frame_sources import Frame, VideoFileSource
 from arreg.tracking.fob.log import read_log
 from arreg.tracking.landmarks.layout import load_fixture
-from arreg.tracking.readings import TrackerReadings
 
 
 class RecordingSource:
@@ -37,9 +36,8 @@ class RecordingSource:
         log = read_log(config.tracker_log)
         if len(log) < 2:
             raise InputError(config.tracker_log, None, "fewer than two tracker records")
-        readings = TrackerReadings(log.t_host_s, log.bird, log.position_m, log.quat_wxyz)
-        self._records = TrackerStream.from_readings(readings, max_gap_s=config.max_tracker_gap_s)
-        self.t0_s = float(log.meta.get("video_t0_s", log.t_host_s[0]))
+        self._records = TrackerStream.from_readings(log.readings, max_gap_s=config.max_tracker_gap_s)
+        self.t0_s = float(log.meta.get("video_t0_s", log.readings.t_host_s[0]))
         # The container's rate is rounded (30000/1001 etc.); the log's own value is exact.
         self.fps = float(log.meta.get("video_fps", self.video.fps))
         self.frame_times = read_frame_times(Path(config.video).with_name("frame_times.csv"))

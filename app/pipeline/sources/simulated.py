@@ -28,6 +28,7 @@ from arreg.tracking.fob.pose_sources import TrajectorySource, load_lab
 from arreg.tracking.fob.trajectory import read_trajectory
 from arreg.tracking.fob.transport import InProcessSerial
 from arreg.tracking.landmarks.layout import load_fixture
+from arreg.tracking.readings import TrackerReadings
 
 DEFAULT_SENSOR = SensorModel(blur_sigma_px=0.6, read_noise=2.0, shot_noise=0.3)
 LEAD_IN_S = 0.5  # tracker records before the first frame (interpolation needs a record on each side)
@@ -70,11 +71,9 @@ class SimSource:
         driver = FobDriver(InProcessSerial(emulator), FobConfig())
         driver.initialize()
         n = int(np.ceil(duration_s * emulator.measurement_rate_hz))
-        readings = list(driver.readings(n))
+        readings = TrackerReadings.concat(driver.readings(n))
         driver.close()
-        t = np.array([r.t_host_s for r in readings])
-        pos = np.array([r.position_m for r in readings])
-        quat = np.array([r.quat_wxyz for r in readings])
+        t, pos, quat = readings.t_host_s, readings.position_m, readings.quat_wxyz
         c = self.config
         t0 = t[0] + LEAD_IN_S + max(0.0, c.sim_latency_s)
         t = t + c.sim_latency_s  # the records' stamps arrive late by the true latency

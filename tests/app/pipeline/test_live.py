@@ -47,7 +47,7 @@ def test_live_run_reads_the_tracker_per_frame_and_saves_a_replayable_source(ctx,
     for name in ("video.mkv", "tracker_log.csv", "frame_times.csv", "calib/camera.json", "calib/head_camera.json"):
         assert (src / name).is_file(), name
     times = np.loadtxt(src / "frame_times.csv", delimiter=",", skiprows=1)[:, 1]
-    log_t = read_log(src / "tracker_log.csv").t_host_s
+    log_t = read_log(src / "tracker_log.csv").readings.t_host_s
     assert len(times) == 6 and np.all(np.diff(times) > 0) and log_t[-1] >= times[-1]
 
 

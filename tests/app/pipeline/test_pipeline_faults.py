@@ -64,7 +64,7 @@ def base(sim_run, tmp_path_factory, ctx):
     log = read_log(src / "tracker_log.csv")
     times = np.loadtxt(src / "frame_times.csv", delimiter=",", skiprows=1)[:, 1]
     assert all(r["flags"] == "" for r in _rows(out / "registration_frames.csv"))  # the oracle's premise
-    assert np.max(np.diff(log.t_host_s)) < 0.012  # ~100 Hz records: the windows below bracket whole frames
+    assert np.max(np.diff(log.readings.t_host_s)) < 0.012  # ~100 Hz records: the windows below bracket whole frames
     return {"src": src, "frames": _read_video(src / "video.mkv"), "times": times, "log": log, "result": result,
             "fps": result["config"]["fps"]}
 
@@ -79,7 +79,7 @@ def _inject(base, rng, out: Path) -> dict:
     off = list(range(c, c + int(rng.integers(1, 4))))
     dropped = sorted(set(rng.choice(np.arange(1, N - 1), size=int(rng.integers(1, 4)), replace=False).tolist()))
     blank = set(rng.choice(np.arange(0, N), size=int(rng.integers(1, 3)), replace=False).tolist())
-    t, p, q = log.t_host_s.copy(), log.position_m.copy(), log.quat_wxyz.copy()
+    t, p, q = log.readings.t_host_s.copy(), log.readings.position_m.copy(), log.readings.quat_wxyz.copy()
     in_off = (t >= times[off[0]] - 0.02) & (t <= times[off[-1]] + 0.02)
     p[in_off] += OFF_TABLE_M
     keep = ~((t >= times[gap[0]] - 0.02) & (t <= times[gap[-1]] + 0.02))

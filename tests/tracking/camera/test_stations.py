@@ -7,7 +7,7 @@ from arreg.calib.errors import InputError
 from arreg.calib.transforms import invert_transform, pq_from_transform
 from arreg.tracking.camera.frame_sources import Frame
 from arreg.tracking.camera.stations import interpolate_pose, stations_from_recording
-from arreg.tracking.fob.log import TrackerLog
+from arreg.tracking.readings import TrackerReadings
 
 
 def test_interpolate_pose_midway_and_outside():
@@ -37,11 +37,11 @@ def test_stations_from_a_recording(tmp_path):
     t = np.arange(0, 0.3, 0.01)
     r2t = np.array([invert_transform(views[min(int(ti * fps), 2)]) @ cam2receiver for ti in t])
     p, q = pq_from_transform(r2t)
-    log = TrackerLog(t, np.zeros(len(t), int), p, q)
+    log = TrackerReadings(t, np.zeros(len(t), int), p, q)
     frames = [Frame(i, i / fps, sim.render_ideal(v)) for i, v in enumerate(views)]
     stations, used = stations_from_recording(frames, log, fixture, sim.camera, video_start_s=0.0)
     assert used == [0, 1, 2]
     assert_allclose(stations[1].receiver2transmitter, invert_transform(views[1]), atol=1e-9)
     assert stations[0].object_points.shape == (24, 3) and stations[0].image_points.shape == (24, 2)
     with pytest.raises(InputError, match="at least 2 records"):
-        stations_from_recording(frames, TrackerLog(t[:1], np.zeros(1, int), p[:1], q[:1]), fixture, sim.camera)
+        stations_from_recording(frames, log[:1], fixture, sim.camera)

@@ -44,7 +44,7 @@ def test_open_detected_configures_without_being_told(caplog):
         fob = open_detected(port, rts_reset=False)
     assert fob.config.ert and fob.config.birds == 2 and fob.config.autoconfig_wait_after_s is None
     assert 0.6 - 1e-9 <= fob.autoconfig_s < 1.0  # measured by polling the flock status, not VRPN's 10 s
-    assert [r.bird for r in fob.point()] == [2, 3]
+    assert fob.point().bird.tolist() == [2, 3]
     fob.close()
     explicit = open_detected(pushed_port(birds=2, ert=True), birds=1, autoconfig_wait=0.2, rts_reset=False)
     assert explicit.config.addresses == [2] and explicit.autoconfig_s == 0.2

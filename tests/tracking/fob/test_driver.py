@@ -13,6 +13,7 @@ from arreg.tracking.fob.driver import AUTOCONFIG_MIN_S, FobConfig, FobDeviceErro
 from arreg.tracking.fob.faults import Faults
 from arreg.tracking.fob.records import Format
 from arreg.tracking.fob.transport import InProcessSerial
+from arreg.tracking.readings import TrackerReadings
 
 from .conftest import fast_config, head_emulator, pushed_port
 
@@ -40,11 +41,11 @@ def test_round_trip_gives_back_the_pushed_pose_standalone_and_flock():
         for a in fob.config.addresses:
             port.emulator.source.push(a, [0.3, 0.05 * a, 0.4], q)
         readings = fob.point()
-        assert [r.bird for r in readings] == fob.config.addresses
-        for r in readings:
-            assert_allclose(r.position_m, [0.3, 0.05 * r.bird, 0.4], atol=scaling.step(fs) * 0.0254 / 2 + 1e-12)
-            assert rot.angle_between_deg(r.quat_wxyz, q) < 0.03
-            assert r.receiver2transmitter.name == "receiver2transmitter"
+        assert readings.bird.tolist() == fob.config.addresses
+        for i, bird in enumerate(readings.bird):
+            assert_allclose(readings.position_m[i], [0.3, 0.05 * bird, 0.4], atol=scaling.step(fs) * 0.0254 / 2 + 1e-12)
+            assert rot.angle_between_deg(readings.quat_wxyz[i], q) < 0.03
+            assert readings.pose(i).name == "receiver2transmitter"
         fob.close()
 
 
@@ -66,18 +67,34 @@ def test_as_is_quaternion_option_reads_the_conjugate():
     fob.initialize()
     q = rot.quat_from_euler_zyx(0.4, 0.0, 0.0)
     port.emulator.source.push(0, [0.3, 0.0, 0.4], q)
-    assert rot.angle_between_deg(fob.point()[0].quat_wxyz, rot.quat_conjugate(q)) < 0.03
+    assert rot.angle_between_deg(fob.point().quat_wxyz[0], rot.quat_conjugate(q)) < 0.03
 
 
 def test_stream_timestamps_are_monotonic_and_follow_the_measurement_rate():
     emu = head_emulator(birds=2, ert=True)
     fob = FobDriver(InProcessSerial(emu, timeout=0.1), fast_config(birds=2, ert=True))
     fob.initialize()
-    readings = list(fob.readings(400))
-    t = np.array([r.t_host_s for r in readings[::2]])
+    readings = TrackerReadings.concat(fob.readings(400))
+    t = readings.t_host_s[::2]
     assert np.all(np.diff(t) > 0)
     assert_allclose(np.median(np.diff(t)), 1 / emu.measurement_rate_hz, rtol=0.01)
-    assert {r.bird for r in readings} == {2, 3} and fob.parser.resyncs == 0
+    assert set(readings.birds()) == {2, 3} and fob.parser.resyncs == 0
+
+
+def test_stream_yields_a_batch_per_read_and_cuts_the_last_to_count():
+    """Each read of the port is one batch, its readings stamped with the read's time; exactly
+    ``count`` readings come out, however the reads fall."""
+    emu = head_emulator(birds=2, ert=True)
+    fob = FobDriver(InProcessSerial(emu, timeout=0.1), fast_config(birds=2, ert=True))
+    fob.initialize()
+    batches = list(fob.readings(7))
+    assert all(isinstance(b, TrackerReadings) and len(b) for b in batches)
+    assert sum(len(b) for b in batches) == 7 and len(batches[-1]) <= 2
+    assert all(np.all(b.t_host_s == b.t_host_s[0]) for b in batches)
+    assert TrackerReadings.concat(batches).bird.tolist() == [2, 3, 2, 3, 2, 3, 2]
+    point = fob.point()
+    assert isinstance(point, TrackerReadings) and point.bird.tolist() == [2, 3]
+    assert np.allclose(np.linalg.norm(point.quat_wxyz, axis=1), 1.0, atol=1e-12)  # normalised by the decoder
 
 
 def test_info_decodes_every_unit():
@@ -160,10 +177,10 @@ def test_stall_triggers_reinitialisation_and_the_stream_continues(caplog):
     fob.initialize()
     faults.stall(1.0, 3.0)
     with caplog.at_level(logging.WARNING, logger="arreg.tracking.fob.driver"):
-        readings = list(fob.readings(500))
+        readings = TrackerReadings.concat(fob.readings(500))
     assert len(readings) == 500 and fob.reinitialisations >= 1
     assert "no record for 2.0 s; re-initialising" in caplog.text
-    t = np.array([r.t_host_s for r in readings])
+    t = readings.t_host_s
     assert np.max(np.diff(t)) >= 2.0 and t[-1] > 4.0
 
 
@@ -174,12 +191,12 @@ def test_repeated_sync_loss_triggers_reinitialisation(caplog):
     fob = FobDriver(InProcessSerial(emu, timeout=0.1), fast_config(format=Format.POSITION_QUATERNION))
     fob.initialize()
     with caplog.at_level(logging.WARNING, logger="arreg.tracking.fob.driver"):
-        readings = []
-        for r in fob.readings(300):
-            readings.append(r)
-            if len(readings) == 100:
+        n = 0
+        for batch in fob.readings(300):
+            n += len(batch)
+            if n - len(batch) < 100 <= n:  # the batch that brought the 100th reading
                 emu.units[emu.master].format = Format.POSITION_ANGLES  # 12-byte records, not 14
-    assert len(readings) == 300 and fob.reinitialisations == 1
+    assert n == 300 and fob.reinitialisations == 1
     assert "bytes and no good record; re-initialising" in caplog.text
     kinds = [e.kind for e in fob.events]
     assert "sync-loss" in kinds and "stall" not in kinds
@@ -195,7 +212,7 @@ def test_light_byte_loss_resyncs_without_reinitialising():
     fob = FobDriver(InProcessSerial(emu, timeout=0.1), fast_config())
     fob.initialize()
     faults.drop_prob = 0.01
-    readings = list(fob.readings(1000))
+    readings = TrackerReadings.concat(fob.readings(1000))
     assert fob.reinitialisations == 0 and fob.parser.resyncs > 20
     resync_events = [e for e in fob.events if e.kind == "resync"]
     assert resync_events and sum(e.attempts for e in resync_events) == fob.parser.resyncs
@@ -211,7 +228,7 @@ def test_driver_with_expanded_addressing_and_button_mode():
     fob.initialize()
     port.emulator.button_state = 1
     readings = fob.point()
-    assert [r.bird for r in readings] == list(range(1, 18)) and {r.button for r in readings} == {1}
+    assert readings.bird.tolist() == list(range(1, 18)) and set(readings.button.tolist()) == {1}
     assert len(fob.info().flock) == 17
     with pytest.raises(ValueError, match="out of range 1..14"):
         fast_config(birds=15)
@@ -221,7 +238,7 @@ def test_report_rate_slows_the_stream():
     emu = head_emulator()
     fob = FobDriver(InProcessSerial(emu, timeout=0.1), fast_config(report_rate=8))
     fob.initialize()
-    t = np.array([r.t_host_s for r in fob.readings(20)])
+    t = TrackerReadings.concat(fob.readings(20)).t_host_s
     assert_allclose(np.median(np.diff(t)), 8 / emu.measurement_rate_hz, rtol=0.02)
 
 

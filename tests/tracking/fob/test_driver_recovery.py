@@ -1,4 +1,4 @@
-"""Driver recovery against the emulator's faults (issue 8 §1, issue 3 §2).
+"""Driver recovery against the emulator's faults: the reading loop rides through every one.
 
 Faults: 1 % byte loss, bursts of garbage, a 3 s stall (in-process transport: the same
 driver code, simulated time), and all of them plus a port that disappears and returns
@@ -12,9 +12,9 @@ The one exception is measured, not hidden: garbage inserted inside a record can 
 phasing byte exactly where it frames the record's genuine head plus a garbage tail of 1-2
 bytes. The protocol has no checksum; the driver's content checks (address, quaternion
 norm) reject almost all of these, but a garbage address byte equal to the other bird's,
-or a quaternion high byte that keeps the norm within 1 %, passes. At full scale (600 s
-at 5 bursts/s, ~3000 bursts) that was 2 readings of 119 476. Garbage readings are
-therefore bounded (:func:`garbage_bound`); all other faults must give none.
+or a quaternion high byte that keeps the norm within 1 %, passes (the full-scale count is
+in the README's reliability table). Garbage readings are therefore bounded
+(:func:`garbage_bound`); all other faults must give none.
 """
 from __future__ import annotations
 
@@ -31,6 +31,7 @@ from arreg.tracking.fob.driver import FobDriver, FobError
 from arreg.tracking.fob.faults import Faults
 from arreg.tracking.fob.pty_link import PtyServer
 from arreg.tracking.fob.transport import InProcessSerial
+from arreg.tracking.readings import TrackerReadings
 
 from .conftest import fast_config, head_emulator
 
@@ -38,7 +39,7 @@ STEP_M = scaling.step(144.0) * scaling.INCH_M  # ERT position quantum
 POS_TOL_M = STEP_M / 2 + 1e-9
 ANGLE_TOL_DEG = 0.05  # 14-bit quaternion components: ~0.02 deg
 BIRDS = 2
-GARBAGE_WRONG_PER_BURST = 1 / 300  # bound on readings damaged by garbage (measured ~1/1500)
+GARBAGE_WRONG_PER_BURST = 1 / 300  # bound on readings damaged by garbage (5x the full-scale rate in the README)
 
 
 def garbage_bound(bursts: int) -> float:
@@ -52,39 +53,39 @@ def unsent_mask(readings, emu, addresses, device_minus_host_s=0.0, window_s=0.25
     Candidates: the measurements on the grid ``k / rate`` within ``window_s`` before the
     reading (its host time mapped to device time), for the reading's bird.
     """
-    if not readings:
+    if not len(readings):
         return np.zeros(0, dtype=bool)
     rate = emu.measurement_rate_hz
-    t_dev = np.array([r.t_host_s for r in readings]) + device_minus_host_s
+    t_dev = readings.t_host_s + device_minus_host_s
     n_back = int(np.ceil(window_s * rate))
     ticks = np.floor(t_dev * rate)[:, None] + np.arange(-n_back, 2)  # (R, W)
     p, q = emu.source.true_poses_at((ticks / rate).ravel(), addresses)  # (R*W, birds, 3|4)
-    k = np.repeat([addresses.index(r.bird) for r in readings], ticks.shape[1])
+    k = np.repeat([addresses.index(b) for b in readings.bird.tolist()], ticks.shape[1])
     p = p[np.arange(len(k)), k].reshape(ticks.shape + (3,))
     q = q[np.arange(len(k)), k].reshape(ticks.shape + (4,))
-    got_p = np.array([r.position_m for r in readings])[:, None]
-    got_q = np.array([r.quat_wxyz for r in readings])[:, None]
+    got_p = readings.position_m[:, None]
+    got_q = readings.quat_wxyz[:, None]
     dp = np.abs(p - got_p).max(axis=-1)
     dq = rot.angle_between_deg(q, np.broadcast_to(got_q, q.shape))
     return ~np.any((dp <= POS_TOL_M) & (dq <= ANGLE_TOL_DEG), axis=1)
 
 
-def collect(fob, clock, until_s, actions=()):
+def collect(fob, clock, until_s, actions=()) -> TrackerReadings:
     """Stream until ``clock() >= until_s``; ``actions`` are (t, callable) run once when due."""
     pending = sorted(actions, key=lambda a: a[0])
     out = []
-    for reading in fob.readings():
-        out.append(reading)
+    for batch in fob.readings():
+        out.append(batch)
         now = clock()
         while pending and pending[0][0] <= now:
             pending.pop(0)[1]()
         if now >= until_s:
             break
-    return out
+    return TrackerReadings.concat(out)
 
 
 def rate_in(readings, lo, hi, offset=0.0) -> float:
-    t = np.array([r.t_host_s for r in readings]) + offset
+    t = readings.t_host_s + offset
     return float(np.count_nonzero((t >= lo) & (t < hi)) / (hi - lo) / BIRDS)
 
 
@@ -111,7 +112,7 @@ def totals(fob, readings, emu, offset=0.0, garbage=None) -> dict:
     ``garbage`` (lo, hi) device seconds: readings that were not sent are counted apart
     there (``wrong_readings_in_garbage``, see the module docstring).
     """
-    t = np.array([r.t_host_s for r in readings])
+    t = readings.t_host_s
     unsent = unsent_mask(readings, emu, fob.config.addresses, offset)
     in_garbage = np.zeros(len(readings), bool) if garbage is None else \
         (t + offset >= garbage[0]) & (t + offset < garbage[1] + 0.5)
@@ -187,7 +188,7 @@ def test_a_lost_in_process_port_is_a_clear_error():
     next(stream)
     port.close()
     with pytest.raises(FobError, match="port was lost .*nothing to reopen"):
-        for _ in range(BIRDS):  # the readings already decoded, then the port
+        for _ in range(BIRDS):  # at most a batch decoded before the port is read again
             next(stream)
 
 
@@ -257,45 +258,3 @@ def test_a_port_that_never_returns_is_a_clear_error(pty_flock):
             pass
     assert time.monotonic() - t0 < 3.0
     assert [e.kind for e in fob.events][-1] == "port-lost" and fob.events[-1].attempts >= 3
-
-
-def test_emulate_fob_fault_options_vanish_and_garbage(tmp_path):
-    """``arreg emulate fob --fault-vanish AT:DUR --fault-garbage RATE``: the driver rides through both."""
-    import signal
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    link = tmp_path / "fob"
-    proc = subprocess.Popen([sys.executable, "-m", "arreg.app.cli", "emulate", "fob", "--link", str(link), "--lab", "ideal",
-                             "--no-ert", "--fault-vanish", "1.0:1.0", "--fault-garbage", "5"],
-                            cwd=Path(__file__).resolve().parents[3], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
-    try:
-        assert proc.stdout.readline().startswith(f"{link} -> /dev/pts/")
-        with FobDriver(str(link), fast_config()) as fob:
-            fob.initialize()
-            t_end = time.monotonic() + 3.5
-            readings = []
-            for r in fob.readings():
-                readings.append(r)
-                if time.monotonic() > t_end:
-                    break
-    finally:
-        proc.send_signal(signal.SIGTERM)
-        proc.wait(timeout=10)
-    kinds = {e.kind for e in fob.events}
-    assert "port-lost" in kinds and fob.reopenings == 1
-    lost = next(e for e in fob.events if e.kind == "port-lost")
-    assert lost.first_record_t_s is not None and readings[-1].t_host_s > lost.first_record_t_s
-    err = proc.stderr.read()
-    assert proc.returncode == 0 and "port vanished 1 time(s)" in err and " 0 garbage" not in err
-
-
-def test_emulate_fob_rejects_a_bad_fault_window(tmp_path, capsys):
-    from arreg.app.cli import main
-
-    assert main(["emulate", "fob", "--link", str(tmp_path / "fob"), "--lab", "ideal", "--fault-vanish", "2"]) == 2
-    err = capsys.readouterr().err.strip()
-    assert "--fault-vanish" in err and "expected START:DURATION" in err and "\n" not in err
-    assert not (tmp_path / "fob").exists()

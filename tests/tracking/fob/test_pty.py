@@ -12,6 +12,7 @@ from numpy.testing import assert_allclose
 from arreg.tracking.fob.driver import FobDriver
 from arreg.tracking.fob.faults import Faults
 from arreg.tracking.fob.pty_link import PtyServer
+from arreg.tracking.readings import TrackerReadings
 
 from .conftest import fast_config, head_emulator
 
@@ -31,10 +32,10 @@ def test_driver_start_up_point_stream_group_mode_ert_and_reopen(flock_link):
     for _ in range(2):  # close and reopen the port: the emulator keeps serving
         with FobDriver(str(path), fast_config(birds=2, ert=True)) as fob:
             fob.initialize()
-            assert [r.bird for r in fob.point()] == [2, 3]
-            readings = list(fob.readings(100))
-        t = np.array([r.t_host_s for r in readings[::2]])
-        assert {r.bird for r in readings} == {2, 3}
+            assert fob.point().bird.tolist() == [2, 3]
+            readings = TrackerReadings.concat(fob.readings(100))
+        t = readings.t_host_s[::2]
+        assert set(readings.birds()) == {2, 3}
         assert_allclose(49 / (t[-1] - t[0]), emu.measurement_rate_hz, rtol=0.1)
         assert np.max(np.diff(t)) < 0.05  # no gaps
         assert fob.parser.resyncs == 0
@@ -50,7 +51,7 @@ def test_injected_faults_are_recovered_over_the_pty(flock_link, caplog):
         fob.initialize()
         emu.faults.corrupt_prob = 0.01
         emu.faults.stall(link.now() + 0.2, 0.8)
-        readings = list(fob.readings(150))
+        readings = TrackerReadings.concat(fob.readings(150))
         emu.faults.corrupt_prob = 0.0
     assert len(readings) == 150
     assert fob.parser.resyncs > 0 and fob.reinitialisations >= 1

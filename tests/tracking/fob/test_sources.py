@@ -8,6 +8,7 @@ from arreg.tracking.fob.driver import FobDriver
 from arreg.tracking.fob.pose_sources import BIRD_SPACING_M, IdealLab, PushedPoseSource, TrajectorySource, load_lab
 from arreg.tracking.fob.trajectory import head_motion, load_trajectory, read_trajectory
 from arreg.tracking.fob.transport import open_sim_url
+from arreg.tracking.readings import TrackerReadings
 
 from .conftest import fast_config
 
@@ -76,8 +77,7 @@ def test_sim_url_with_the_simulated_lab_reports_a_distorted_pose():
     fob.initialize()
     true_p, true_q = np.array([0.5, 0.2, 0.6]), rot.quat_from_euler_zyx(0.3, 0.2, 0.1)
     port.emulator.source.push(2, true_p, true_q)
-    readings = [fob.point()[0] for _ in range(11)]
-    pos = np.array([r.position_m for r in readings])
+    pos = TrackerReadings.concat(fob.point() for _ in range(11)).position_m
     err = np.linalg.norm(pos.mean(axis=0) - true_p)
     assert 1e-4 < err < 0.3  # the lab distorts, but it is still the same neighbourhood
     assert np.ptp(pos, axis=0).max() < 0.02  # noisy, not wild

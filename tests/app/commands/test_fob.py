@@ -1,9 +1,9 @@
-"""Tracker log format and the ``arreg fob`` / ``arreg emulate fob`` commands."""
+"""``arreg fob info|stream|record``: in process (``sim://``) and against ``arreg emulate fob`` over a real pty."""
 import json
-import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -11,11 +11,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from arreg.app.cli import main
-from arreg.calib.errors import InputError
-from arreg.tracking.fob.driver import FobDriver
+from arreg.tracking.fob.driver import FobDriver, FobError
 from arreg.tracking.fob.log import read_log
-
-from .conftest import fast_config
 
 REPO = Path(__file__).resolve().parents[3]
 SIM = "sim://ideal?birds=2&ert=1&seed=3"
@@ -44,20 +41,10 @@ def test_fob_record_writes_a_replayable_log(tmp_path, capsys):
     summary = json.loads(capsys.readouterr().out)
     log = read_log(out)
     assert summary["rows"] == len(log) == 50
-    assert log.meta["frame"] == "receiver2transmitter" and set(log.bird) == {2, 3}
-    assert np.all(np.diff(log.t_host_s) >= 0)
-    assert_allclose(np.linalg.norm(log.quat_wxyz, axis=1), 1, atol=1e-6)
+    assert log.meta["frame"] == "receiver2transmitter" and set(log.readings.bird) == {2, 3}
+    assert np.all(np.diff(log.readings.t_host_s) >= 0)
+    assert_allclose(np.linalg.norm(log.readings.quat_wxyz, axis=1), 1, atol=1e-6)
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".part")]
-
-
-def test_read_log_rejects_bad_lines(tmp_path):
-    path = tmp_path / "bad.csv"
-    path.write_text("# format=arreg-fob-log-1\nt_host_s,bird,x,y,z,qw,qx,qy,qz\n1,2,0,0,0,1,0,0\n")
-    with pytest.raises(InputError, match="line 3: expected 9 fields, got 8"):
-        read_log(path)
-    path.write_text("t_host_s,bird,x,y,z,qw,qx,qy,qz\n")
-    with pytest.raises(InputError, match="not an arreg tracker log"):
-        read_log(path)
 
 
 def test_missing_port_exits_2_with_one_line(capsys, tmp_path):
@@ -66,37 +53,19 @@ def test_missing_port_exits_2_with_one_line(capsys, tmp_path):
     assert err.endswith("no such serial port") and "\n" not in err
 
 
-def test_emulate_fob_serves_a_pty_until_sigterm(tmp_path):
-    link = tmp_path / "fob"
-    proc = subprocess.Popen([sys.executable, "-m", "arreg.app.cli", "emulate", "fob", "--link", str(link), "--lab", "ideal",
-                             "--no-ert", "--trajectory", "still"],
-                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        line = proc.stdout.readline()
-        assert line.startswith(f"{link} -> /dev/pts/")
-        with FobDriver(str(link), fast_config()) as fob:
-            fob.initialize()
-            r = fob.point()[0]
-        assert r.bird == 0 and abs(r.position_m[2] - 0.5) < 1e-3
-    finally:
-        proc.send_signal(signal.SIGTERM)
-        proc.wait(timeout=10)
-    assert proc.returncode == 0 and not os.path.lexists(link)
-    assert "bytes in" in proc.stderr.read()
-
-
 def test_record_keeps_what_was_read_when_the_device_is_lost(tmp_path, monkeypatch, capsys):
     """A recording is precious: a driver that gives up mid-recording ends it with one error
     line and a non-zero exit, and the readings taken so far are in the log, complete."""
-    from arreg.tracking.fob.driver import FobError
-
     real = FobDriver.readings
 
     def failing(self, count=None):
-        for i, reading in enumerate(real(self, None)):
-            if i == 25:
+        n = 0
+        for batch in real(self, None):
+            if n + len(batch) >= 25:
+                yield batch[:25 - n]
                 raise FobError("port P did not recover within 30 s after port-lost")
-            yield reading
+            n += len(batch)
+            yield batch
 
     monkeypatch.setattr(FobDriver, "readings", failing)
     out = tmp_path / "track.csv"
@@ -104,3 +73,36 @@ def test_record_keeps_what_was_read_when_the_device_is_lost(tmp_path, monkeypatc
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "recording stopped after 25 readings (kept in" in err[0] and "port-lost" in err[0]
     assert len(read_log(out)) == 25
+
+
+@pytest.fixture(scope="module")
+def emulator_link(tmp_path_factory):
+    """``arreg emulate fob --link P`` with no other flags (an ERT flock of one bird)."""
+    link = tmp_path_factory.mktemp("fob") / "fob"
+    proc = subprocess.Popen([sys.executable, "-m", "arreg.app.cli", "emulate", "fob", "--link", str(link)],
+                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().startswith(f"{link} -> /dev/pts/")
+        yield str(link)
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=10)
+
+
+def test_info_detects_the_erc_over_a_pty_without_flags(emulator_link, capsys):
+    t0 = time.monotonic()
+    assert main(["fob", "info", "--port", emulator_link, "--json"]) == 0
+    assert time.monotonic() - t0 < 5.0  # not the 10 s hardware wait
+    info = json.loads(capsys.readouterr().out)
+    assert [u["model_id"] for u in info["units"]] == ["6DERC", "6DFOB"]
+    assert [(f["address"], f["ert"], f["running"]) for f in info["flock"]] == [(1, True, True), (2, False, True)]
+
+
+def test_stream_and_record_over_a_pty_without_flags(emulator_link, capsys, tmp_path):
+    assert main(["fob", "stream", "--port", emulator_link, "--count", "5", "--json"]) == 0
+    lines = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert [d["bird"] for d in lines] == [2] * 5
+    out = tmp_path / "track.csv"
+    assert main(["fob", "record", "--port", emulator_link, "--count", "30", "-o", str(out)]) == 0
+    log = read_log(out)
+    assert len(log) == 30 and set(log.readings.bird) == {2}
