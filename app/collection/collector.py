@@ -22,6 +22,12 @@ from arreg.tracking.truth import TruthTracker
 
 
 class Operator(Protocol):
+    """Whoever puts the receiver where sample ``k`` is (the simulated operator, a replayed schedule)."""
+
+    def order(self, todo: list[int]) -> list[int]:
+        """The samples ``todo`` in the order this operator takes them."""
+        ...
+
     def prepare(self, k: int) -> bool:
         """Bring the receiver to sample ``k``; False when it cannot be placed (the sample is skipped)."""
         ...

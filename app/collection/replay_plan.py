@@ -65,6 +65,19 @@ class ReplayPlan:
         return start + m * self.cycle_s
 
 
+@dataclass(frozen=True)
+class PlanSummary:
+    """A plan as written by :func:`write_plan`, and the folder holding its files."""
+
+    plan: ReplayPlan
+    folder: Path
+
+    def to_json(self) -> dict:
+        return {"plan": str(self.folder / "plan.json"), "trajectory": str(self.folder / self.plan.trajectory),
+                "truth": str(self.folder / self.plan.truth), "samples": self.plan.samples,
+                "cycle_s": self.plan.cycle_s}
+
+
 def load_plan(path: str | os.PathLike) -> tuple[ReplayPlan, Path]:
     """The plan and its folder; :class:`InputError` on a bad file."""
     path = Path(path)
@@ -79,7 +92,7 @@ def load_plan(path: str | os.PathLike) -> tuple[ReplayPlan, Path]:
 
 
 def write_plan(lab_name: str, samples: int, seed: int, out_dir: str | os.PathLike, dwell_s: float = 0.3,
-               settle_s: float = 0.08, n_tracker: int = 11, n_truth: int = 3) -> ReplayPlan:
+               settle_s: float = 0.08, n_tracker: int = 11, n_truth: int = 3) -> PlanSummary:
     """Write trajectory.csv, truth.csv and plan.json for the simulated operator's session ``seed``.
 
     Unreachable samples (see :func:`arreg.app.collection.sim_placement.reachable_sessions`) have no
@@ -136,7 +149,7 @@ def write_plan(lab_name: str, samples: int, seed: int, out_dir: str | os.PathLik
                     f"lab: {lab_name}", f"seed: {seed}", f"receiver_serial: {lab.receiver_serial}"])
     with atomic_write(out / "plan.json", "w") as handle:
         handle.write(json.dumps(asdict(plan), indent=2) + "\n")
-    return plan
+    return PlanSummary(plan, out)
 
 
 def link_clock_origin(link: str | os.PathLike) -> float:
@@ -164,6 +177,9 @@ class ReplayOperator:
         ids = np.asarray(sample_ids)
         first = np.flatnonzero(np.r_[True, ids[1:] != ids[:-1]])
         self._row = {int(ids[i]): int(i) for i in first}
+
+    def order(self, todo: list[int]) -> list[int]:
+        return todo
 
     def prepare(self, k: int) -> bool:
         row = self._row.get(int(k))

@@ -19,7 +19,7 @@ from arreg.calib.auxiliary import AuxiliaryTransforms
 from arreg.calib.errors import InputError
 from arreg.calib.provenance import file_sha256
 from arreg.calib.readings_csv import read_readings
-from arreg.app.collection.collector import CutOffs
+from arreg.app.collection.collector import CutOffs, Operator
 from arreg.app.collection.replay_plan import ReplayOperator, ReplayPlan, ScheduledOperator, link_clock_origin
 from arreg.app.collection.sim_placement import OrientationPlan, QueuedPoseSource, SimOperator
 from arreg.tracking.fob.driver import FobConfig, FobDriver
@@ -27,14 +27,14 @@ from arreg.tracking.fob.emulator import FobEmulator
 from arreg.tracking.fob.transport import InProcessSerial
 from arreg.tracking.fob.units import EmulatorConfig
 from arreg.tracking.resources import lab_path
-from arreg.tracking.truth import ReplayTruth, SimFaroTruth
+from arreg.tracking.truth import ReplayTruth, SimFaroTruth, TruthTracker
 
 
 @dataclass
 class Session:
     fob: FobDriver
-    truth: object
-    operator: object | None
+    truth: TruthTracker
+    operator: Operator
     meta: dict
     period_s: float = 0.0  # the FOB's measurement period: readings of a sample are this far apart
 

@@ -171,6 +171,9 @@ class SimOperator:
                  for i, entry in zip(session.sample_id, self._measure(session))}
         self._lo, self._chunk = lo, [by_id.get(j) for j in range(lo, lo + n)]
 
+    def order(self, todo: list[int]) -> list[int]:
+        return todo  # any sample, any time: ascending keeps a chunk's batched measurement in use
+
     def prepare(self, k: int) -> bool:
         """Put the receiver at sample k: queue its FOB measurements, hold its arm poses.
 

@@ -1,33 +1,16 @@
-"""``arreg collect``: crash-safe sample collection into an SQLite journal; ``arreg collect export``."""
+"""``arreg collect``: crash-safe sample collection into an SQLite journal; ``collect export|plan``.
+
+The work is :func:`arreg.app.collection.run.run_collection`,
+:func:`arreg.app.collection.export.export_journal` and
+:func:`arreg.app.collection.replay_plan.write_plan`; this module checks the options, calls
+them and prints their summary.
+"""
 from __future__ import annotations
 
-import contextlib
 import json
 import sys
-from pathlib import Path
-
-import numpy as np
 
 from arreg.calib.errors import InputError
-from arreg.calib.importers.auxiliary_json import load_auxiliary, parse_auxiliary
-from arreg.app.collection.collector import CutOffs, collect, remaining
-from arreg.app.collection.export import export_journal
-from arreg.app.collection.journal import Journal
-from arreg.app.progress import progress
-
-# Options a resumed session must keep (the journal's values are used when they are omitted).
-SESSION_KEYS = ("lab", "port", "seed", "tracker_readings", "truth_readings")
-DEFAULTS = {"port": "sim://", "seed": 0, "tracker_readings": 11, "truth_readings": 3}
-
-
-def _settings(args, stored: dict | None) -> dict:
-    given = {k: getattr(args, k) for k in SESSION_KEYS if getattr(args, k) is not None}
-    if stored is None:
-        return {**DEFAULTS, **given}
-    for k, v in given.items():
-        if k in stored and stored[k] != v:
-            raise InputError(args.journal, f"meta {k}", f"--resume with {k}={v!r} but the session has {stored[k]!r}")
-    return {**DEFAULTS, **{k: stored[k] for k in SESSION_KEYS if k in stored}, **given}
 
 
 def _numbers(text: str, option: str) -> tuple[float, ...]:
@@ -37,14 +20,8 @@ def _numbers(text: str, option: str) -> tuple[float, ...]:
         raise InputError(None, option, f"expected comma-separated numbers, got {text!r}") from None
 
 
-def _orientation_plan(args, stored: dict | None):
-    """The §4.7 plan of ``--orientations`` (a resumed session keeps its own), or None."""
-    from arreg.app.collection.sim_placement import OrientationPlan
-
-    if stored is not None and "orientations" in stored:
-        return OrientationPlan.from_meta(stored["orientations"])
-    if stored is not None and args.orientations:
-        raise InputError(args.journal, "meta orientations", "--resume --orientations, but the session is not one")
+def _orientation_grid(args):
+    """``--orientations`` as an OrientationPlan, or None; the options are checked first."""
     if not args.orientations:
         return None
     position = None if args.position is None else _numbers(args.position, "--position")
@@ -52,108 +29,46 @@ def _orientation_plan(args, stored: dict | None):
         raise InputError(None, "--position", f"expected X,Y,Z metres, got {args.position!r}")
     if args.az_step <= 0 or args.el_step <= 0:
         raise InputError(None, "--az-step/--el-step", "must be positive")
-    return OrientationPlan(position, args.az_step, args.el_step, _numbers(args.rolls, "--rolls"))
+    rolls = _numbers(args.rolls, "--rolls")
+    from arreg.app.collection.sim_placement import OrientationPlan
+
+    return OrientationPlan(position, args.az_step, args.el_step, rolls)
 
 
-def _replay_plan(args, stored: dict | None):
-    """``--plan`` (a resumed session keeps its own): the plan and its folder; for a new session
-    its lab, seed, sample count and readings per sample are the defaults of omitted options."""
-    from arreg.app.collection.replay_plan import load_plan
-
-    path = args.plan
-    if path is None and stored is not None and "plan" in stored:
-        path = Path(stored["plan"]["folder"]) / "plan.json"
-    if path is None:
-        return None
-    plan, folder = load_plan(path)
-    # a resumed session's own settings (its sample count among them) come from the journal
-    for key in ("lab", "seed", "samples", "tracker_readings", "truth_readings") if stored is None else ():
-        if getattr(args, key) is None:
-            setattr(args, key, getattr(plan, key))
-    return plan, folder
+def _log(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
 
 
 def run_collect(args) -> int:
     if args.journal is None:
         raise InputError(None, "--journal", "required: the SQLite file the samples are committed to")
-    stored = None
-    if args.resume:
-        with Journal.open(args.journal, writable=False) as j:
-            stored = j.meta()
-    replay = _replay_plan(args, stored)
-    s = _settings(args, stored)
-    plan = _orientation_plan(args, stored)
-    total = args.samples if args.samples is not None else (stored or {}).get("samples")
-    if plan is not None:  # the grid's first --samples orientations (all by default)
-        if total is not None and total > len(plan):
-            raise InputError(None, "--samples", f"the orientation grid has {len(plan)} samples, fewer than {total}")
-        total = len(plan) if args.samples is None else total
-    if total is None or total < 1:
-        raise InputError(None, "--samples", "required: how many samples the session takes (>= 1)")
-    aux = load_auxiliary(args.aux) if args.aux else None
-    if stored is not None:
-        # A resumed session closes its truth readings with the loop it started with.
-        used = parse_auxiliary(stored.get("truth", {}).get("aux"), f"{args.journal} meta truth.aux")
-        if aux is not None and (not np.allclose(aux.receiver2tip.as_matrix(), used.receiver2tip.as_matrix())
-                                or not np.allclose(aux.base2transmitter.as_matrix(), used.base2transmitter.as_matrix())):
-            raise InputError(args.aux, None, "--resume with other auxiliary transforms than the session's")
-        aux = used
-    from arreg.app.collection.session import open_session  # devices (and the simulated lab) load only here
+    grid = _orientation_grid(args)
+    from arreg.app.collection.run import run_collection
 
-    with contextlib.ExitStack() as stack:
-        # The journal must be able to take the whole session before any device is touched.
-        if args.resume:
-            journal = stack.enter_context(Journal.open(args.journal, planned_samples=total))
-        else:
-            Journal.check_new(args.journal, total)
-        session = open_session(s["port"], s.get("lab"), s["seed"], s["tracker_readings"], s["truth_readings"],
-                               total, CutOffs(), aux, args.truth_replay, orientations=plan, replay=replay,
-                               clock_origin_s=args.clock_origin, autoconfig_wait_s=args.autoconfig_wait)
-        stack.callback(session.close)
-        if args.resume:
-            journal.set_meta("samples", total)
-            journal.set_meta("resumed", stored.get("resumed", 0) + 1)
-        else:
-            journal = stack.enter_context(Journal.create(args.journal, session.meta, planned_samples=total))
-        todo = remaining(journal, total)
-        if hasattr(session.operator, "order"):  # an operator on a schedule starts where the schedule is
-            todo = session.operator.order(todo)
-        with progress(disable=args.no_progress) as bar:
-            task = bar.add_task("collect", total=total, completed=total - len(todo), status="")
-
-            def on_sample(st) -> None:
-                bar.update(task, advance=1, status=st.status())
-                if args.log_samples:
-                    verdict = "kept" if st.last.kept else "rejected"
-                    print(f"committed {st.last.k} {verdict}", file=sys.stderr, flush=True)
-
-            state = collect(journal, session.fob, session.truth, todo, s["tracker_readings"], s["truth_readings"],
-                            session.operator, on_sample=on_sample, period_s=session.period_s,
-                            on_start=(lambda k: print(f"taking {k}", file=sys.stderr, flush=True))
-                            if args.log_samples else None)
-        committed = len(journal.committed())
-        kept, rejected = journal.counts()
-    summary = {"journal": str(args.journal), "samples_planned": total, "committed": committed, "kept": kept,
-               "rejected": rejected, "taken_this_run": state.done_this_run, "unplaceable": state.skipped,
-               "rate_samples_per_s": round(state.rate(), 2), "seed": s["seed"], "lab": s.get("lab") or s["port"]}
+    summary = run_collection(
+        args.journal, args.samples, resume=args.resume, lab=args.lab, port=args.port, seed=args.seed,
+        tracker_readings=args.tracker_readings, truth_readings=args.truth_readings, aux=args.aux,
+        truth_replay=args.truth_replay, orientations=grid, plan=args.plan, clock_origin_s=args.clock_origin,
+        autoconfig_wait_s=args.autoconfig_wait, show_progress=not args.no_progress,
+        on_start=(lambda k: _log(f"taking {k}")) if args.log_samples else None,
+        on_sample=(lambda st: _log(f"committed {st.last.k} {'kept' if st.last.kept else 'rejected'}"))
+        if args.log_samples else None)
+    s = summary
     if args.json:
-        print(json.dumps(summary, indent=2))
+        print(json.dumps(s.to_json(), indent=2))
     else:
-        print(f"{committed} of {total} samples committed to {args.journal} "
-              f"({kept} kept, {rejected} rejected by the noise cut-offs; {state.done_this_run} this run at "
-              f"{summary['rate_samples_per_s']:.1f}/s" + (f"; {state.skipped} unplaceable" if state.skipped else "")
-              + ")", file=sys.stderr if args.json else sys.stdout)
+        print(f"{s.committed} of {s.samples_planned} samples committed to {s.journal} "
+              f"({s.kept} kept, {s.rejected} rejected by the noise cut-offs; {s.taken_this_run} this run at "
+              f"{s.rate_samples_per_s:.1f}/s" + (f"; {s.unplaceable} unplaceable" if s.unplaceable else "") + ")")
     return 0
 
 
 def run_plan(args) -> int:
     from arreg.app.collection.replay_plan import write_plan
 
-    plan = write_plan(args.lab, args.samples, args.seed, args.output, args.dwell, args.settle,
-                      args.tracker_readings, args.truth_readings)
-    out = Path(args.output)
-    summary = {"plan": str(out / "plan.json"), "trajectory": str(out / plan.trajectory), "truth": str(out / plan.truth),
-               "samples": plan.samples, "cycle_s": plan.cycle_s}
+    written = write_plan(args.lab, args.samples, args.seed, args.output, args.dwell, args.settle,
+                         args.tracker_readings, args.truth_readings)
+    summary, plan = written.to_json(), written.plan
     if args.json:
         print(json.dumps(summary))
     else:
@@ -164,11 +79,13 @@ def run_plan(args) -> int:
 
 
 def run_export(args) -> int:
-    n = export_journal(args.journal_file, args.output, kept_only=args.kept_only)
+    from arreg.app.collection.export import export_journal
+
+    summary = export_journal(args.journal_file, args.output, kept_only=args.kept_only)
     if args.json:
-        print(json.dumps({"journal": args.journal_file, "output": args.output, "samples": n}))
+        print(json.dumps(summary.to_json()))
     else:
-        print(f"wrote {n} samples to {args.output}")
+        print(f"wrote {summary.samples} samples to {args.output}")
     return 0
 
 

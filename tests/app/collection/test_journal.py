@@ -38,10 +38,10 @@ def test_samples_roundtrip_and_export(tmp_path, rng):
         assert_allclose(b.tracker, a.tracker)
         assert_allclose(b.truth_raw, a.truth_raw)
         assert b.noise == a.noise and b.kept == a.kept
-    assert export_journal(path, tmp_path / "out.csv") == 5
+    assert export_journal(path, tmp_path / "out.csv").samples == 5
     csv = read_readings(tmp_path / "out.csv")
     assert_allclose(csv.of_source("truth").position_m, np.concatenate([r.truth[:, 1:4] for r in records]))
-    assert export_journal(path, tmp_path / "kept.csv", kept_only=True) == 4
+    assert export_journal(path, tmp_path / "kept.csv", kept_only=True).samples == 4
 
 
 def test_existing_journal_is_not_overwritten(tmp_path, rng):

@@ -1,4 +1,4 @@
-"""Issue 8 §2: SIGKILL ``arreg collect`` at random moments; ``--resume`` loses nothing committed.
+"""SIGKILL ``arreg collect`` at random moments; ``--resume`` loses nothing committed.
 
 Each kill starts ``arreg collect --log-samples`` (resuming after the first), waits until the
 run has committed a random 1-3 more samples — the moment is set by progress, not by the
@@ -10,8 +10,8 @@ at most the one sample in progress may be missing.
 
 The first run starts cold (``python -m arreg.app.cli``); its time to the first sample is recorded.
 The others are forked from a server that has imported arreg once (:mod:`.fork_runner`):
-the interpreter's start-up, not the collection, was most of each run (about 1.4 s of 1.5 s
-idle, 3-4 s on a loaded machine), and a forked child is still its own process, killed as one.
+importing numpy, scipy and the simulated lab, not the collection, is most of a run this
+short, and a forked child is still its own process, killed as one.
 """
 import json
 import signal

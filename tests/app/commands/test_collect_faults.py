@@ -1,4 +1,4 @@
-"""Issue 8 §2: a full disk and a read-only journal stop ``arreg collect`` before any sample.
+"""A full disk and a read-only journal stop ``arreg collect`` before any sample.
 
 The faults are real (see :mod:`.faults`): SQLite's writes fail under ``RLIMIT_FSIZE`` and on
 immutable files; "before any sample" is checked by the device never being opened (a spy in
@@ -12,7 +12,7 @@ from arreg.app.cli import main
 from arreg.app.collection import session as session_mod
 from arreg.app.collection.journal import Journal
 
-from .faults import file_size_limit, read_only
+from collection.faults import file_size_limit, read_only  # the journal tests' real write faults
 
 
 def _argv(journal, samples, *extra):

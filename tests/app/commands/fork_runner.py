@@ -1,8 +1,8 @@
 """Start ``arreg`` processes without paying the interpreter's start-up each time.
 
-A cold ``python -m arreg.app.cli collect ...`` spends ~1.4 s (more on a loaded machine) importing
-every command module before it takes a sample; a kill campaign of 20-100 runs would be
-mostly that. :class:`ForkRunner` imports arreg once in a server process and forks one child
+A cold ``python -m arreg.app.cli collect ...`` imports numpy, scipy and the simulated lab before
+it takes a sample; a kill campaign of 20-100 runs would be mostly that. :class:`ForkRunner`
+imports arreg once in a server process and forks one child
 per run: each child is a separate process running ``arreg.app.cli.main(argv)`` — the same code
 from the argument parser on, with its own pid, file descriptors and SQLite connections
 (none is open before the fork) — so SIGKILL hits it exactly as it would hit ``arreg``.
@@ -17,7 +17,7 @@ _SERVER = r"""
 import json, os, sys, traceback
 from arreg.app.cli import build_parser, main
 build_parser()  # imports every command module once, before any fork
-import arreg.app.collection.session, arreg.tracking.sim.lab  # and the collection path's devices
+import arreg.app.collection.run, arreg.tracking.sim.lab  # and the collection path's devices
 print("ready", flush=True)
 for line in sys.stdin:
     argv, log = json.loads(line)
