@@ -1,4 +1,8 @@
-"""``arreg emulate fob``: a Flock of Birds on a pseudo-terminal, backed by the simulated lab."""
+"""``arreg emulate fob``: a Flock of Birds on a pseudo-terminal, backed by the simulated lab.
+
+The work is :func:`arreg.tracking.fob.serve.serve_fob`; this module checks the fault windows,
+turns SIGINT/SIGTERM into the end of serving and prints the link and what went over it.
+"""
 from __future__ import annotations
 
 import argparse
@@ -6,32 +10,7 @@ import signal
 import sys
 import threading
 
-import numpy as np
-
 from arreg.calib.errors import InputError
-from arreg.tracking.fob.emulator import FobEmulator
-from arreg.tracking.fob.faults import Faults
-from arreg.tracking.fob.pty_link import PtyLink
-from arreg.tracking.fob.pose_sources import TrajectorySource, load_lab
-from arreg.tracking.fob.trajectory import load_trajectory
-from arreg.tracking.fob.units import EmulatorConfig
-
-
-def _build(args) -> FobEmulator:
-    try:
-        config = EmulatorConfig(birds=args.birds, ert=args.ert, baud=args.baud or None, addressing=args.addressing)
-        faults = Faults(drop_prob=args.drop, corrupt_prob=args.corrupt, seed=args.seed,
-                        garbage_rate_hz=args.fault_garbage)
-    except ValueError as exc:
-        raise InputError(None, "options", str(exc)) from None
-    for start, duration in _windows(args.stall, "--stall"):
-        faults.stall(start, duration)
-    try:
-        lab = load_lab(args.lab)
-    except (OSError, ImportError) as exc:
-        raise InputError(args.lab, None, f"cannot load the simulated lab ({exc})") from None
-    source = TrajectorySource(load_trajectory(args.trajectory), lab, np.random.default_rng(args.seed))
-    return FobEmulator(source, config, faults)
 
 
 def _windows(specs, option: str) -> list[tuple[float, float]]:
@@ -49,26 +28,26 @@ def _windows(specs, option: str) -> list[tuple[float, float]]:
     return out
 
 
+def _ready(path: str, link, emulator) -> None:
+    print(f"{path} -> {link.slave_name}", flush=True)
+    units = ", ".join(f"{a}:{u.model_id}" for a, u in sorted(emulator.units.items()))
+    print(f"emulating {units} at {emulator.measurement_rate_hz:.1f} Hz; Ctrl-C to stop", file=sys.stderr, flush=True)
+
+
 def emulate_fob(args) -> int:
     vanishings = _windows(args.fault_vanish, "--fault-vanish")
-    emulator = _build(args)
+    stalls = _windows(args.stall, "--stall")
+    from arreg.tracking.fob.serve import serve_fob
+
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
-    try:
-        link = PtyLink(emulator, args.link)
-    except (OSError, FileExistsError) as exc:
-        raise InputError(args.link, None, f"cannot create the link ({exc})") from None
-    for at, duration in vanishings:
-        link.vanish(at, duration)
-    with link:
-        print(f"{args.link} -> {link.slave_name}", flush=True)
-        units = ", ".join(f"{a}:{u.model_id}" for a, u in sorted(emulator.units.items()))
-        print(f"emulating {units} at {emulator.measurement_rate_hz:.1f} Hz; Ctrl-C to stop", file=sys.stderr, flush=True)
-        link.serve(stop)
-    print(f"stopped: {link.bytes_in} bytes in, {link.bytes_out} out, {link.bytes_dropped} dropped, "
-          f"{emulator.faults.garbage_bytes} garbage inserted, port vanished {link.vanished_count} time(s)",
-          file=sys.stderr)
+    s = serve_fob(args.link, stop, lab=args.lab, trajectory=args.trajectory, birds=args.birds, ert=args.ert,
+                  baud=args.baud, addressing=args.addressing, seed=args.seed, drop=args.drop, corrupt=args.corrupt,
+                  garbage_rate_hz=args.fault_garbage, stalls=stalls, vanishings=vanishings,
+                  on_ready=lambda link, emulator: _ready(args.link, link, emulator))
+    print(f"stopped: {s.bytes_in} bytes in, {s.bytes_out} out, {s.bytes_dropped} dropped, "
+          f"{s.garbage_bytes} garbage inserted, port vanished {s.vanished} time(s)", file=sys.stderr)
     return 0
 
 
