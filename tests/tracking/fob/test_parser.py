@@ -68,7 +68,8 @@ def test_matches_the_naive_decoder_on_garbage(rng):
 
 
 def test_an_inserted_byte_inside_a_record_drops_it_instead_of_shifting_it(rng):
-    """Regression (issue 8 fuzz): a run longer than one record used to be emitted, shifted by a byte."""
+    """Regression found by the parser fuzz campaign: a run longer than one record used to be
+    emitted, shifted by a byte."""
     data, words, _ = clean_stream(rng, 4)
     broken = bytearray(data)
     broken.insert(15 + 4, broken[15 + 3])  # record 1 gets a duplicated byte

@@ -1,4 +1,4 @@
-"""Fuzz campaign for the stream parser (issue 8 §1): random, truncated, duplicated, bit-flipped streams.
+"""Fuzz campaign for the stream parser: random, truncated, duplicated, bit-flipped streams.
 
 Each case encodes 1..12 valid records of a random layout (every output format, group
 address byte, button byte, metal byte), applies ONE corruption event, cuts the bytes
@@ -253,7 +253,7 @@ def test_classifier_sees_a_mis_framed_record():
 @pytest.mark.reliability
 @pytest.mark.slow
 def test_parser_fuzz_campaign(campaign):
-    """>= 10^5 corrupted streams (10^6 at full scale): the figures of issue 8 §1."""
+    """>= 10^5 corrupted streams (10^6 at full scale): the serial parser's reliability figures."""
     n_cases = campaign.size(test=100_000, full=1_000_000)
     block_size = 64
     rng = np.random.default_rng(20261214)
