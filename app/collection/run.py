@@ -31,6 +31,8 @@ from arreg.calib.importers.auxiliary_json import load_auxiliary, parse_auxiliary
 # Settings a resumed session must keep (the journal's values are used when they are omitted).
 SESSION_KEYS = ("lab", "port", "seed", "tracker_readings", "truth_readings")
 DEFAULTS = {"port": "sim://", "seed": 0, "tracker_readings": 11, "truth_readings": 3}
+# What a replay plan sets for a new session when it is not given.
+PLAN_KEYS = ("lab", "seed", "samples", "tracker_readings", "truth_readings")
 
 
 @dataclass(frozen=True)
@@ -86,7 +88,9 @@ def run_collection(journal: str | os.PathLike, samples: int | None = None, *, re
             stored = j.meta()
     given = {"lab": lab, "port": port, "seed": seed, "tracker_readings": tracker_readings,
              "truth_readings": truth_readings, "samples": samples}
-    replay = _replay_plan(plan, stored, given)
+    replay = _replay_plan(plan, stored)
+    if replay is not None and stored is None:  # a new session takes the plan's settings it is not given
+        given = {k: getattr(replay[0], k) if v is None and k in PLAN_KEYS else v for k, v in given.items()}
     s = _settings(journal, given, stored)
     grid = _orientation_plan(journal, orientations, stored)
     samples = given["samples"]
@@ -152,19 +156,11 @@ def _orientation_plan(journal, orientations: OrientationPlan | None, stored: dic
     return orientations
 
 
-def _replay_plan(path, stored: dict | None, given: dict) -> tuple[ReplayPlan, Path] | None:
-    """The replay plan and its folder (a resumed session keeps its own); for a new session its
-    lab, seed, sample count and readings per sample fill the omitted ``given`` settings."""
+def _replay_plan(path, stored: dict | None) -> tuple[ReplayPlan, Path] | None:
+    """The replay plan and its folder (a resumed session keeps its own), or None."""
     if path is None and stored is not None and "plan" in stored:
         path = Path(stored["plan"]["folder"]) / "plan.json"
-    if path is None:
-        return None
-    plan, folder = load_plan(path)
-    # a resumed session's own settings (its sample count among them) come from the journal
-    for key in ("lab", "seed", "samples", "tracker_readings", "truth_readings") if stored is None else ():
-        if given[key] is None:
-            given[key] = getattr(plan, key)
-    return plan, folder
+    return None if path is None else load_plan(path)
 
 
 def _auxiliary(journal, path, stored: dict | None) -> AuxiliaryTransforms | None:

@@ -45,7 +45,7 @@ def run_collect(args) -> int:
     grid = _orientation_grid(args)
     from arreg.app.collection.run import run_collection
 
-    summary = run_collection(
+    s = run_collection(
         args.journal, args.samples, resume=args.resume, lab=args.lab, port=args.port, seed=args.seed,
         tracker_readings=args.tracker_readings, truth_readings=args.truth_readings, aux=args.aux,
         truth_replay=args.truth_replay, orientations=grid, plan=args.plan, clock_origin_s=args.clock_origin,
@@ -53,7 +53,6 @@ def run_collect(args) -> int:
         on_start=(lambda k: _log(f"taking {k}")) if args.log_samples else None,
         on_sample=(lambda st: _log(f"committed {st.last.k} {'kept' if st.last.kept else 'rejected'}"))
         if args.log_samples else None)
-    s = summary
     if args.json:
         print(json.dumps(s.to_json(), indent=2))
     else:
