@@ -129,12 +129,12 @@ def recorded_stations(fixture: Fixture, video: PathLike, tracker_log: PathLike, 
     from arreg.tracking.fob.log import read_log
 
     model = load_camera(camera)
-    log = read_log(tracker_log)
+    readings = read_log(tracker_log).readings
     if correction:
-        p, q = _corrected(correction, log.position_m, log.quat_wxyz)
-        log = dataclasses.replace(log, position_m=p, quat_wxyz=q)
-    stations, frames = stations_from_recording(open_source(video), log, fixture, model, video_start_s, latency_s,
-                                               every)
+        p, q = _corrected(correction, readings.position_m, readings.quat_wxyz)
+        readings = dataclasses.replace(readings, position_m=p, quat_wxyz=q)
+    stations, frames = stations_from_recording(open_source(video), readings, fixture, model, video_start_s,
+                                               latency_s, every)
     name = "corrected" if correction else "raw"
     return HeadCameraStations({name: StationSet(stations)}, model, source=os.fspath(video),
                               provenance={"frames_used": frames})
