@@ -14,13 +14,8 @@ from arreg.calib import rotations as rot
 from arreg.calib.averaging import project_to_rotation
 from arreg.calib.errors import InputError
 from arreg.calib.metrics import NOISE_UNIT_VECTOR
+from arreg.calib.noise_cutoffs import MAX_NOISE_ORI, MAX_NOISE_POS_M, TRUTH_MAX_NOISE_ORI, TRUTH_MAX_NOISE_POS_M
 from arreg.calib.readings_csv import Readings
-
-# The paper's §3.2 cut-offs: FOB 20 mm / 0.05 (≈2.9°), Faro 7.5 mm / 0.018 (≈1.0°).
-MAX_NOISE_POS_M = 0.020
-MAX_NOISE_ORI = 0.05
-TRUTH_MAX_NOISE_POS_M = 0.0075
-TRUTH_MAX_NOISE_ORI = 0.018
 
 
 @dataclass

@@ -1,4 +1,4 @@
-"""The correction interface every method implements, and the method registry.
+"""The correction interface every method implements, and building a model by method name.
 
 A model maps a *measured* receiver2transmitter pose to a corrected one. Methods differ
 only in how they represent the correction as a function of the measured position:
@@ -8,32 +8,22 @@ only in how they represent the correction as a function of the measured position
 (:mod:`arreg.calib.correction.error_frame`).
 
 Adding a method: write a module in this package with a subclass that sets ``method``,
-implements ``fit``, ``correction_at``, ``inside``, ``to_arrays``/``from_arrays``, and is
-decorated with :func:`register`. :func:`build_model`, the file format and the CLI find it.
+implements ``fit``, ``correction_at``, ``inside``, ``to_arrays``/``from_arrays``, is
+decorated with :func:`register`, and is listed in
+:data:`arreg.calib.correction.registry.METHODS`; :func:`build_model`, the file format and
+the CLI then find it by name.
 """
 from __future__ import annotations
 
-import importlib
-import pkgutil
 from dataclasses import dataclass
 
 import numpy as np
 
-from arreg.calib.correction.error_frame import apply_orientation_error, check_error_frame, orientation_error
-from arreg.calib.samples import (MAX_NOISE_ORI, MAX_NOISE_POS_M, TRUTH_MAX_NOISE_ORI, TRUTH_MAX_NOISE_POS_M,
-                           SampleSet)
-
-# World-frame errors (q_true = q_error * q_measured) correct better on held-out data: on the
-# simulated UNC lab (12801 samples, 3 x 300 independent test samples, `arreg experiment
-# independent`) the mean orientation error after correction is 1.69 deg with "world" and
-# 2.43 deg with "local" (before: 3.29 deg). Field distortion bends the field the receiver
-# senses, i.e. it rotates the transmitter-side frame, so the world-side error is what is
-# (nearly) a function of position alone; the local-side error q_m^-1 q_e q_m also depends on
-# the receiver's orientation, which a position-indexed table cannot hold.
-DEFAULT_ERROR_FRAME = "world"
-
-_REGISTRY: dict[str, type["CorrectionModel"]] = {}
-
+from arreg.calib.correction.error_frame import DEFAULT_ERROR_FRAME, check_error_frame
+from arreg.calib.correction.orientation_error import apply_orientation_error, orientation_error
+from arreg.calib.correction.registry import method_class
+from arreg.calib.noise_cutoffs import MAX_NOISE_ORI, MAX_NOISE_POS_M, TRUTH_MAX_NOISE_ORI, TRUTH_MAX_NOISE_POS_M
+from arreg.calib.samples import SampleSet
 
 @dataclass
 class TrainingData:
@@ -97,48 +87,6 @@ class CorrectionModel:
         """One reading: position (3,), quaternion (4,) -> corrected (3,), (4,)."""
         p, q = self.correct(np.asarray(position_m, float)[None], np.asarray(quat_wxyz, float)[None])
         return p[0], q[0]
-
-
-def register(cls: type[CorrectionModel]) -> type[CorrectionModel]:
-    """Class decorator: make a method available to build_model, load_model and the CLI."""
-    if not cls.method:
-        raise ValueError(f"{cls.__name__} has no method name")
-    _REGISTRY[cls.method] = cls
-    return cls
-
-
-_BROKEN: dict[str, str] = {}
-
-
-def _discover() -> None:
-    """Import every module of the package so their methods register.
-
-    A module that fails to import is remembered (and named when its method is asked
-    for) instead of taking every other method down with it.
-    """
-    import arreg.calib.correction as package
-    for info in pkgutil.iter_modules(package.__path__):
-        name = f"arreg.calib.correction.{info.name}"
-        if name in _BROKEN:
-            continue
-        try:
-            importlib.import_module(name)
-        except ImportError as exc:
-            _BROKEN[name] = f"{type(exc).__name__}: {exc}"
-
-
-def method_names() -> list[str]:
-    """Every registered method name, sorted."""
-    _discover()
-    return sorted(_REGISTRY)
-
-
-def method_class(name: str) -> type[CorrectionModel]:
-    names = method_names()
-    if name not in _REGISTRY:
-        broken = "".join(f"; {m} failed to import ({why})" for m, why in _BROKEN.items())
-        raise ValueError(f"unknown correction method {name!r} (known: {', '.join(names)}){broken}")
-    return _REGISTRY[name]
 
 
 def build_model(method: str, samples: SampleSet, *, error_frame: str = DEFAULT_ERROR_FRAME,

@@ -22,7 +22,8 @@ import re
 import numpy as np
 
 from arreg.calib.atomic_write import atomic_write
-from arreg.calib.correction.base import CorrectionModel, method_class
+from arreg.calib.correction.base import CorrectionModel
+from arreg.calib.correction.registry import method_class
 from arreg.calib.errors import InputError
 
 FORMAT = "arreg-correction"

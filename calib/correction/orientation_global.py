@@ -14,8 +14,8 @@ import itertools
 
 import numpy as np
 
-from arreg.calib.correction.base import register
 from arreg.calib.correction.orientation_residual import N_OUT, OrientationResidualModel, ridge_solve
+from arreg.calib.correction.registry import register
 from arreg.calib.orientation_features import DESIGN_FROM_MONOMIALS, N_FEATURES
 
 DEFAULTS = {"degree": None, "ridge": 1.0}  # degree None: chosen by held-out error

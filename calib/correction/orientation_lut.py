@@ -16,10 +16,10 @@ import numpy as np
 from scipy import sparse
 from scipy.spatial import cKDTree
 
-from arreg.calib.correction.base import register
 from arreg.calib.correction.lut_build import Grid
 from arreg.calib.correction.orientation_residual import (N_OUT, OrientationResidualModel, check_coefficients,
                                                    ridge_solve)
+from arreg.calib.correction.registry import register
 from arreg.calib.orientation_features import DESIGN_FROM_MONOMIALS, N_FEATURES
 
 DEFAULTS = {"orientation_resolution": 0.15, "orientation_sigma": 0.15, "orientation_cutoff": 0.45,

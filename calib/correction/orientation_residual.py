@@ -32,7 +32,7 @@ import numpy as np
 
 from arreg.calib import rotations as rot
 from arreg.calib.correction.base import CorrectionModel, TrainingData
-from arreg.calib.correction.error_frame import apply_orientation_error, orientation_error
+from arreg.calib.correction.orientation_error import apply_orientation_error, orientation_error
 from arreg.calib.correction.lut import LutModel
 from arreg.calib.orientation_features import (DESIGN_FROM_MONOMIALS, N_FEATURES, orientation_design,
                                         quadratic_monomials_one)

@@ -11,8 +11,9 @@ import itertools
 
 import numpy as np
 
-from arreg.calib.correction.base import CorrectionModel, TrainingData, register
+from arreg.calib.correction.base import CorrectionModel, TrainingData
 from arreg.calib.correction.fitting import SupportRegion, holdout_split, split_outputs, targets
+from arreg.calib.correction.registry import register
 
 MAX_DEGREE = 6
 

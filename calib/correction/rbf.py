@@ -11,8 +11,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import RBFInterpolator
 
-from arreg.calib.correction.base import CorrectionModel, TrainingData, register
+from arreg.calib.correction.base import CorrectionModel, TrainingData
 from arreg.calib.correction.fitting import SupportRegion, split_outputs, targets
+from arreg.calib.correction.registry import register
 
 
 def voxel_centres(p: np.ndarray, y: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
