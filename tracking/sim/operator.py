@@ -20,6 +20,7 @@ from scipy.special import ndtri  # inverse normal CDF: normals from the sample's
 
 from arreg.calib import rotations as rot
 from arreg.calib.readings_csv import Readings
+from arreg.tracking.sim.orientation_profiles import ORIENTATION_PROFILES
 
 _CANDIDATES = 48  # rejection-sampling tries per sample; P(all fail) < 1e-12 in the labs here
 _PER_SAMPLE_DRAWS = _CANDIDATES * 6 + 16  # uniforms drawn per sample before the noise normals
@@ -54,9 +55,6 @@ def human_orientations(uniforms: np.ndarray, cfg: dict) -> np.ndarray:
     el = np.clip(np.radians(cfg["elevation_sigma_deg"]) * ndtri(u[..., 1]), -tilt, tilt)
     ro = np.clip(np.radians(cfg["roll_sigma_deg"]) * ndtri(u[..., 2]), -tilt, tilt)
     return rot.quat_from_euler_zyx(az, el, ro)
-
-
-ORIENTATION_PROFILES = ("human", "hmd")
 
 
 def sample_orientations(uniforms: np.ndarray, cfg: dict, profile: str = "human") -> np.ndarray:
