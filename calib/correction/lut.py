@@ -4,16 +4,17 @@ trilinear interpolation + slerps (:mod:`lut_apply`)."""
 from __future__ import annotations
 
 import math
+from dataclasses import asdict
 
 import numpy as np
 
 from arreg.calib.correction.base import CorrectionModel, TrainingData
-from arreg.calib.correction.lut_apply import CORNER_MODES, CellTable
+from arreg.calib.correction.lut_apply import CellTable
 from arreg.calib.correction.lut_build import Grid, fill_table, resample
 from arreg.calib.correction.registry import register
+from arreg.calib.correction.table_options import CORNER_MODES, TableOptions
 
-DEFAULTS = {"resolution": 0.05, "sigma": 0.05, "cutoff": 0.15, "min_samples": 2, "min_weight": 0.01,
-            "corners": "slerp"}
+DEFAULTS = asdict(TableOptions())
 
 
 @register

@@ -33,8 +33,8 @@ from arreg.calib import rotations as rot
 from arreg.calib.averaging import project_to_rotation
 from arreg.calib.correction import lut_kernel
 from arreg.calib.correction.lut_kernel import SERIES_MAX_U, TINY
+from arreg.calib.correction.table_options import CORNER_MODES
 
-CORNER_MODES = ("slerp", "svd", "gaussian")
 CHUNK = 1 << 14
 
 

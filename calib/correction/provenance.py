@@ -17,3 +17,17 @@ def provenance_of(path: str | os.PathLike, readings: Readings) -> dict:
     out.update({k: fields[k] for k in PROVENANCE_KEYS if k in fields})
     out.setdefault("receiver_serial", "unknown")
     return out
+
+
+def receiver_serial_mismatch(model_metadata: dict, readings: Readings, path: str | os.PathLike) -> str | None:
+    """A warning when ``readings`` (read from ``path``) come from another receiver than the
+    model was built for, else None.
+
+    A correction belongs to one receiver's coils: applied to another it is worse than none.
+    Either serial being ``unknown`` gives no warning (nothing to compare).
+    """
+    ours = model_metadata.get("receiver_serial", "unknown")
+    theirs = comment_fields(readings.comments).get("receiver_serial", "unknown")
+    if "unknown" in (ours, theirs) or ours == theirs:
+        return None
+    return f"{os.fspath(path)}: receiver_serial {theirs} but the model was built for {ours}"

@@ -1,0 +1,70 @@
+"""Build a correction model from an interchange CSV and write it as a model file."""
+from __future__ import annotations
+
+import os
+from dataclasses import asdict, dataclass
+
+from arreg.calib.correction import build_model, save_model
+from arreg.calib.correction.error_frame import DEFAULT_ERROR_FRAME
+from arreg.calib.correction.provenance import provenance_of
+from arreg.calib.correction.table_options import TableOptions
+from arreg.calib.errors import InputError
+from arreg.calib.noise_cutoffs import NoiseCutoffs
+from arreg.calib.readings_csv import read_readings
+from arreg.calib.samples import summarize_samples
+
+
+@dataclass(frozen=True)
+class BuiltModel:
+    """The model file written and the model's metadata (build parameters, grid, provenance)."""
+
+    output: str
+    method: str
+    metadata: dict
+
+    def to_json(self) -> dict:
+        """The JSON form (``arreg lut build --json``): the model's metadata."""
+        return self.metadata
+
+    def line(self) -> str:
+        m, grid = self.metadata, self.metadata.get("grid")
+        extra = f", grid {grid['shape']} with {grid['valid_points']} of {grid['points']} points computed" if grid else ""
+        return (f"{self.output}: {self.method} from {m['samples_used']} samples "
+                f"({m['samples_rejected']} rejected as noisy){extra}")
+
+
+def method_params(method: str, table: TableOptions, degree: int | None) -> dict:
+    """The parameters ``method`` takes from the command's options.
+
+    ``lut`` takes the table options; ``polynomial`` its degree (None: chosen by held-out
+    error); the orientation-aware methods sit on a 3D table whose options they take prefixed
+    with ``lut_`` (and ``orientation-poly`` a degree when one is given); the RBFs take none.
+    """
+    options = asdict(table)
+    if method == "lut":
+        return options
+    if method == "polynomial":
+        return {"degree": degree}
+    if method.startswith("orientation-"):
+        extra = {"degree": degree} if method == "orientation-poly" and degree is not None else {}
+        return {**{f"lut_{k}": v for k, v in options.items()}, **extra}
+    return {}
+
+
+def build_model_file(samples_csv: str | os.PathLike, output: str | os.PathLike, method: str = "lut", *,
+                     table: TableOptions = TableOptions(), degree: int | None = None,
+                     error_frame: str = DEFAULT_ERROR_FRAME, cutoffs: NoiseCutoffs = NoiseCutoffs()) -> BuiltModel:
+    """Average each sample of ``samples_csv``, reject noisy ones by ``cutoffs`` (paper §3.2),
+    fit ``method`` and write the model to ``output`` atomically.
+
+    InputError for a bad CSV, or parameters the method refuses (named against the CSV).
+    """
+    readings = read_readings(samples_csv)
+    samples = summarize_samples(readings, samples_csv)
+    try:
+        model = build_model(method, samples, error_frame=error_frame, **asdict(cutoffs),
+                            provenance=provenance_of(samples_csv, readings), **method_params(method, table, degree))
+    except ValueError as exc:
+        raise InputError(samples_csv, None, str(exc)) from None
+    save_model(model, output)
+    return BuiltModel(os.fspath(output), model.method, model.metadata)
