@@ -1,39 +1,34 @@
-"""``arreg import unc|ndi``: other tools' recordings to the interchange CSV."""
+"""``arreg import unc|ndi``: other tools' recordings to the interchange CSV.
+
+The work is :mod:`arreg.calib.importers.conversion`'s; this module parses, calls and prints.
+"""
 from __future__ import annotations
 
 import json
 
-from arreg.calib.auxiliary import AuxiliaryTransforms
-from arreg.calib.importers import load_auxiliary, read_ndi_tsv, read_unc
-from arreg.calib.readings_csv import write_readings
 
-
-def _report(args, readings, kind: str) -> int:
-    write_readings(args.output, readings)
-    n = len(set(readings.sample.tolist()))
-    summary = {"input": args.input, "output": args.output, "format": kind, "samples": n,
-               "tracker_rows": int((readings.source == "tracker").sum()),
-               "truth_rows": int((readings.source == "truth").sum())}
-    print(json.dumps(summary) if args.json else
-          f"wrote {n} samples ({summary['tracker_rows']} tracker, {summary['truth_rows']} truth rows) to {args.output}")
+def _print(recording, as_json: bool) -> int:
+    print(json.dumps(recording.to_json()) if as_json else recording.line())
     return 0
 
 
 def run_unc(args) -> int:
-    readings, _ = read_unc(args.input, load_auxiliary(args.aux), args.tracker_readings, args.truth_readings)
-    return _report(args, readings, "unc-magtrack")
+    from arreg.calib.importers.conversion import import_unc
+
+    return _print(import_unc(args.input, args.aux, args.output, args.tracker_readings, args.truth_readings), args.json)
 
 
 def run_ndi(args) -> int:
-    aux = load_auxiliary(args.aux) if args.aux else AuxiliaryTransforms.identity()
-    readings = read_ndi_tsv(args.input, args.tracker_port, args.truth_port, aux, args.rows_per_sample)
-    return _report(args, readings, "ndi-track-tsv")
+    from arreg.calib.importers.conversion import import_ndi
+
+    return _print(import_ndi(args.input, args.output, args.tracker_port, args.truth_port, args.aux,
+                             args.rows_per_sample), args.json)
 
 
 def configure(parser) -> None:
     p = parser
     p.description = ("Convert other tools' recordings of paired tracker/truth readings to the "
-                                          "interchange CSV (metres, transmitter frame, w-first quaternions).")
+                     "interchange CSV (metres, transmitter frame, w-first quaternions).")
     sub = p.add_subparsers(dest="format", metavar="FORMAT", required=True)
     unc = sub.add_parser("unc", help="UNC MagTrack binary (11 FOB + 3 Faro readings per sample)",
                          description="Records of big-endian float64: per sample N FOB readings (receiver2transmitter), "
