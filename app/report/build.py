@@ -19,7 +19,7 @@ from arreg.app.report import html as h
 from arreg.app.report.calibration import calibration_metrics, load_calibration
 from arreg.app.report.calibration_sections import correction_results, data_views, methods_table
 from arreg.app.report.layout import RunLayout
-from arreg.app.report.metrics import write_metrics
+from arreg.app.report.metrics import get, write_metrics
 from arreg.app.report.orientation import load_study, orientation_metrics, orientation_section
 from arreg.app.report.other_sections import (camera_section, loop_section, provenance_section, registration_section,
                                        targets_section)
@@ -30,9 +30,40 @@ from arreg.app.report.targets import check_targets
 
 @dataclass(frozen=True)
 class Report:
+    """The files written and the metrics they hold (``metrics.json``'s content)."""
+
     html_path: Path
     metrics_path: Path
     metrics: dict
+
+    def to_json(self) -> dict:
+        """The JSON form (``arreg report --json``): the paths, the targets and the missing sections."""
+        return {"report": str(self.html_path), "metrics": str(self.metrics_path),
+                "targets": self.metrics["targets"], "missing": self.metrics["missing"]}
+
+    def lines(self) -> list[str]:
+        """The summary ``arreg report`` prints: headline errors, misregistration, faults, targets."""
+        m = self.metrics
+        out = []
+        for label, key in (("position mm, independent, before/after (mean)", "calibration.position_mm"),
+                           ("orientation deg, independent, before/after (mean)", "calibration.orientation_deg")):
+            node = get(m, key)
+            if node:
+                out.append(f"{label}: {node['before']['mean']:.2f} -> {node['after']['mean']:.2f}")
+        for name, v in m.get("registration", {}).items():
+            median = v.get("pixels", {}).get("median")
+            out.append(f"registration {name:<24} median " + ("—" if median is None else f"{median:8.2f} px"))
+        faults = get(m, "pipeline.faults")
+        if faults:
+            kinds = ", ".join(f"{k} {n}" for k, n in faults["frames_flagged"].items() if n)
+            out.append(f"pipeline faults: {faults['frames_in']} frames in, {faults['frames_clean']} clean"
+                       + (f"; flagged: {kinds}" if kinds else ""))
+        for name, t in m["targets"].items():
+            value = f"{t['value']:.2f}" if isinstance(t["value"], float) else t["value"]
+            out.append(f"target {name}: {value} (wanted {t['target']}) {'met' if t['met'] else 'NOT met'}")
+        out += [f"missing {name}: {reason}" for name, reason in m["missing"].items()]
+        out.append(f"report: {self.html_path}\nmetrics: {self.metrics_path}")
+        return out
 
 
 def _optional_json(path: Path, inputs: list[Path]) -> dict | None:
