@@ -5,32 +5,14 @@ from numpy.testing import assert_allclose
 from arreg.calib import rotations as rot
 from arreg.calib.auxiliary import AuxiliaryTransforms
 from arreg.calib.errors import InputError
-from arreg.calib.importers.ndi import PORT_FIELDS, read_ndi_tsv
+from arreg.calib.importers.ndi import read_ndi_tsv
 from arreg.calib.transforms import Pose
 
-HEADER = "\t".join(["Tools"] + (["Port No."] + list(PORT_FIELDS)) * 2)
-
-
-def _group(port, frame, q, t_mm, state="OK"):
-    if state != "OK":
-        return [str(port), str(frame), "1", state] + [""] * 8
-    return [str(port), str(frame), "1", "OK", *(repr(float(v)) for v in q), *(repr(float(v)) for v in t_mm), "0.12"]
-
-
-def _write(tmp_path, rng, n=6, missing_row=None):
-    q = rot.normalize(rng.normal(size=(n, 2, 4)))
-    t = rng.uniform(-500, 500, (n, 2, 3))
-    lines = [HEADER]
-    for i in range(n):
-        g2 = _group(2, i, q[i, 1], t[i, 1], "Missing" if i == missing_row else "OK")
-        lines.append("\t".join(["2"] + _group(1, i, q[i, 0], t[i, 0]) + g2))
-    path = tmp_path / "ndi.tsv"
-    path.write_text("\n".join(lines) + "\n")
-    return path, q, t
+from .conftest import ndi_tsv
 
 
 def test_ports_become_tracker_and_truth_in_metres(tmp_path, rng):
-    path, q, t = _write(tmp_path, rng)
+    path, q, t = ndi_tsv(tmp_path, rng)
     r = read_ndi_tsv(path, tracker_port=1, truth_port=2)
     tracker, truth = r.of_source("tracker"), r.of_source("truth")
     assert_allclose(tracker.position_m, t[:, 0] / 1000)
@@ -41,7 +23,7 @@ def test_ports_become_tracker_and_truth_in_metres(tmp_path, rng):
 
 
 def test_rows_per_sample_aux_and_missing_port(tmp_path, rng):
-    path, q, t = _write(tmp_path, rng, missing_row=3)
+    path, q, t = ndi_tsv(tmp_path, rng, missing_row=3)
     shift = AuxiliaryTransforms(Pose([0, 0, 0], rot.IDENTITY_WXYZ, "receiver", "tip"),
                                 Pose([0.1, 0, 0], rot.IDENTITY_WXYZ, "base", "transmitter"))
     r = read_ndi_tsv(path, tracker_port=1, truth_port=2, aux=shift, rows_per_sample=2)
@@ -53,7 +35,7 @@ def test_rows_per_sample_aux_and_missing_port(tmp_path, rng):
 
 
 def _corrupt(tmp_path, rng, line, col, value=None, drop=False):
-    path, _, _ = _write(tmp_path, rng)
+    path, _, _ = ndi_tsv(tmp_path, rng)
     lines = path.read_text().splitlines()
     cells = lines[line - 1].split("\t")
     if drop:
@@ -79,19 +61,9 @@ def test_malformed_files_name_line_and_field(tmp_path, rng, line, col, value, dr
 
 
 def test_unknown_port_and_empty_file(tmp_path, rng):
-    path, _, _ = _write(tmp_path, rng)
+    path, _, _ = ndi_tsv(tmp_path, rng)
     with pytest.raises(InputError, match=r"truth port 7 not in file \(ports: 1, 2\)"):
         read_ndi_tsv(path, truth_port=7)
     (tmp_path / "e.tsv").write_text("")
     with pytest.raises(InputError, match="empty file"):
         read_ndi_tsv(tmp_path / "e.tsv")
-
-
-def test_cli_import_ndi(tmp_path, rng, capsys):
-    from arreg.app.cli import main
-    path, _, t = _write(tmp_path, rng)
-    assert main(["import", "ndi", str(path), "--tracker-port", "2", "--truth-port", "1", "-o", str(tmp_path / "o.csv"),
-                 "--json"]) == 0
-    assert '"samples": 6' in capsys.readouterr().out
-    from arreg.calib.readings_csv import read_readings
-    assert_allclose(read_readings(tmp_path / "o.csv").of_source("tracker").position_m, t[:, 1] / 1000)

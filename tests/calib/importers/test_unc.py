@@ -7,30 +7,12 @@ from arreg.calib.auxiliary import AuxiliaryTransforms
 from arreg.calib.errors import InputError
 from arreg.calib.importers.unc import read_unc, record_bytes, write_unc
 from arreg.calib.readings_csv import read_readings, write_readings
-from arreg.calib.transforms import Pose, pq_from_transform, transform_from_pq
 
-
-def _aux(rng):
-    return AuxiliaryTransforms(Pose([0, 0, 0.3], rot.normalize(rng.normal(size=4)), "receiver", "tip"),
-                               Pose(rng.uniform(-1, 1, 3), rot.normalize(rng.normal(size=4)), "base", "transmitter"))
-
-
-def _session(rng, n=4, aux=None):
-    """True receiver poses, the FOB readings of them, and Faro tip2base readings closing the loop."""
-    aux = aux or _aux(rng)
-    true_pos = rng.uniform(-1, 1, (n, 3))
-    true_q = rot.normalize(rng.normal(size=(n, 4)))
-    fob_p = true_pos[:, None] + rng.normal(scale=0.002, size=(n, 11, 3))
-    fob_q = np.broadcast_to(true_q[:, None], (n, 11, 4))
-    receiver2transmitter = transform_from_pq(true_pos, true_q)
-    tip2base = (np.linalg.inv(aux.base2transmitter.as_matrix()) @ receiver2transmitter
-                @ np.linalg.inv(aux.receiver2tip.as_matrix()))
-    faro_p, faro_q = pq_from_transform(np.repeat(tip2base[:, None], 3, axis=1))
-    return aux, true_pos, true_q, (fob_p, fob_q, faro_p, faro_q, np.arange(n) * 0.5)
+from .conftest import unc_session
 
 
 def test_roundtrip_closes_loop_and_reorders_quaternions(tmp_path, rng):
-    aux, true_pos, true_q, data = _session(rng)
+    aux, true_pos, true_q, data = unc_session(rng)
     path = tmp_path / "s.dat"
     write_unc(path, *data)
     assert path.stat().st_size == 4 * record_bytes()
@@ -60,7 +42,7 @@ def test_big_endian_layout_is_x_y_z_qx_qy_qz_qw(tmp_path):
 
 
 def _bytes(tmp_path, rng):
-    aux, _, _, data = _session(rng, n=3)
+    aux, _, _, data = unc_session(rng, n=3)
     path = tmp_path / "s.dat"
     write_unc(path, *data)
     return aux, path, bytearray(path.read_bytes())
@@ -102,21 +84,3 @@ def test_non_unit_quaternion_and_elapsed_inf_and_empty(tmp_path, rng):
     path.write_bytes(b"")
     with pytest.raises(InputError, match="empty file"):
         read_unc(path, aux)
-
-
-def test_cli_import_unc_and_bad_file_leaves_no_output(tmp_path, rng, capsys):
-    from arreg.app.cli import main
-    from arreg.calib.importers.auxiliary_json import save_auxiliary
-    aux, true_pos, _, data = _session(rng)
-    write_unc(tmp_path / "s.dat", *data)
-    save_auxiliary(tmp_path / "aux.json", aux)
-    assert main(["import", "unc", str(tmp_path / "s.dat"), "--aux", str(tmp_path / "aux.json"),
-                 "-o", str(tmp_path / "s.csv")]) == 0
-    assert "wrote 4 samples (44 tracker, 12 truth rows)" in capsys.readouterr().out
-    assert_allclose(read_readings(tmp_path / "s.csv").of_source("truth").position_m, np.repeat(true_pos, 3, axis=0),
-                    atol=1e-12)
-    (tmp_path / "bad.dat").write_bytes((tmp_path / "s.dat").read_bytes()[:-8])
-    assert main(["import", "unc", str(tmp_path / "bad.dat"), "--aux", str(tmp_path / "aux.json"),
-                 "-o", str(tmp_path / "bad.csv")]) == 2
-    assert "truncated record" in capsys.readouterr().err
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["aux.json", "bad.dat", "s.csv", "s.dat"]

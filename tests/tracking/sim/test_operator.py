@@ -1,10 +1,6 @@
-import json
-
 import numpy as np
 from numpy.testing import assert_allclose, assert_array_equal
 
-from arreg.app.cli import main
-from arreg.calib.readings_csv import comment_fields, read_readings
 from arreg.calib.samples import summarize_samples
 from arreg.tracking.sim.operator import collect_readings, generate_session, session_readings
 
@@ -53,46 +49,6 @@ def test_collect_rejects_a_realistic_fraction(unc_lab):
     quiet = samples.subset(samples.quiet_mask())
     err = np.linalg.norm(quiet.tracker_position_m - quiet.truth_position_m, axis=1)
     assert 0.015 < err.mean() < 0.06  # the paper's training set: 38.1 mm
-
-
-def test_cli_collect_writes_a_valid_interchange_csv(tmp_path, capsys):
-    out = tmp_path / "session.csv"
-    assert main(["sim", "collect", "--lab", "unc-lab", "--samples", "40", "--seed", "2", "-o", str(out),
-                 "--json", "--quiet"]) == 0
-    summary = json.loads(capsys.readouterr().out)
-    readings = read_readings(out)
-    assert len(readings) == summary["rows"] == 40 * 14
-    assert (readings.source == "tracker").sum() == 40 * 11
-    fields = comment_fields(readings.comments)
-    assert fields["seed"] == "2" and fields["receiver_serial"] == "UNC-RX-0417" and fields["lab"] == "unc-lab"
-    assert "arreg" in readings.comments[0]
-    assert len(summarize_samples(readings)) == 40
-
-
-def test_cli_survey_json_and_bad_lab(tmp_path, capsys):
-    assert main(["sim", "survey", "--lab", "outdoors", "--poses", "50", "--session", "0", "--json"]) == 0
-    result = json.loads(capsys.readouterr().out)
-    assert "session" not in result
-    assert result["ours"]["n"] == 50 and result["paper"]["mean_position_mm"] == 9.1
-    assert len(result["orientation_sweep"]["error_deg"]) == len(result["orientation_sweep"]["elevations_deg"])
-    bad = tmp_path / "bad.toml"
-    bad.write_text('name = 3\n')
-    assert main(["sim", "survey", "--lab", str(bad)]) == 2
-    assert "bad.toml: key name: must be a string" in capsys.readouterr().err
-
-
-def test_cli_collect_refuses_an_unwritable_output(tmp_path, capsys):
-    assert main(["sim", "collect", "--samples", "2", "-o", str(tmp_path), "--quiet"]) == 2
-    assert "cannot write" in capsys.readouterr().err
-    assert list(tmp_path.iterdir()) == []  # nothing half-written left behind
-
-
-def test_cli_survey_table_with_a_session(capsys):
-    assert main(["sim", "survey", "--lab", "unc-lab", "--poses", "40", "--session", "150"]) == 0
-    out = capsys.readouterr().out
-    assert "paper test set" in out and "paper training set" in out and "collection session: 150 samples" in out
-    assert main(["sim", "survey", "--lab", "outdoors", "--poses", "40", "--session", "60"]) == 0
-    assert "(no paper reference)" in capsys.readouterr().out
 
 
 def test_survey_session_is_the_averaged_quiet_samples(unc_lab):

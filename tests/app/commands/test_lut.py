@@ -1,3 +1,4 @@
+"""``arreg lut build|apply|evaluate`` through the command line."""
 import json
 
 import numpy as np
@@ -7,23 +8,15 @@ from numpy.testing import assert_allclose
 from arreg.app.cli import main
 from arreg.calib.correction import load_model
 from arreg.calib.correction.synthetic import make_samples
-from arreg.calib.readings_csv import Readings, read_readings, write_readings
-
-
-def _write(path, samples, serial="RX-1"):
-    n = len(samples)
-    pos, quat = np.empty((2 * n, 3)), np.empty((2 * n, 4))
-    pos[0::2], pos[1::2] = samples.tracker_position_m, samples.truth_position_m
-    quat[0::2], quat[1::2] = samples.tracker_quat_wxyz, samples.truth_quat_wxyz
-    write_readings(path, Readings(np.repeat(samples.sample_id + 100, 2), np.tile(["tracker", "truth"], n), pos, quat,
-                                  ["lab: synthetic", "seed: 1", f"receiver_serial: {serial}"]))
+from arreg.calib.readings_csv import read_readings
+from tests.app.correction.conftest import write_samples_csv
 
 
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
     d = tmp_path_factory.mktemp("lut")
-    _write(d / "train.csv", make_samples(2500, seed=1, radius_m=0.5))
-    _write(d / "test.csv", make_samples(300, seed=2, radius_m=0.45))
+    write_samples_csv(d / "train.csv", make_samples(2500, seed=1, radius_m=0.5))
+    write_samples_csv(d / "test.csv", make_samples(300, seed=2, radius_m=0.45))
     assert main(["lut", "build", str(d / "train.csv"), "-o", str(d / "t.npz")]) == 0
     return d
 
@@ -77,7 +70,7 @@ def test_bad_input_is_one_line_error_and_nothing_written(files, tmp_path, capsys
 
 def test_receiver_mismatch_warns(files, tmp_path, capsys):
     other = tmp_path / "other.csv"
-    _write(other, make_samples(50, seed=5, radius_m=0.4), serial="RX-2")
+    write_samples_csv(other, make_samples(50, seed=5, radius_m=0.4), serial="RX-2")
     capsys.readouterr()
     assert main(["lut", "apply", str(files / "t.npz"), str(other), "-o", str(tmp_path / "o.csv")]) == 0
     assert "receiver_serial RX-2 but the model was built for RX-1" in capsys.readouterr().err

@@ -1,10 +1,9 @@
-"""arreg report on a small real calibration run plus a fake pipeline output."""
+"""build_report on a small real calibration run plus a fake pipeline output."""
 from __future__ import annotations
 
 import json
 import re
 
-import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
@@ -13,7 +12,6 @@ from arreg.calib.errors import InputError
 from arreg.calib.metrics import orientation_error_deg, position_error_m
 from arreg.calib.readings_csv import read_readings
 from arreg.calib.samples import summarize_samples
-from arreg.app.cli import main
 from arreg.app.report.build import build_report
 from arreg.app.report.calibration import concat
 from arreg.app.report.layout import TEST_SETS
@@ -26,10 +24,9 @@ def _strict(path):
     return json.loads(path.read_text(), parse_constant=no_constants)
 
 
-def test_full_report_numbers_and_self_contained_page(run_copy, fake_pipeline, capsys):
+def test_full_report_numbers_and_self_contained_page(run_copy, fake_pipeline):
     summary = fake_pipeline(run_copy)
-    assert main(["report", str(run_copy.root), "--no-progress"]) == 0  # the CLI path, its summary lines below
-    printed = capsys.readouterr().out
+    printed = "\n".join(build_report(run_copy.root).lines())  # the summary `arreg report` prints
     m = _strict(run_copy.metrics_json)
     assert m["schema"] == SCHEMA
     # Held-out = pooled test sets, quiet, inside the LUT; recompute the paper's numbers by hand.
@@ -134,14 +131,6 @@ def test_corrupt_samples_csv_is_an_input_error(run_copy):
 def test_not_a_directory(tmp_path):
     with pytest.raises(InputError, match="not a run directory"):
         build_report(tmp_path / "nope")
-
-
-def test_cli_json_and_exit_code(tmp_path, capsys):
-    assert main(["report", str(tmp_path), "--json", "--no-progress"]) == 0
-    out = json.loads(capsys.readouterr().out)
-    assert out["report"].endswith("report.html") and "loop" in out["missing"]
-    assert main(["report", str(tmp_path / "missing"), "--no-progress"]) == 2
-    assert "arreg: error:" in capsys.readouterr().err
 
 
 def test_loop_and_camera_results_are_shown_and_checked(run_copy, fake_pipeline, add_study):

@@ -1,0 +1,63 @@
+"""``arreg sim survey`` and ``arreg sim collect`` through the command line."""
+import json
+
+import numpy as np
+
+from arreg.app.cli import main
+from arreg.calib.readings_csv import comment_fields, read_readings
+from arreg.calib.samples import summarize_samples
+from arreg.tracking.sim.hmd_profile import HmdProfile
+
+
+def test_sim_collect_hmd(tmp_path, capsys):
+    hmd, human = tmp_path / "hmd.csv", tmp_path / "human.csv"
+    assert main(["sim", "collect", "--samples", "40", "--seed", "3", "--orientations", "hmd", "-o", str(hmd),
+                 "--quiet", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["orientations"] == "hmd"
+    assert main(["sim", "collect", "--samples", "40", "--seed", "3", "-o", str(human), "--quiet"]) == 0
+    assert "# orientations: hmd" in hmd.read_text() and "orientations" not in human.read_text()
+    prof = HmdProfile.from_rig()
+    r_hmd, r_human = read_readings(hmd), read_readings(human)
+    truth = np.asarray(r_hmd.source) == "truth"
+    assert prof.contains(r_hmd.quat_wxyz[truth]).mean() > 0.95
+    assert prof.contains(r_human.quat_wxyz[np.asarray(r_human.source) == "truth"]).mean() < 0.5
+
+
+def test_cli_collect_writes_a_valid_interchange_csv(tmp_path, capsys):
+    out = tmp_path / "session.csv"
+    assert main(["sim", "collect", "--lab", "unc-lab", "--samples", "40", "--seed", "2", "-o", str(out),
+                 "--json", "--quiet"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    readings = read_readings(out)
+    assert len(readings) == summary["rows"] == 40 * 14
+    assert (readings.source == "tracker").sum() == 40 * 11
+    fields = comment_fields(readings.comments)
+    assert fields["seed"] == "2" and fields["receiver_serial"] == "UNC-RX-0417" and fields["lab"] == "unc-lab"
+    assert "arreg" in readings.comments[0]
+    assert len(summarize_samples(readings)) == 40
+
+
+def test_cli_survey_json_and_bad_lab(tmp_path, capsys):
+    assert main(["sim", "survey", "--lab", "outdoors", "--poses", "50", "--session", "0", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert "session" not in result
+    assert result["ours"]["n"] == 50 and result["paper"]["mean_position_mm"] == 9.1
+    assert len(result["orientation_sweep"]["error_deg"]) == len(result["orientation_sweep"]["elevations_deg"])
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = 3\n')
+    assert main(["sim", "survey", "--lab", str(bad)]) == 2
+    assert "bad.toml: key name: must be a string" in capsys.readouterr().err
+
+
+def test_cli_collect_refuses_an_unwritable_output(tmp_path, capsys):
+    assert main(["sim", "collect", "--samples", "2", "-o", str(tmp_path), "--quiet"]) == 2
+    assert "cannot write" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []  # nothing half-written left behind
+
+
+def test_cli_survey_table_with_a_session(capsys):
+    assert main(["sim", "survey", "--lab", "unc-lab", "--poses", "40", "--session", "150"]) == 0
+    out = capsys.readouterr().out
+    assert "paper test set" in out and "paper training set" in out and "collection session: 150 samples" in out
+    assert main(["sim", "survey", "--lab", "outdoors", "--poses", "40", "--session", "60"]) == 0
+    assert "(no paper reference)" in capsys.readouterr().out

@@ -1,0 +1,39 @@
+import pytest
+
+from arreg.app.correction.build_file import build_model_file, method_params
+from arreg.calib.correction import load_model, method_names
+from arreg.calib.correction.table_options import TableOptions
+from arreg.calib.errors import InputError
+from arreg.calib.noise_cutoffs import NoiseCutoffs
+
+TABLE = TableOptions(resolution=0.1)
+
+
+def test_each_method_takes_its_own_parameters():
+    assert method_params("lut", TABLE, degree=3) == {"resolution": 0.1, "sigma": 0.05, "cutoff": 0.15,
+                                                     "min_samples": 2, "min_weight": 0.01, "corners": "slerp"}
+    assert method_params("polynomial", TABLE, None) == {"degree": None}
+    lut_prefixed = {f"lut_{k}": v for k, v in method_params("lut", TABLE, None).items()}
+    assert method_params("orientation-lut", TABLE, 3) == lut_prefixed
+    assert method_params("orientation-poly", TABLE, None) == lut_prefixed
+    assert method_params("orientation-poly", TABLE, 2) == {**lut_prefixed, "degree": 2}
+    assert method_params("rbf-thin-plate", TABLE, 3) == {}
+    assert set(method_names()) == {"lut", "polynomial", "rbf-thin-plate", "rbf-multiquadric", "orientation-lut",
+                                   "orientation-poly"}  # a new method needs a line in method_params
+
+
+def test_build_writes_the_model_and_says_what_it_used(csvs, tmp_path):
+    built = build_model_file(csvs / "train.csv", tmp_path / "m.npz", "lut", table=TABLE,
+                             cutoffs=NoiseCutoffs(max_noise_pos=0.03))
+    model = load_model(tmp_path / "m.npz")
+    assert built.metadata == model.metadata == built.to_json()
+    assert model.metadata["noise_cutoffs"]["max_noise_pos"] == 0.03 and model.metadata["params"]["resolution"] == 0.1
+    grid = model.metadata["grid"]
+    assert built.line() == (f"{tmp_path / 'm.npz'}: lut from 1500 samples (0 rejected as noisy), grid {grid['shape']} "
+                            f"with {grid['valid_points']} of {grid['points']} points computed")
+
+
+def test_parameters_the_method_refuses_name_the_csv(csvs, tmp_path):
+    with pytest.raises(InputError, match=r"train\.csv: .*sigma and cutoff must be positive"):
+        build_model_file(csvs / "train.csv", tmp_path / "m.npz", table=TableOptions(sigma=0.0))
+    assert not (tmp_path / "m.npz").exists()
