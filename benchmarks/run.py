@@ -5,6 +5,7 @@ figures: ratios against a baseline measured in the same run, medians over repeat
 
     python -m benchmarks.run               # all
     python -m benchmarks.run sim lut       # bench_sim.py and bench_lut.py
+    python -m benchmarks.run startup       # bench_startup.py: arreg --help and friends, whole processes
 """
 from __future__ import annotations
 
