@@ -25,7 +25,6 @@ import sys
 import tempfile
 import time
 import types
-from pathlib import Path
 
 import numba
 import numpy as np
@@ -43,7 +42,6 @@ N_BATCH = 10 ** 6
 N_SINGLE = 2000
 N_LOOP_POINTS = 4000  # the per-point loop is timed on this many grid points and scaled up
 N_NLERP = 10 ** 5  # points for the nlerp-vs-slerp check
-REPO_ROOT = Path(__file__).resolve().parents[1]
 
 
 def _samples():
@@ -70,7 +68,7 @@ for n in (1, {n}):  # serial kernel, then the threaded one
 def _compile_seconds() -> tuple[float, float]:
     """First-call seconds of the serial and the threaded kernel in a process with an empty cache."""
     with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(REPO_ROOT))
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
         out = subprocess.run([sys.executable, "-c", _COMPILE.format(n=lut_kernel.PARALLEL_MIN)], env=env,
                              capture_output=True, text=True, check=True).stdout.split()
     return float(out[0]), float(out[1])

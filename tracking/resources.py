@@ -1,11 +1,15 @@
-"""Where the repository's data folders are (assets/, shaders/)."""
+"""Where arreg's data folders are (assets/, shaders/), in a checkout and in a wheel alike."""
 from __future__ import annotations
 
 from pathlib import Path
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
-ASSETS_DIR = REPO_ROOT / "assets"
-SHADERS_DIR = REPO_ROOT / "shaders"
+# The folder holding assets/ and shaders/ beside the code folders: the checkout's top in a
+# checkout (setup.py maps arreg.tracking to tracking/ there), site-packages/arreg in a wheel
+# (the wheel installs tracking/ as arreg/tracking/ and the data as arreg/assets/, arreg/shaders/).
+# Either way it is the parent of this module's folder, so one relative path finds the data.
+DATA_ROOT = Path(__file__).resolve().parents[1]
+ASSETS_DIR = DATA_ROOT / "assets"
+SHADERS_DIR = DATA_ROOT / "shaders"
 LABS_DIR = ASSETS_DIR / "labs"
 
 

@@ -6,7 +6,7 @@ import subprocess
 from pathlib import Path
 
 from arreg.calib.provenance import file_sha256, package_version
-from arreg.tracking.resources import REPO_ROOT
+from arreg.tracking.resources import DATA_ROOT
 
 PACKAGES = ("arreg", "numpy", "scipy", "opencv-python-headless", "moderngl", "matplotlib", "pyapriltags")
 
@@ -15,10 +15,12 @@ def versions() -> dict[str, str]:
     """Python, the packages the numbers depend on, and the source tree's git commit."""
     out = {"python": platform.python_version(), "platform": platform.platform()}
     out.update({name: package_version(name) for name in PACKAGES})
+    # in a checkout the data root is the checkout's top, where git knows the commit; in a wheel
+    # it is site-packages/arreg and git knows none (nothing is recorded)
     try:
-        commit = subprocess.run(["git", "-C", str(REPO_ROOT), "rev-parse", "HEAD"], capture_output=True,
+        commit = subprocess.run(["git", "-C", str(DATA_ROOT), "rev-parse", "HEAD"], capture_output=True,
                                 text=True, timeout=10)
-        dirty = subprocess.run(["git", "-C", str(REPO_ROOT), "status", "--porcelain", "--untracked-files=no"],
+        dirty = subprocess.run(["git", "-C", str(DATA_ROOT), "status", "--porcelain", "--untracked-files=no"],
                                capture_output=True, text=True, timeout=10)
         if commit.returncode == 0:
             out["git_commit"] = commit.stdout.strip() + (" (modified)" if dirty.stdout.strip() else "")
