@@ -21,8 +21,11 @@ from arreg.app.report.calibration_sections import correction_results, data_views
 from arreg.app.report.layout import RunLayout
 from arreg.app.report.metrics import get, write_metrics
 from arreg.app.report.orientation import load_study, orientation_metrics, orientation_section
-from arreg.app.report.other_sections import (camera_section, loop_section, provenance_section, registration_section,
-                                       targets_section)
+from arreg.app.report.camera_section import camera_section
+from arreg.app.report.loop_section import loop_section
+from arreg.app.report.provenance_section import provenance_section
+from arreg.app.report.registration_section import registration_section
+from arreg.app.report.targets_section import targets_section
 from arreg.app.report.provenance import provenance
 from arreg.app.report.registration import load_frames, load_json, load_summary, pipeline_metrics, registration_metrics
 from arreg.app.report.targets import check_targets

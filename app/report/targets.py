@@ -1,9 +1,27 @@
-"""The issues' targets, checked against a run's metrics (issues 4 and 6)."""
+"""The project's targets, checked against a run's metrics.
+
+Each target has a stable key (``metrics.json``'s ``targets.<key>``, never renamed within the
+schema) and a name saying what it measures, which the report's table shows.
+"""
 from __future__ import annotations
 
 from arreg.app.report.metrics import get
 
 MEDIAN_PX = "pixels.median"
+
+# metrics.json key -> what the target measures (the report's targets table)
+MEASURES = {
+    "position_reduction_percent": "position error removed by the paper's table, independent test sets (% of the mean)",
+    "orientation_reduction_percent": "orientation error removed by the paper's table, independent test sets "
+                                     "(% of the mean)",
+    "corrected_lab_better_than_outdoors": "corrected lab tracker more accurate than the uncorrected one outdoors",
+    "lut+vision_median_px": "median misregistration, table + landmark correction (px)",
+    "raw_over_lut+vision_median": "median misregistration uncorrected over table + landmark correction",
+    "lut_between_raw_and_lut+vision": "table alone lies between uncorrected and table + landmark correction",
+    "head_camera_rotation_error_deg": "head-to-camera rotation error against the truth (deg)",
+    "head_camera_translation_error_mm": "head-to-camera translation error against the truth (mm)",
+    "pipeline_realtime_ratio": "see-through pipeline throughput, table + landmark correction (x a 30 fps source)",
+}
 
 
 def _ratio(a, b):
@@ -31,12 +49,12 @@ def check_targets(metrics: dict) -> dict[str, dict]:
         "raw_over_lut+vision_median": (_ratio(raw, hybrid), ">= 10 (an order of magnitude)", lambda v: v >= 10),
         "lut_between_raw_and_lut+vision": (None if None in (raw, lut, hybrid) else bool(hybrid < lut < raw),
                                            "raw > lut > lut+vision", lambda v: v is True),
-        "head_camera_rotation_error_deg": (get(metrics, "head_camera.truth.rotation_error_deg"), "<= 0.3 (issue 5)",
+        "head_camera_rotation_error_deg": (get(metrics, "head_camera.truth.rotation_error_deg"), "<= 0.3 deg",
                                            lambda v: v <= 0.3),
-        "head_camera_translation_error_mm": (get(metrics, "head_camera.truth.translation_error_mm"), "<= 2 (issue 5)",
+        "head_camera_translation_error_mm": (get(metrics, "head_camera.truth.translation_error_mm"), "<= 2 mm",
                                              lambda v: v <= 2.0),
-        # issue 6 §6: lut+vision alone with rendering and measurement (the demo's throughput step);
-        # a run without that step is judged by its own pipeline run
+        # lut+vision alone with rendering and measurement (the demo's throughput step): the live
+        # path's speed; a run without that step is judged by its own pipeline run
         "pipeline_realtime_ratio": (_first(get(metrics, "pipeline.throughput.lut+vision.realtime_ratio"),
                                            get(metrics, "pipeline.realtime_ratio")),
                                     ">= 2 x 30 fps (lut+vision alone)", lambda v: v >= 2),

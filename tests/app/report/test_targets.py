@@ -1,0 +1,28 @@
+import re
+
+from arreg.app.report.targets import MEASURES, check_targets
+from arreg.app.report.targets_section import targets_section
+
+EVERY_INPUT = {
+    "calibration": {"reduction_percent": {"position": 80.0, "orientation": 45.0}},
+    "outdoors": {"corrected_lab_better_than_outdoors": True},
+    "registration": {"raw": {"pixels": {"median": 30.0}}, "lut": {"pixels": {"median": 10.0}},
+                     "lut+vision": {"pixels": {"median": 1.0}}},
+    "head_camera": {"truth": {"rotation_error_deg": 0.2, "translation_error_mm": 1.0}},
+    "pipeline": {"realtime_ratio": 2.5},
+}
+
+
+def test_every_target_is_named_by_what_it_measures():
+    targets = check_targets(EVERY_INPUT)
+    assert set(targets) == set(MEASURES)
+    assert all(t["met"] for t in targets.values())
+    page = targets_section(targets)
+    for key, measures in MEASURES.items():
+        assert f"<td>{measures}</td><td>{key}</td>" in page.replace("&#x27;", "'")
+    assert not re.search(r"issue", page + str(targets), re.IGNORECASE)
+
+
+def test_only_targets_with_inputs_are_checked():
+    assert check_targets({}) == {}
+    assert set(check_targets({"pipeline": {"realtime_ratio": 1.5}})) == {"pipeline_realtime_ratio"}
