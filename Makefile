@@ -37,12 +37,12 @@ demo: install
 	OPENBLAS_NUM_THREADS=1 $(BIN)/arreg demo
 
 # One BLAS thread (demo and tests): on 2 cores, threaded OpenBLAS turns small solves into waits
-# (measured: a 2000x35 Gram matrix 80 ms -> 1.7 ms); the demo already runs its own process pool.
+# (figures in benchmarks/RESULTS.md); the demo already runs its own process pool.
 test: install
 	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest
 
-# The long campaigns of issue 8: the same tests as make test, at full size; figures land in
-# runs/reliability/figures.json and the README's reliability section.
+# The long reliability campaigns (README, Reliability): the same tests as make test, at full
+# size; figures land in runs/reliability/figures.json and the README's reliability section.
 reliability: install
 	OPENBLAS_NUM_THREADS=1 ARREG_CAMPAIGN=full ARREG_FIGURES_DIR=runs/reliability $(BIN)/python -m pytest -m reliability --timeout 7200
 

@@ -1,4 +1,4 @@
-"""LUT speed (issue 4 §6): batch and single-reading correction against scipy's
+"""LUT speed: batch and single-reading correction against scipy's
 RegularGridInterpolator on the same table, and the table build against a per-grid-point loop.
 
     python -m benchmarks.run lut

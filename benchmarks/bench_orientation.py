@@ -1,4 +1,4 @@
-"""Orientation-aware correction speed (issue 7 §2): one reading through the Python API
+"""Orientation-aware correction speed: one reading through the Python API
 (target ≤ 100 µs), batch throughput and build time, against the paper's 3D table (``lut``)
 and scipy's RegularGridInterpolator (position only) measured in the same run.
 

@@ -1,4 +1,4 @@
-"""See-through pipeline speed (issue 6 §6): throughput of ``lut+vision`` with rendering and
+"""See-through pipeline speed: throughput of ``lut+vision`` with rendering and
 measurement at 640x480 (and 1280x720) as fps and ratio to a 30 fps source, where each
 millisecond goes, and frame-in to composited-frame-out latency.
 

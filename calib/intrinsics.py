@@ -75,8 +75,8 @@ def calibrate_intrinsics(object_points: list[np.ndarray], image_points: list[np.
         ``min_views`` must remain.
     outlier_ratio, outlier_floor_px : then, while the worst view's RMS exceeds both
         ``outlier_ratio`` x the median view RMS and ``outlier_floor_px``, that view is dropped
-        and the calibration repeated (one mis-detected corner otherwise drags K by pixels:
-        measured 0.52 px RMS and cx off by 3.1 px from two such views in 20). ``None`` keeps all.
+        and the calibration repeated (one mis-detected corner otherwise drags K by pixels; the
+        case that showed it is in ``benchmarks/RESULTS.md``). ``None`` keeps all.
     """
     if dist_model not in DIST_MODELS:
         raise ValueError(f"unknown distortion model {dist_model!r}; choose from {', '.join(DIST_MODELS)}")

@@ -29,7 +29,7 @@ def gl_error_check(request):
     assert context.error == "GL_NO_ERROR"
 
 
-# --- reliability campaigns (issue 8) -------------------------------------------------------------
+# --- reliability campaigns (the README's Reliability) ---------------------------------------------
 # Tests marked `reliability` take their size from the campaign: `make test` runs the test scale,
 # `make reliability` (ARREG_CAMPAIGN=full) the long campaign. Each records the figures it measured;
 # they are printed at the end of the run and, with ARREG_FIGURES_DIR, written to figures.json there.

@@ -23,9 +23,10 @@ class TexturedQuad:
         texture is viewed), z out of the printed face; metres.
     size_m : (width, height), metres.
     texture : shape (rows, cols, 3 or 4), uint8; row 0 is the top edge (y = +height/2).
-    anisotropy : anisotropic filtering. Keeps printed features sharp at oblique views (the
-        rendered-chessboard test: mean error 0.04 px with 4x or more, 0.07 px without) but
-        doubles llvmpipe's time on large surfaces, so only measured prints should ask for it.
+    anisotropy : anisotropic filtering. Keeps printed features sharp at oblique views (a
+        rendered chessboard's corners come out measurably more accurate with 4x or more; figures
+        in ``benchmarks/RESULTS.md``) but doubles llvmpipe's time on large surfaces, so only
+        measured prints should ask for it.
     """
 
     name: str

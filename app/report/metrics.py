@@ -43,17 +43,19 @@ Top-level keys (each present only when its input exists; ``missing`` lists the o
 ``registration.<variant>.frames_measured``
     frames the variant's statistics come from (frames without a pose or features are excluded).
 ``pipeline``
-    ``fps``, ``realtime_ratio``, ``latency_ms``, ``timing_ms``, and ``faults`` (issue 8 §4, see
-    :mod:`arreg.app.pipeline.faults`): ``frames_in``, ``frames_clean``, ``frames_flagged.{frame_gap,
-    dropout, no_tracker_data, outside_table, no_landmarks}``, ``frames_dropped`` (estimated from
+    ``fps``, ``realtime_ratio``, ``latency_ms``, ``timing_ms``, and ``faults`` (what the pipeline
+    flagged instead of measuring, see :mod:`arreg.app.pipeline.faults`): ``frames_in``,
+    ``frames_clean``, ``frames_flagged.{frame_gap, dropout, no_tracker_data, outside_table,
+    no_landmarks}``, ``frames_dropped`` (estimated from
     frame-time gaps), ``tracker.{records, duplicate_timestamps, gaps, longest_gap_s}``, ``video``
     (a recording: ``frames``, ``timestamps``, ``frames_without_time``, ``times_without_frame``,
     ``complete``; null otherwise). ``throughput.lut+vision.{fps, realtime_ratio, latency_ms,
     timing_ms}``: ``lut+vision`` alone with rendering and measurement and no recording (the
-    demo's throughput step; issue 6's figure — the pipeline run's own ``fps`` covers every
+    demo's throughput step: the live path's speed — the pipeline run's own ``fps`` covers every
     variant plus the recordings).
 ``targets``
-    ``<name>`` -> ``{value, target, met}``: the issues' targets checked on this run.
+    ``<name>`` -> ``{value, target, met}``: the project's targets checked on this run
+    (:mod:`arreg.app.report.targets` says what each measures).
 ``provenance``
     ``versions``, ``config`` (settings and seeds), ``inputs`` (``path``, ``bytes``, ``sha256``).
 ``missing``

@@ -170,7 +170,7 @@ def orientation_section(study: OrientationStudy | None, metrics: dict, fig_dir: 
     method_rows, why_not = aware_method_rows(metrics)
     if method_rows:
         parts.append(h.note("Orientation-aware corrections on the same held-out samples as the methods table "
-                            "(issue 7 targets: orientation ≤ 0.5 x lut and ≤ 25 % of uncorrected; "
+                            "(targets: orientation ≤ 0.5 x lut and ≤ 25 % of uncorrected; "
                             "position ≤ 0.6 x lut)."))
         parts.append(h.table(["method", "ori mean deg", "x lut", "x uncorrected", "pos mean mm", "x lut"],
                              method_rows))

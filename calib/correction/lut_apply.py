@@ -3,7 +3,7 @@
 Position corrections are interpolated trilinearly from the 8 corners of the cell the
 reading falls in. Orientation errors are interpolated by the paper's sequence of
 spherical linear interpolations (Shoemake 1985): four along x, two along y, one along z.
-Limits (issue 8 §5):
+Limits (the README's "Limits", tested in ``tests/calib/correction/test_limits.py``):
 
 * outside the grid the reading is clamped to the grid's box, so the correction extends
   continuously (C0) outward: a reading beyond a face gets the correction of its nearest

@@ -1,11 +1,11 @@
-"""Jitted kernels of the LUT batch path (paper §4.3, issue 4 §6).
+"""Jitted kernels of the LUT batch path (paper §4.3), the fast path of ``LutModel.correct``.
 
 Per reading they do what :meth:`CellTable.interpolate_numpy` does in vectorised numpy,
 in float64: the same cell lookup with clamping to the grid's box, trilinear position,
 and the paper's 4 + 2 + 1 slerps (x, then y, then z) of the 8 corner orientation errors
 along the shorter arc.
 
-Readings go through in blocks of :data:`BLOCK` (measured in ``benchmarks/bench_lut.py``):
+Readings go through in blocks of :data:`BLOCK`:
 first every reading's cell is located, then the 8 corner rows of all of them are
 gathered into a small struct-of-arrays buffer, then the slerp chain runs over the block.
 Separating the gather lets the CPU keep many table reads in flight instead of waiting for
@@ -24,9 +24,9 @@ is bit-identical to the serial one.
 Compiled with ``cache=True`` (machine code kept in ``__pycache__``), so only the first
 run on a machine pays the compile time; ``error_model="numpy"`` drops Python's
 division-by-zero checks from the inner loops (the divisor here is never 0). ``fastmath``
-stays off: contracting to FMA kept agreement (4e-14 degree) but gained only 1.01-1.06x on
-a quiet machine (0.8-1.15x under load), and a 64-byte padded row per grid point was slower
-(0.8-0.93x).
+stays off (FMA contraction gained too little to leave IEEE order) and a grid point's row
+stays 7 doubles (padding it to 64 bytes was slower). Every step kept or rejected is timed by
+``benchmarks/bench_lut.py``; the figures are in ``benchmarks/RESULTS.md``.
 """
 from __future__ import annotations
 

@@ -66,8 +66,8 @@ class OrientationLutModel(OrientationResidualModel):
         w = np.exp(-0.5 * (pairs["v"] / params["orientation_sigma"]) ** 2)
         weights = sparse.csr_array((w, (pairs["i"], pairs["j"])), shape=(n_grid, len(position_m)))
         # Every grid point's weighted normal equations at once: (G×S sparse) @ (S × products).
-        # Sparse-dense products run in scipy's own loop, not in (multi-threaded) BLAS, which
-        # a loop of small matmuls on a loaded machine makes 50x slower.
+        # Sparse-dense products run in scipy's own loop, not in (multi-threaded) BLAS: a loop of
+        # small matmuls waits on BLAS's threads, which a loaded machine makes very slow.
         iu = np.triu_indices(N_FEATURES)
         upper = weights @ (design[:, iu[0]] * design[:, iu[1]])
         gram = np.zeros((n_grid, N_FEATURES, N_FEATURES))

@@ -1,4 +1,4 @@
-"""Issue 8 §5, hemisphere flips of the quaternion: q and -q are one rotation, so rotation
+"""The README's limits, hemisphere flips of the quaternion: q and -q are one rotation, so rotation
 averaging, slerp and the error / noise metrics give the same answer for either sign (random data,
 random signs)."""
 from __future__ import annotations

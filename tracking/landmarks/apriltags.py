@@ -1,9 +1,9 @@
 """AprilTag (tag36h11) detection with pyapriltags, corners in OpenCV's pixel convention.
 
 Why pyapriltags: on rendered 640x480 frames with blur and noise its corners are the most
-accurate of the bindings measured here (RMS 0.017 px after the shift below, vs 0.064 px
-pupil_apriltags and 0.22 px cv2.aruco; ``/work/shared/vision-and-rendering-notes.md``),
-at ~6 ms a frame; our own figure is printed by ``tests/tracking/landmarks``.
+accurate of the bindings compared (pupil_apriltags, cv2.aruco; the figures are in
+``benchmarks/RESULTS.md``) at a detection time that fits a frame; our own corner error is
+printed by ``tests/tracking/landmarks``.
 
 Conventions fixed here, once:
 
@@ -15,8 +15,8 @@ Conventions fixed here, once:
   BL, BR, TR, TL, so we reverse it;
 * AprilTag fits straight lines to tag edges, which lens distortion bends: given a
   distorted :class:`CameraModel`, we detect in the undistorted image (same K) and map the
-  corners back through the distortion. Measured on rendered frames with k1 = -0.1 and
-  130 px tags: corner RMS 0.17 px without this, 0.04 px with it (0.015 px for a pinhole camera).
+  corners back through the distortion, which brings a distorted camera's corner error close
+  to a pinhole camera's (figures in ``benchmarks/RESULTS.md``).
 """
 from __future__ import annotations
 

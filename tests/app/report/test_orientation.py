@@ -1,4 +1,4 @@
-"""The report's orientation-dependence section (issue 7 §4): study.json in, metrics and HTML out."""
+"""The report's orientation-dependence section: study.json in, metrics and HTML out."""
 from __future__ import annotations
 
 import json

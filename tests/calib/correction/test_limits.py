@@ -1,4 +1,4 @@
-"""Issue 8 §5: what every correction method does at its limits (each defined in its docstring).
+"""The README's limits: what every correction method does at its limits (each defined in its docstring).
 
 * outside the calibrated region: the query is clamped to the table's / data's box, so the
   correction continues C0 outward, and ``inside`` is False;

@@ -1,4 +1,4 @@
-"""Issue 8 §5, the FOB hemisphere: a dipole field is even (T(-p) = T(p)), so the device reports
+"""The README's limits, the FOB hemisphere: a dipole field is even (T(-p) = T(p)), so the device reports
 every position in its configured hemisphere. A receiver that crosses the hemisphere's plane is
 reported mirrored through the transmitter (position negated), orientation unaffected; arreg cannot
 unfold that from a reading, so calibration sessions must keep the receiver in the hemisphere."""
