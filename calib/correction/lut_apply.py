@@ -3,7 +3,7 @@
 Position corrections are interpolated trilinearly from the 8 corners of the cell the
 reading falls in. Orientation errors are interpolated by the paper's sequence of
 spherical linear interpolations (Shoemake 1985): four along x, two along y, one along z.
-Limits (issue 8 §5):
+Limits (the README's "Limits", tested in ``tests/calib/correction/test_limits.py``):
 
 * outside the grid the reading is clamped to the grid's box, so the correction extends
   continuously (C0) outward: a reading beyond a face gets the correction of its nearest
@@ -33,8 +33,8 @@ from arreg.calib import rotations as rot
 from arreg.calib.averaging import project_to_rotation
 from arreg.calib.correction import lut_kernel
 from arreg.calib.correction.lut_kernel import SERIES_MAX_U, TINY
+from arreg.calib.correction.table_options import CORNER_MODES
 
-CORNER_MODES = ("slerp", "svd", "gaussian")
 CHUNK = 1 << 14
 
 
