@@ -17,6 +17,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 CODE = ("app", "calib", "tracking")
 LAYER = {"calib": 0, "tracking": 1, "app": 2}  # a module may import its own layer and those below
+
+
 def _module_name(path: Path) -> str:
     parts = list(path.relative_to(ROOT).with_suffix("").parts)
     if parts[-1] == "__init__":
