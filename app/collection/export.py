@@ -17,6 +17,10 @@ class ExportSummary:
     def to_json(self) -> dict:
         return asdict(self)
 
+    def line(self) -> str:
+        """The one-line summary ``arreg collect export`` prints."""
+        return f"wrote {self.samples} samples to {self.output}"
+
 
 def export_journal(journal_path: str | os.PathLike, out_csv: str | os.PathLike,
                    kept_only: bool = False) -> ExportSummary:

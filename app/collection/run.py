@@ -53,6 +53,13 @@ class CollectionSummary:
     def to_json(self) -> dict:
         return asdict(self)
 
+    def line(self) -> str:
+        """The one-line summary ``arreg collect`` prints."""
+        return (f"{self.committed} of {self.samples_planned} samples committed to {self.journal} "
+                f"({self.kept} kept, {self.rejected} rejected by the noise cut-offs; {self.taken_this_run} this run at "
+                f"{self.rate_samples_per_s:.1f}/s" + (f"; {self.unplaceable} unplaceable" if self.unplaceable else "")
+                + ")")
+
 
 def run_collection(journal: str | os.PathLike, samples: int | None = None, *, resume: bool = False,
                    lab: str | None = None, port: str | None = None, seed: int | None = None,

@@ -56,9 +56,7 @@ def run_collect(args) -> int:
     if args.json:
         print(json.dumps(s.to_json(), indent=2))
     else:
-        print(f"{s.committed} of {s.samples_planned} samples committed to {s.journal} "
-              f"({s.kept} kept, {s.rejected} rejected by the noise cut-offs; {s.taken_this_run} this run at "
-              f"{s.rate_samples_per_s:.1f}/s" + (f"; {s.unplaceable} unplaceable" if s.unplaceable else "") + ")")
+        print(s.line())
     return 0
 
 
@@ -84,7 +82,7 @@ def run_export(args) -> int:
     if args.json:
         print(json.dumps(summary.to_json()))
     else:
-        print(f"wrote {summary.samples} samples to {args.output}")
+        print(summary.line())
     return 0
 
 

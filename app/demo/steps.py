@@ -5,8 +5,6 @@ each result's provenance the ``arreg`` command line that makes the same file.
 """
 from __future__ import annotations
 
-import contextlib
-import io
 import sys
 from concurrent.futures import ProcessPoolExecutor
 
@@ -25,47 +23,26 @@ def _command_line(*argv) -> str:
     return " ".join(["arreg", *map(str, argv)])
 
 
-def run_command(argv: list, echo: bool = False) -> str:
-    """Run an ``arreg`` sub-command in-process and return its stdout; InputError propagates.
-
-    Its stdout is captured; ``echo`` copies it to stderr, where the progress goes.
-    """
-    from arreg.app.cli import build_parser
-
-    args = build_parser().parse_args([str(a) for a in argv])
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out):
-        rc = int(args.func(args) or 0)
-    if echo:
-        sys.stderr.write(out.getvalue())
-    if rc != 0:
-        raise RuntimeError(f"arreg {' '.join(map(str, argv))} exited with {rc}")
-    return out.getvalue()
-
-
 def step_collect(cfg: DemoConfig, layout: RunLayout, show_progress: bool = True) -> None:
     """Collect through the FOB protocol into the journal (resuming one that is there), then export."""
+    from arreg.app.collection.export import export_journal
+    from arreg.app.collection.run import run_collection
+
     layout.collection.mkdir(parents=True, exist_ok=True)
-    argv = ["collect", "--lab", cfg.lab, "--samples", cfg.samples, "--journal", layout.journal,
-            "--seed", cfg.seeds()["collect"]]
-    if layout.journal.exists():
-        argv.append("--resume")
-    if not show_progress:
-        argv.append("--no-progress")
-    # lead: call the collection library function once it lands
-    run_command(argv, echo=True)
-    # lead: call the collection library function once it lands
-    run_command(["collect", "export", layout.journal, "-o", layout.samples_csv], echo=True)
+    collected = run_collection(layout.journal, cfg.samples, resume=layout.journal.exists(), lab=cfg.lab,
+                               seed=cfg.seeds()["collect"], show_progress=show_progress)
+    _note(collected.line())
+    _note(export_journal(layout.journal, layout.samples_csv).line())
 
 
 def step_tests(cfg: DemoConfig, layout: RunLayout) -> None:
     """The held-out sets (simulated sessions, independent seeds): three in the lab, one outdoors."""
+    from arreg.app.simulated_lab.session_csv import collect_session_csv
+
     seeds = cfg.seeds()
     jobs = [(cfg.lab, cfg.test_samples, name) for name in TEST_SETS] + [(cfg.outdoor_lab, cfg.outdoor_samples, OUTDOORS)]
     for lab, n, name in jobs:
-        # lead: call the collection library function once it lands
-        run_command(["sim", "collect", "--lab", lab, "--samples", n, "--seed", seeds[name], "--quiet",
-                     "-o", layout.test_set(name)])
+        _note(collect_session_csv(layout.test_set(name), n, lab=lab, seed=seeds[name]).line())
 
 
 def step_loop(cfg: DemoConfig, layout: RunLayout) -> dict:
