@@ -4,7 +4,7 @@ Frames are stamped with the host clock the tracker driver uses (``time.monotonic
 ``sim://`` port's simulated clock) when the capture returns them. The reading for a time is
 asked for after its frame arrived: the tracker is read until it holds a record past that
 time (or ``max_tracker_gap_s`` passes, which makes the frame a dropout), then interpolated
-over the last :data:`WINDOW_S` seconds of records. The headless OpenCV build has no window,
+over the batches of the last :data:`WINDOW_S` seconds. The headless OpenCV build has no window,
 so what the pipeline shows goes to files: the run's comparison videos, and ``source/``
 (frames, tracker log, frame times, calibration), replayable with ``--video``. The latency
 must be given (``--latency``): estimate it once on such a replay with ``--latency auto``.
@@ -16,7 +16,6 @@ import time
 from typing import Iterator
 
 import cv2
-import numpy as np
 
 from arreg.app.pipeline.config import PipelineConfig, check_camera_size
 from arreg.app.pipeline.sources.base import SourceFrame
@@ -25,6 +24,7 @@ from arreg.calib.errors import InputError
 from arreg.tracking.camera.frame_sources import Frame
 from arreg.tracking.fob.driver import FobConfig, FobDriver, open_port
 from arreg.tracking.landmarks.layout import load_fixture
+from arreg.tracking.readings import TrackerReadings
 
 WINDOW_S = 2.0  # tracker history interpolated over
 PUMP_MARGIN_S = 0.02  # read records this far past the time asked for
@@ -74,18 +74,18 @@ class LiveSource:
         self.driver = FobDriver(port, FobConfig())
         self.driver.initialize()
         self._stream = self.driver.readings()
-        self._t: list[float] = []  # every record read, in order
-        self._p: list[np.ndarray] = []
-        self._q: list[np.ndarray] = []
+        self._batches: list[TrackerReadings] = []  # every batch read, in order
+        self._ends: list[float] = []  # the last time of each batch
         self.t0_s = None
         self._pump_until(self.clock())  # the stream is running before the first frame is taken
 
     def _pump_until(self, t_needed: float) -> None:
-        """Read records until one is past ``t_needed``, or the gap limit has passed."""
+        """Read batches until one ends past ``t_needed``, or the gap limit has passed."""
         deadline = self.clock() + self.config.max_tracker_gap_s + 0.5
-        while (not self._t or self._t[-1] < t_needed) and self.clock() < deadline:
+        while (not self._ends or self._ends[-1] < t_needed) and self.clock() < deadline:
             batch = next(self._stream)
-            self._t.extend(batch.t_host_s), self._p.extend(batch.position_m), self._q.extend(batch.quat_wxyz)
+            self._batches.append(batch)
+            self._ends.append(float(batch.t_host_s[-1]))
 
     def frames(self) -> Iterator[SourceFrame]:
         c = self.config
@@ -103,19 +103,19 @@ class LiveSource:
 
     def reading_at(self, t_s: float) -> FrameReading:
         self._pump_until(t_s + PUMP_MARGIN_S)
-        start = bisect.bisect_left(self._t, t_s - WINDOW_S - PUMP_MARGIN_S)
-        if len(self._t) - start < 2:
-            return FrameReading.missing(OUT_OF_SPAN)
-        window = TrackerStream(np.array(self._t[start:]), np.array(self._p[start:]), np.array(self._q[start:]),
-                               self.config.max_tracker_gap_s)
-        return window.reading_at(t_s)
+        window = self._records(bisect.bisect_left(self._ends, t_s - WINDOW_S - PUMP_MARGIN_S))
+        return FrameReading.missing(OUT_OF_SPAN) if window is None else window.reading_at(t_s)
 
     def tracker_records(self) -> TrackerStream | None:
         """Every record the run read (None with fewer than two)."""
-        if len(self._t) < 2:
+        return self._records(0)
+
+    def _records(self, first_batch: int) -> TrackerStream | None:
+        """The records of the batches from ``first_batch`` on, or None with fewer than two."""
+        readings = TrackerReadings.concat(self._batches[first_batch:])
+        if len(readings) < 2:
             return None
-        return TrackerStream(np.array(self._t), np.array(self._p), np.array(self._q),
-                             max_gap_s=self.config.max_tracker_gap_s)
+        return TrackerStream(readings.t_host_s, readings.position_m, readings.quat_wxyz, self.config.max_tracker_gap_s)
 
     def faults(self) -> None:
         return None
