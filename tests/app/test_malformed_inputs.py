@@ -1,4 +1,4 @@
-"""Issue 8 §3: a table of malformed input files, each through the real CLI command that reads it.
+"""A table of malformed input files, each through the real CLI command that reads it.
 
 Every case is generated here from a valid file (made by arreg's own writers or the simulator)
 and must give: a non-zero exit, exactly one stderr line ``arreg: error: <file>: <where>: <reason>``

@@ -1,4 +1,4 @@
-"""Overlapped detection (issue 6 §6): same results as one frame after another, detection only
+"""Overlapped detection: same results as one frame after another, detection only
 on the worker, GL only on the main thread, the next frame taken only after the sensing is done."""
 import threading
 import time

@@ -1,4 +1,4 @@
-"""Issue 8 §4: pipeline faults, made from a short simulated run and replayed through
+"""Pipeline faults, made from a short simulated run and replayed through
 ``arreg run --video --tracker-log --calib`` (and the simulated source through ``arreg run --config``).
 
 Each campaign round cuts frames from the video (with their frame_times rows), blanks frames
