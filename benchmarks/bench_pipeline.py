@@ -109,22 +109,33 @@ def _roi_detect_ms(n_frames: int = 30, repeats: int = 3) -> tuple[float, float]:
     return float(np.median(whole_ms)), float(np.median(roi_ms))
 
 
+def _alternated(modes: tuple[str, str], run, repeats: int) -> tuple[dict[str, list[dict]], list[float]]:
+    """``run(mode, k)`` for both modes ``repeats`` times, alternating which goes first (a load change
+    between two separate series would otherwise decide the ratio); the runs by mode, and the
+    1-minute load averages seen."""
+    load = [os.getloadavg()[0]]
+    runs: dict[str, list[dict]] = {m: [] for m in modes}
+    for k in range(repeats):
+        for mode in modes if k % 2 == 0 else modes[::-1]:
+            runs[mode].append(run(mode, k))
+            load.append(os.getloadavg()[0])
+    return runs, load
+
+
+def _medians(runs: dict[str, list[dict]], keys: tuple[str, ...]) -> dict:
+    """Per mode: the median of each of ``keys`` and of each stage's time over the runs, and every fps."""
+    return {mode: {**{key: float(np.median([r[key] for r in rs])) for key in keys},
+                   "timing_ms": {s: float(np.median([r["timing_ms"][s] for r in rs])) for s in STAGES},
+                   "fps_repeats": [r["fps"] for r in rs]}
+            for mode, rs in runs.items()}
+
+
 def _overlap_vs_sequential(tmp: Path, lut: dict, repeats: int = 3, n_frames: int = 60) -> dict:
     """``lut+vision`` 640x480 with the next frame's detection overlapped vs one frame after another,
     alternated ``repeats`` times on the same simulated frames; medians over the repeats."""
-    load = [os.getloadavg()[0]]
-    runs: dict[str, list[dict]] = {"overlap": [], "sequential": []}
-    for k in range(repeats):
-        for mode in ("overlap", "sequential") if k % 2 == 0 else ("sequential", "overlap"):
-            runs[mode].append(_run(tmp, f"{mode}{k}", models=lut, n_frames=n_frames, variants=["lut+vision"],
-                                   overlap=mode == "overlap"))
-            load.append(os.getloadavg()[0])
-    out = {mode: {key: float(np.median([r[key] for r in rs]))
-                  for key in ("fps", "realtime_ratio", "latency_ms", "latency_ms_without_source")}
-           for mode, rs in runs.items()}
-    for mode, rs in runs.items():
-        out[mode]["timing_ms"] = {s: float(np.median([r["timing_ms"][s] for r in rs])) for s in STAGES}
-        out[mode]["fps_repeats"] = [r["fps"] for r in rs]
+    runs, load = _alternated(("overlap", "sequential"), lambda mode, k: _run(
+        tmp, f"{mode}{k}", models=lut, n_frames=n_frames, variants=["lut+vision"], overlap=mode == "overlap"), repeats)
+    out = _medians(runs, ("fps", "realtime_ratio", "latency_ms", "latency_ms_without_source"))
     if runs["overlap"][0]["median_px"] != runs["sequential"][0]["median_px"]:
         raise AssertionError("overlap changed the registration errors")
     out.update(speedup=out["overlap"]["fps"] / out["sequential"]["fps"], repeats=repeats, n_frames=n_frames,
@@ -187,18 +198,10 @@ def before_after(tmp: Path, model: str, rev: str = BASELINE_REV, repeats: int = 
     trees = {"current": HERE.parent, "baseline": _baseline_tree(rev)}
     for which, tree in trees.items():  # warm-up: numba compiles each tree's kernels once
         _child(which, tree, model, tmp / f"warm-{which}", 4)
-    runs: dict[str, list[dict]] = {"baseline": [], "current": []}
-    load = [os.getloadavg()[0]]
-    for k in range(repeats):
-        for which in ("baseline", "current") if k % 2 == 0 else ("current", "baseline"):
-            runs[which].append(_child(which, trees[which], model, tmp / f"{which}{k}", n_frames))
-            load.append(os.getloadavg()[0])
+    runs, load = _alternated(("baseline", "current"), lambda which, k: _child(
+        which, trees[which], model, tmp / f"{which}{k}", n_frames), repeats)
     csv = {w: (tmp / f"{w}0" / "registration_frames.csv").read_bytes() for w in runs}
-    out = {w: {"fps": float(np.median([r["fps"] for r in rs])),
-               "realtime_ratio": float(np.median([r["realtime_ratio"] for r in rs])),
-               "total_ms": float(np.median([r["timing_ms"]["total"] for r in rs])),
-               "timing_ms": {s: float(np.median([r["timing_ms"][s] for r in rs])) for s in STAGES},
-               "fps_repeats": [r["fps"] for r in rs]} for w, rs in runs.items()}
+    out = _medians(runs, ("fps", "realtime_ratio"))
     out.update(baseline_rev=rev, repeats=repeats, n_frames=n_frames, speedup=out["current"]["fps"] / out["baseline"]["fps"],
                registration_frames_identical=csv["baseline"] == csv["current"],
                load_average_1min=[min(load), max(load)])
