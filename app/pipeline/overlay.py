@@ -8,7 +8,6 @@ registration error shows as the cube floating or sinking).
 """
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 from arreg.app.render.renderer import Renderer
@@ -76,26 +75,21 @@ class Overlay:
 def composite_sparse(frame_rgb: np.ndarray, overlay_rgba: np.ndarray) -> np.ndarray:
     """:func:`arreg.app.render.renderer.composite`, computed only where the overlay has coverage.
 
-    The overlay is a few thin lines (a few % of the pixels): one pass over the pixels that
-    skips those without coverage costs a fraction of blending the whole frame, or of gathering
-    the covered pixels with numpy's fancy indexing. Same float32 formula in the same order (no
-    fast-math), so the result is bit-identical (a test checks).
+    The overlay is a few thin lines (a few % of the pixels), so only the covered pixels are
+    blended. They are found and moved as whole pixels (an RGBA pixel viewed as one little-endian
+    uint32 whose top byte is alpha, an RGB pixel as one 3-byte item): numpy's fancy indexing of
+    3- and 4-byte rows costs more than the blend. Same float32 formula in the same order as the
+    full-frame composite, so the result is bit-identical (a test checks every overlay and alpha byte).
     """
     out = frame_rgb.copy()
-    _blend_covered(frame_rgb, overlay_rgba, out)
+    pixels = out.reshape(-1).view(_RGB_PIXEL)
+    overlay = np.ascontiguousarray(overlay_rgba).reshape(-1).view("<u4")
+    idx = np.flatnonzero(overlay >= 1 << 24)  # alpha > 0
+    o = overlay[idx].view(np.uint8).reshape(-1, 4)
+    a = o[:, 3:4].astype(np.float32) / 255.0
+    blended = pixels[idx].view(np.uint8).reshape(-1, 3).astype(np.float32) * (1 - a) + o[:, :3].astype(np.float32) * a
+    pixels[idx] = np.clip(blended + 0.5, 0, 255).astype(np.uint8).reshape(-1).view(_RGB_PIXEL)
     return out
 
 
-@numba.njit(cache=True, nogil=True)
-def _blend_covered(frame, overlay, out):
-    one, half, top = np.float32(1.0), np.float32(0.5), np.float32(255.0)
-    for y in range(frame.shape[0]):
-        for x in range(frame.shape[1]):
-            alpha = overlay[y, x, 3]
-            if alpha == 0:
-                continue  # frame * 1 + overlay * 0 + 0.5, truncated: the frame's own value
-            a = np.float32(alpha) / top
-            keep = one - a
-            for c in range(3):
-                v = np.float32(frame[y, x, c]) * keep + np.float32(overlay[y, x, c]) * a + half
-                out[y, x, c] = np.uint8(min(max(v, np.float32(0.0)), top))
+_RGB_PIXEL = np.dtype((np.void, 3))
