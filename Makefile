@@ -4,16 +4,17 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: install demo test bench reliability lock egl clean help
+.PHONY: install demo test test-fast bench reliability lock egl clean help
 
 help:
 	@echo "make demo         run the main job on the simulated lab"
 	@echo "make test         run the whole test suite"
+	@echo "make test-fast    the quick subset for the edit-test loop (tests not marked slow)"
 	@echo "make install      create .venv and install the pinned dependencies"
 	@echo "make bench        run benchmarks/ and print ratios"
 	@echo "make reliability  run the long reliability campaigns (10^6 fuzz cases, 100 kills)"
 
-$(STAMP): requirements.lock pyproject.toml
+$(STAMP): requirements.lock pyproject.toml setup.py
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info[:2] == (3, 11) else "arreg needs Python 3.11, found " + sys.version.split()[0])'
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet -r requirements.lock
@@ -40,6 +41,10 @@ demo: install
 # (figures in benchmarks/RESULTS.md); the demo already runs its own process pool.
 test: install
 	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest
+
+# Everything not marked slow (long campaigns, pty sessions, whole demos): the edit-test loop.
+test-fast: install
+	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest -m "not slow"
 
 # The long reliability campaigns (README, Reliability): the same tests as make test, at full
 # size; figures land in runs/reliability/figures.json and the README's reliability section.

@@ -6,6 +6,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from arreg.app.cli import main
 from arreg.tracking.fob.driver import FobConfig, FobDriver
 
@@ -37,6 +39,7 @@ def test_emulate_fob_serves_a_pty_until_sigterm(tmp_path):
     assert "bytes in" in proc.stderr.read()
 
 
+@pytest.mark.slow
 def test_emulate_fob_fault_options_vanish_and_garbage(tmp_path):
     """``arreg emulate fob --fault-vanish AT:DUR --fault-garbage RATE``: the driver rides through both."""
     link = tmp_path / "fob"

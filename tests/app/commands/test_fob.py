@@ -98,6 +98,7 @@ def test_info_detects_the_erc_over_a_pty_without_flags(emulator_link, capsys):
     assert [(f["address"], f["ert"], f["running"]) for f in info["flock"]] == [(1, True, True), (2, False, True)]
 
 
+@pytest.mark.slow
 def test_stream_and_record_over_a_pty_without_flags(emulator_link, capsys, tmp_path):
     assert main(["fob", "stream", "--port", emulator_link, "--count", "5", "--json"]) == 0
     lines = [json.loads(line) for line in capsys.readouterr().out.splitlines()]

@@ -33,6 +33,7 @@ def _threads_of(monkeypatch, cls, name: str, seen: list) -> None:
     monkeypatch.setattr(cls, name, wrapper)
 
 
+@pytest.mark.slow
 def test_overlap_is_bit_identical_and_keeps_gl_on_the_main_thread(tmp_path, monkeypatch, ctx):
     main = threading.get_ident()
     seq = run_pipeline(_config(overlap=False), tmp_path / "seq", show_progress=False, ctx=ctx)

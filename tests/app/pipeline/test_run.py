@@ -79,6 +79,7 @@ def test_lossless_video_and_stills_agree_bit_for_bit(sim_run):
     assert mp4.isOpened() and int(mp4.get(cv2.CAP_PROP_FRAME_COUNT)) == N_FRAMES
 
 
+@pytest.mark.slow
 def test_lossless_choice_grid_none_and_a_bad_name(sim_run, tmp_path, ctx):
     from arreg.app.pipeline.config import PipelineConfig
     from arreg.app.pipeline.run import run_pipeline

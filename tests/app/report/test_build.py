@@ -24,6 +24,7 @@ def _strict(path):
     return json.loads(path.read_text(), parse_constant=no_constants)
 
 
+@pytest.mark.slow
 def test_full_report_numbers_and_self_contained_page(run_copy, fake_pipeline):
     summary = fake_pipeline(run_copy)
     printed = "\n".join(build_report(run_copy.root).lines())  # the summary `arreg report` prints
@@ -74,6 +75,7 @@ def test_full_report_numbers_and_self_contained_page(run_copy, fake_pipeline):
     assert "pipeline faults: 31 frames in, 29 clean; flagged: dropout 1, no_landmarks 1" in printed
 
 
+@pytest.mark.slow
 def test_runs_without_fault_marking_still_report(run_copy, fake_pipeline):
     summary = fake_pipeline(run_copy)
     del summary["faults"]
@@ -133,6 +135,7 @@ def test_not_a_directory(tmp_path):
         build_report(tmp_path / "nope")
 
 
+@pytest.mark.slow
 def test_loop_and_camera_results_are_shown_and_checked(run_copy, fake_pipeline, add_study):
     fake_pipeline(run_copy)
     add_study(run_copy)

@@ -18,6 +18,7 @@ from arreg.app.report.build import build_report
 from arreg.app.report.layout import RunLayout
 from arreg.app.report.orientation import aware_method_rows, load_study, mapped_positions
 
+@pytest.mark.slow
 def test_section_metrics_and_figures(run_copy, studies, add_study):
     add_study(run_copy)
     report = build_report(run_copy.root)
@@ -48,6 +49,7 @@ def test_section_metrics_and_figures(run_copy, studies, add_study):
     assert "Not available: no orientation-aware model" in section and "lut, polynomial" in section
 
 
+@pytest.mark.slow
 def test_orientation_aware_models_are_compared_with_lut(run_copy, add_study):
     add_study(run_copy)
     samples = summarize_samples(read_readings(run_copy.samples_csv))

@@ -71,6 +71,7 @@ def _check_targets(rows, orientation_vs_lut, orientation_vs_raw, position_vs_lut
         assert rows[m]["worse_position"] <= rows["lut"]["worse_position"]
 
 
+@pytest.mark.slow
 def test_compare_methods_small_budget(lab):
     """2500 samples: already well ahead of the 3D table (the full targets need the paper's budget)."""
     train, test = st.random_samples(lab, 2500, seed=11), st.random_samples(lab, 400, seed=12)

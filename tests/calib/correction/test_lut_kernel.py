@@ -112,6 +112,7 @@ def _kernel_args(table, rng, n):
     return table._kernel_args, p, rot.normalize(rng.normal(size=(n, 4)))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("local", [True, False])
 def test_threaded_is_bit_identical_to_serial(rng, local):
     # spread 0.05 rad: most blocks hold readings of both the series and the trig path

@@ -45,6 +45,7 @@ def test_driver_start_up_point_stream_group_mode_ert_and_reopen(flock_link):
     assert emu.asleep  # SLEEP on close
 
 
+@pytest.mark.slow
 def test_injected_faults_are_recovered_over_the_pty(flock_link, caplog):
     emu, path, link = flock_link
     with FobDriver(str(path), fast_config(birds=2, ert=True, stall_s=0.5)) as fob:
