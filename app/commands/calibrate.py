@@ -16,8 +16,7 @@ from arreg.calib.errors import InputError
 DIST_MODEL_NAMES = ("k1k2", "k1k2p1p2", "k1k2p1p2k3", "rational")
 
 
-def configure(parser) -> None:
-    top = parser
+def configure(top) -> None:
     top.description = "Camera calibration from frames of the tag fixture."
     sub = top.add_subparsers(dest="calibrate_command", metavar="WHAT", required=True)
 

@@ -86,14 +86,13 @@ def run_export(args) -> int:
     return 0
 
 
-def configure(parser) -> None:
-    p = parser
+def configure(p) -> None:
     p.description = ("Per sample, take N FOB readings and M truth readings and commit them to an SQLite (WAL) "
-                    "journal at once: killing the process loses at most the sample in progress, --resume "
-                    "continues the same session (sample k depends only on the seed and k). "
-                    "`arreg collect export JOURNAL -o FILE.csv` writes the interchange CSV. A FOB on a serial "
-                    "port (`arreg emulate fob --link P`) replays a session written by `arreg collect plan`: "
-                    "`arreg collect --port P --plan DIR/plan.json`.")
+                     "journal at once: killing the process loses at most the sample in progress, --resume "
+                     "continues the same session (sample k depends only on the seed and k). "
+                     "`arreg collect export JOURNAL -o FILE.csv` writes the interchange CSV. A FOB on a serial "
+                     "port (`arreg emulate fob --link P`) replays a session written by `arreg collect plan`: "
+                     "`arreg collect --port P --plan DIR/plan.json`.")
     p.add_argument("--lab", help="simulated lab name or TOML (e.g. unc-lab)")
     p.add_argument("--port", help="sim://[LAB] for the in-process emulator (default), or a serial port")
     p.add_argument("--samples", type=int, help="samples in the session")

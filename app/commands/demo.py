@@ -20,13 +20,12 @@ def run_demo_command(args) -> int:
     return 0
 
 
-def configure(parser) -> None:
-    p = parser
+def configure(p) -> None:
     p.description = ("Collect samples through the FOB protocol with the simulated Faro arm, calibrate the "
-                    "transformation loop, build the LUT and the baselines, evaluate on independent test sets and "
-                    "outdoors, calibrate the camera, run the see-through pipeline, and write the report and "
-                    "recordings into --out (layout: see app/demo/__init__.py). Re-running on the same --out resumes the "
-                    "collection journal.")
+                     "transformation loop, build the LUT and the baselines, evaluate on independent test sets and "
+                     "outdoors, calibrate the camera, run the see-through pipeline, and write the report and "
+                     "recordings into --out (layout: see app/demo/__init__.py). Re-running on the same --out resumes the "
+                     "collection journal.")
     p.add_argument("--out", help="run directory (default runs/demo)")
     p.add_argument("--samples", type=int, help="collection samples (12801; quick 1500)")
     p.add_argument("--frames", type=int, help="pipeline frames (300; quick 12)")

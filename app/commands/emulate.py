@@ -51,8 +51,7 @@ def emulate_fob(args) -> int:
     return 0
 
 
-def configure(parser) -> None:
-    emulate = parser
+def configure(emulate) -> None:
     emulate.description = "Emulate tracking hardware for hosts that expect a serial port."
     sub = emulate.add_subparsers(dest="device", metavar="DEVICE", required=True)
     p = sub.add_parser("fob", help="Flock of Birds on a pty",

@@ -10,10 +10,9 @@ import sys
 EXPERIMENT_NAMES = ("dependent", "independent", "outdoor", "orientation", "resolution")
 
 
-def configure(parser) -> None:
-    p = parser
+def configure(p) -> None:
     p.description = ("Run the paper's §4.2-§4.7 experiments on the simulated UNC lab (and the "
-                                          "outdoor lab) and print our numbers beside the paper's.")
+                     "outdoor lab) and print our numbers beside the paper's.")
     p.add_argument("name", choices=[*EXPERIMENT_NAMES, "all"], help="experiment to run")
     p.add_argument("--lab", default="unc-lab", help="lab TOML or name under assets/labs (default unc-lab)")
     p.add_argument("--outdoor-lab", default="outdoors", help="metal-poor lab for 'outdoor' (default outdoors)")

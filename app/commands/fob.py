@@ -134,8 +134,7 @@ def record(args) -> int:
     return 0
 
 
-def configure(parser) -> None:
-    fob = parser
+def configure(fob) -> None:
     fob.description = "Read an Ascension Flock of Birds (or its emulator) over RS-232."
     sub = fob.add_subparsers(dest="fob_command", metavar="ACTION", required=True)
     p = sub.add_parser("info", help="model id, firmware, status, flock configuration",

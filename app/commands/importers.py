@@ -25,8 +25,7 @@ def run_ndi(args) -> int:
                              args.rows_per_sample), args.json)
 
 
-def configure(parser) -> None:
-    p = parser
+def configure(p) -> None:
     p.description = ("Convert other tools' recordings of paired tracker/truth readings to the "
                      "interchange CSV (metres, transmitter frame, w-first quaternions).")
     sub = p.add_subparsers(dest="format", metavar="FORMAT", required=True)

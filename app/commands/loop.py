@@ -78,10 +78,9 @@ def _print(result) -> None:
                   f"{v['corrected_orientation_deg_mean']:.2f} deg ({v['test_samples']} samples)")
 
 
-def configure(parser) -> None:
-    p = parser
+def configure(p) -> None:
     p.description = ("The paper's §3.5 loop: estimate the auxiliary transforms that close the "
-                                          "truth tracker's readings into the FOB's frame.")
+                     "truth tracker's readings into the FOB's frame.")
     sub = p.add_subparsers(dest="loop_action", metavar="ACTION", required=True)
     c = sub.add_parser("calibrate", help="estimate the auxiliary transforms and print their errors",
                        description="Estimate receiver2tip and base2transmitter from paired samples (a journal from "

@@ -16,8 +16,7 @@ from arreg.calib.noise_cutoffs import (MAX_NOISE_ORI, MAX_NOISE_POS_M, TRUTH_MAX
 TABLE = TableOptions()
 
 
-def configure(parser) -> None:
-    lut = parser
+def configure(lut) -> None:
     lut.description = "Correction tables from calibration samples (paper §4.2-§4.4)."
     sub = lut.add_subparsers(dest="lut_command", metavar="ACTION", required=True)
 

@@ -16,10 +16,9 @@ NEW_METHODS = ["orientation-lut", "orientation-poly"]
 DEFAULT_BUDGETS = "1000,2000,4000,8000,12801,25000"
 
 
-def configure(parser) -> None:
-    top = parser
+def configure(top) -> None:
     top.description = ("The paper's §4.7 open problem on the simulated lab: how error depends "
-                                            "on the receiver's orientation, and orientation-aware corrections.")
+                       "on the receiver's orientation, and orientation-aware corrections.")
     sub = top.add_subparsers(dest="orientation_command", metavar="ACTION", required=True)
 
     s = sub.add_parser("study", help="§4.7 fixed-position sweeps at several positions",

@@ -15,12 +15,11 @@ def run_report(args) -> int:
     return 0
 
 
-def configure(parser) -> None:
-    p = parser
+def configure(p) -> None:
     p.description = ("Read a run directory (the layout `arreg demo` writes: collection/, loop/, correction/, "
-                    "evaluation/, camera/, pipeline/), recompute every metric from its files, and write "
-                    "RUN_DIR/report.html (self-contained, plots embedded) and RUN_DIR/metrics.json. A step "
-                    "that has not run gives a section saying so; a corrupt file is an error.")
+                     "evaluation/, camera/, pipeline/), recompute every metric from its files, and write "
+                     "RUN_DIR/report.html (self-contained, plots embedded) and RUN_DIR/metrics.json. A step "
+                     "that has not run gives a section saying so; a corrupt file is an error.")
     p.add_argument("run_dir", metavar="RUN_DIR", help="the run directory")
     p.add_argument("--json", action="store_true", help="print the paths, targets and missing sections as JSON")
     p.add_argument("--no-progress", dest="no_progress", action="store_true", help="no progress bar")

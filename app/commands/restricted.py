@@ -8,13 +8,12 @@ from arreg.calib.errors import InputError
 from arreg.tracking.resources import lab_path
 
 
-def configure(parser) -> None:
-    p = parser
+def configure(p) -> None:
     p.description = ("Build each correction method from a collection with the operator's general orientations "
-                    "(human) and from one restricted to the head rig's views of the board (hmd, arreg sim collect "
-                    "--orientations hmd); score every model on independent test samples of both profiles. "
-                    "bias = angle of the mean receiver-frame orientation error, the floor of a head-to-camera "
-                    "calibration's rotation error.")
+                     "(human) and from one restricted to the head rig's views of the board (hmd, arreg sim collect "
+                     "--orientations hmd); score every model on independent test samples of both profiles. "
+                     "bias = angle of the mean receiver-frame orientation error, the floor of a head-to-camera "
+                     "calibration's rotation error.")
     p.add_argument("--lab", default="unc-lab", help="lab name under assets/labs or a TOML path (default unc-lab)")
     p.add_argument("--train", type=int, default=12801, help="training samples per profile (default 12801)")
     p.add_argument("--test", type=int, default=2000, help="test samples per profile (default 2000)")

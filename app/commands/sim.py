@@ -44,8 +44,7 @@ def _at_least(minimum: int):
 _positive, _non_negative = _at_least(1), _at_least(0)
 
 
-def configure(parser) -> None:
-    sim = parser
+def configure(sim) -> None:
     sim.description = "The physics-based simulated lab that stands in for the FOB, Faro arm and room."
     sub = sim.add_subparsers(dest="sim_command", metavar="SUBCOMMAND", required=True)
     survey = sub.add_parser("survey", help="print the lab's tracker errors beside the paper's",
