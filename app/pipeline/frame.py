@@ -25,7 +25,7 @@ from arreg.app.pipeline.config import PipelineConfig
 from arreg.app.pipeline.faults import FaultMarker
 from arreg.app.pipeline.hybrid import correction_landmarks, usable_detections
 from arreg.app.pipeline.measure import FeatureFinder, Observed, measure
-from arreg.app.pipeline.overlay import Overlay, composite_sparse
+from arreg.app.pipeline.overlay import Overlay, composite_sparse, prepare_composite
 from arreg.app.pipeline.roi import RoiDetector
 from arreg.app.pipeline.sources.base import Source, SourceFrame
 from arreg.app.pipeline.tracker_stream import OK, FrameReading
@@ -89,6 +89,7 @@ class FrameProcessor:
         self.latency_s = float(latency_s)
         self.finder = FeatureFinder(source.fixture, source.camera, config.holdout_tags)
         self.overlay = Overlay(ctx, source.camera, source.fixture, source.board2world, config.overlay_samples)
+        prepare_composite()
         self.faults = FaultMarker(source.fps)
         self.roi = RoiDetector(detector, source.camera, source.fixture, source.board2world) if config.tag_roi else None
         names = variants.names

@@ -78,8 +78,9 @@ class FeatureFinder:
         bp = board_pose(detections, self.fixture, self.camera)
         if bp is None:
             return Observed.empty()
-        pred = self.camera.project_from(bp.board2cam, self.crosses)
-        in_cam = transform_points(bp.board2cam, self.crosses)[:, 2] > 0
+        crosses_cam = transform_points(bp.board2cam, self.crosses)
+        pred = self.camera.project(crosses_cam)
+        in_cam = crosses_cam[:, 2] > 0
         inside = in_cam & np.all((pred > BORDER_PX) & (pred < np.array(self.camera.size) - 1 - BORDER_PX), axis=1)
         pts, px = self.crosses[inside], pred[inside]
         if len(px):

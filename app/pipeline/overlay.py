@@ -8,6 +8,7 @@ registration error shows as the cube floating or sinking).
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from arreg.app.render.renderer import Renderer
@@ -75,21 +76,34 @@ class Overlay:
 def composite_sparse(frame_rgb: np.ndarray, overlay_rgba: np.ndarray) -> np.ndarray:
     """:func:`arreg.app.render.renderer.composite`, computed only where the overlay has coverage.
 
-    The overlay is a few thin lines (a few % of the pixels), so only the covered pixels are
-    blended. They are found and moved as whole pixels (an RGBA pixel viewed as one little-endian
-    uint32 whose top byte is alpha, an RGB pixel as one 3-byte item): numpy's fancy indexing of
-    3- and 4-byte rows costs more than the blend. Same float32 formula in the same order as the
-    full-frame composite, so the result is bit-identical (a test checks every overlay and alpha byte).
+    The overlay is a few thin lines (a few % of the pixels): one compiled pass over the pixels
+    that skips those without coverage costs a fraction of blending the whole frame, or of
+    gathering the covered pixels with numpy. Same float32 formula in the same order (no
+    fast-math), so the result is bit-identical (a test checks every overlay and alpha byte).
+    The kernel is compiled (or loaded from numba's cache) on its first call, which takes a
+    noticeable fraction of a second: :func:`prepare_composite` does that before the first frame.
     """
-    out = frame_rgb.copy()
-    pixels = out.reshape(-1).view(_RGB_PIXEL)
-    overlay = np.ascontiguousarray(overlay_rgba).reshape(-1).view("<u4")
-    idx = np.flatnonzero(overlay >= 1 << 24)  # alpha > 0
-    o = overlay[idx].view(np.uint8).reshape(-1, 4)
-    a = o[:, 3:4].astype(np.float32) / 255.0
-    blended = pixels[idx].view(np.uint8).reshape(-1, 3).astype(np.float32) * (1 - a) + o[:, :3].astype(np.float32) * a
-    pixels[idx] = np.clip(blended + 0.5, 0, 255).astype(np.uint8).reshape(-1).view(_RGB_PIXEL)
+    out = np.array(frame_rgb, dtype=np.uint8, order="C")
+    _blend_covered(out, np.ascontiguousarray(overlay_rgba, dtype=np.uint8))
     return out
 
 
-_RGB_PIXEL = np.dtype((np.void, 3))
+def prepare_composite() -> None:
+    """Load :func:`composite_sparse`'s kernel now, not during the first frame."""
+    composite_sparse(np.zeros((1, 1, 3), np.uint8), np.zeros((1, 1, 4), np.uint8))
+
+
+@numba.njit(cache=True, nogil=True)
+def _blend_covered(frame, overlay):
+    """Blend ``overlay`` (H, W, 4) into ``frame`` (H, W, 3) in place where its alpha is not 0."""
+    one, half, top = np.float32(1.0), np.float32(0.5), np.float32(255.0)
+    for y in range(frame.shape[0]):
+        for x in range(frame.shape[1]):
+            alpha = overlay[y, x, 3]
+            if alpha == 0:
+                continue  # frame * 1 + overlay * 0 + 0.5, truncated: the frame's own value
+            a = np.float32(alpha) / top
+            keep = one - a
+            for c in range(3):
+                v = np.float32(frame[y, x, c]) * keep + np.float32(overlay[y, x, c]) * a + half
+                frame[y, x, c] = np.uint8(min(max(v, np.float32(0.0)), top))

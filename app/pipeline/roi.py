@@ -57,10 +57,10 @@ class RoiDetector:
         """Predicted pixels (T*4, 2) of every tag corner (ids ascending), or None."""
         if cam2world is None or not np.all(np.isfinite(cam2world)) or self.camera.has_distortion:
             return None
-        world2cam = invert_transform(cam2world)
-        if np.any(transform_points(world2cam, self.corners_world)[:, 2] <= 0):
+        corners_cam = transform_points(invert_transform(cam2world), self.corners_world)
+        if np.any(corners_cam[:, 2] <= 0):
             return None
-        return self.camera.project_from(world2cam, self.corners_world)
+        return self.camera.project(corners_cam)
 
     def roi(self, cam2world: np.ndarray | None) -> tuple[int, int, int, int] | None:
         """Crop ``(x0, y0, x1, y1)`` (x1, y1 exclusive) for a predicted pose, or None (whole frame)."""
