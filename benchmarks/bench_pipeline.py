@@ -10,15 +10,20 @@ overlay with 4x MSAA against none (the default), tag detection in the tracker-pr
 against the whole frame (``tag_roi``), and the overlay's draw + read-back with its ribbons
 uploaded once (the renderer's cache) against re-uploaded every frame (the renderer before the
 cache: a new :class:`Lines` object per draw misses it). ``lut+vision`` with the next frame's tag detection
-overlapped on a worker thread (``overlap``, the default) against one frame after another,
-alternated on the same frames in the same run (medians of repeats; the target line says
-which mode reaches 2x real time). The simulated camera's own rendering of the "video"
-is the source, timed apart (a real camera delivers frames for free). The machine's load
-average is printed: other processes on the 2 cores slow every figure.
+overlapped on a worker thread (``overlap``) against one frame after another (the default),
+alternated on the same frames in the same run (medians of repeats). The frame path against the
+baseline revision's (:mod:`benchmarks.baseline`): ``lut+vision`` 640x480 sequential, each tree in
+its own process, alternated on the same frames, with ``registration_frames.csv`` compared byte
+for byte (target: >= 3.5x a 30 fps source, same results). The simulated camera's own rendering
+of the "video" is the source, timed apart (a real camera delivers frames for free). The
+machine's load average is printed: other processes on the 2 cores slow every figure.
 """
 from __future__ import annotations
 
+import json
 import os
+import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
@@ -28,8 +33,10 @@ from arreg.app.pipeline.config import PipelineConfig
 from arreg.app.pipeline.overlay import composite_sparse
 from arreg.app.pipeline.run import run_pipeline
 from arreg.app.render.renderer import composite
+from benchmarks.baseline import BASELINE_REV, baseline_env, baseline_tree
 from benchmarks.timing import median_seconds
 
+HERE = Path(__file__).resolve().parent
 N_FRAMES = 90
 STAGES = ("detect", "detect_wait", "correct", "render", "readback", "composite", "measure", "total")
 
@@ -161,31 +168,9 @@ def _print_overlap(o: dict) -> None:
           f"at load {lo:.1f}-{hi:.1f}")
 
 
-# main before the house was rebuilt: the frame path the comparison measures against
-BASELINE_REV = "a3f60cb"
-HERE = Path(__file__).resolve().parent
-
-
-def _baseline_tree(rev: str) -> Path:
-    """A detached git worktree of ``rev`` under benchmarks/out (made once, reused)."""
-    import subprocess
-
-    tree = HERE / "out" / f"baseline-{rev}"
-    if not (tree / "app").is_dir():
-        tree.parent.mkdir(parents=True, exist_ok=True)
-        subprocess.run(["git", "-C", str(HERE.parent), "worktree", "add", "--force", "--detach", str(tree), rev],
-                       check=True, capture_output=True)
-    return tree
-
-
 def _child(which: str, tree: Path, model: str, out: Path, n_frames: int) -> dict:
-    import json
-    import subprocess
-    import sys
-
-    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
-    if which == "baseline":
-        env["PYTHONPATH"] = str(tree)
+    """One ``frame_path_child.py`` run in ``tree`` (``current`` or ``baseline``): its figures."""
+    env = dict(baseline_env(tree) if which == "baseline" else os.environ, OPENBLAS_NUM_THREADS="1")
     cmd = [sys.executable, str(HERE / "frame_path_child.py"), which, model, str(out), str(n_frames)]
     done = subprocess.run(cmd, cwd=str(tree), env=env, capture_output=True, text=True, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
@@ -195,7 +180,7 @@ def before_after(tmp: Path, model: str, rev: str = BASELINE_REV, repeats: int = 
     """``lut+vision`` 640x480 sequential, this tree against the baseline revision ``rev``, each in
     its own process, alternated ``repeats`` times on the same simulated frames (medians of the
     repeats); the two ``registration_frames.csv`` must be byte-identical."""
-    trees = {"current": HERE.parent, "baseline": _baseline_tree(rev)}
+    trees = {"current": HERE.parent, "baseline": baseline_tree(rev)}
     for which, tree in trees.items():  # warm-up: numba compiles each tree's kernels once
         _child(which, tree, model, tmp / f"warm-{which}", 4)
     runs, load = _alternated(("baseline", "current"), lambda which, k: _child(
