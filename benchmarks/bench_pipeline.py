@@ -244,7 +244,7 @@ def main() -> dict:
                msaa_cost_ratio=runs["lut+vision 640x480 4x MSAA"]["timing_ms"]["render"]
                / runs["lut+vision 640x480"]["timing_ms"]["render"])
     print(f"load average (1 min) {out['load_average_1min']:.1f} on {os.cpu_count()} cpus")
-    print(f"{'configuration (overlap on)':34s} {'fps':>6s} {'x30fps':>6s} {'lat ms':>6s} {'-src':>6s} "
+    print(f"{'configuration (sequential)':34s} {'fps':>6s} {'x30fps':>6s} {'lat ms':>6s} {'-src':>6s} "
           + " ".join(f"{s:>8s}" for s in STAGES))
     for name, r in runs.items():
         t = r["timing_ms"]
