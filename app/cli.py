@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import shlex
 import sys
 
 from arreg.calib.errors import InputError
@@ -59,6 +60,7 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else [str(a) for a in argv]
     args = build_parser(argv).parse_args(argv)
+    args.command_line = shlex.join(["arreg", *argv])  # for results that record what made them
     try:
         return int(args.func(args) or 0)
     except InputError as exc:

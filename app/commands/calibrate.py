@@ -72,10 +72,6 @@ def _common(p) -> None:
 
 # --- shared helpers ---------------------------------------------------------------------------
 
-def _command_line() -> str:
-    return " ".join(["arreg"] + sys.argv[1:])
-
-
 def _check_positive(name: str, value: int) -> None:
     if value < 1:
         raise InputError(None, name, f"must be >= 1, got {value}")
@@ -118,7 +114,7 @@ def run_camera(args) -> int:
     with progress() as p:
         task = p.add_task("detect tags", total=views.count, status="")
         result = intrinsics.calibrate_camera(
-            views, fixture, args.dist_model, args.passes, seed=args.seed, command=_command_line(),
+            views, fixture, args.dist_model, args.passes, seed=args.seed, command=args.command_line,
             inputs={"video": args.video, "fixture": args.fixture},
             on_frame=lambda read, usable: p.update(task, advance=1, status=f"{usable} usable"))
     _print_camera(result)
@@ -166,7 +162,7 @@ def run_head_camera(args) -> int:
                                         args.video_start_s, args.latency_s, args.every)
     noise = NoiseModel(args.pixel_sigma, args.tracker_rot_deg, args.tracker_pos_mm / 1000)
     result = hc.calibrate_head_camera(
-        stations, args.refinement, noise, not args.no_loo, seed=args.seed, command=_command_line(),
+        stations, args.refinement, noise, not args.no_loo, seed=args.seed, command=args.command_line,
         inputs={"video": args.video, "tracker_log": args.tracker_log, "camera": args.camera,
                 "correction": args.correction, "fixture": args.fixture, "rig": args.rig},
         on_solve=_print_solve)

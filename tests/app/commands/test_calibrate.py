@@ -17,7 +17,8 @@ def test_calibrate_camera_simulated(tmp_path, capsys):
     assert printed["rms_px"] == saved["rms_px"] < 0.2
     assert max(abs(e) for e in saved["truth"]["focal_error_pct"]) < 0.5
     assert set(saved["std"]) >= {"fx", "fy", "cx", "cy", "k1"}
-    assert saved["provenance"]["command"].startswith("arreg ")
+    # the command that made the file, whoever called main (a shell, a test, a notebook)
+    assert saved["provenance"]["command"] == f"arreg calibrate camera --simulate --frames 8 -o {out} --json"
     from arreg.tracking.camera.model import load_camera
     assert load_camera(out).size == (640, 480)
 
