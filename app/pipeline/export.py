@@ -13,7 +13,6 @@ and its replay must agree (a test checks it); a live run leaves the same layout 
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +21,7 @@ from arreg.app.pipeline.frame_times import write_frame_times
 from arreg.app.pipeline.recording import VideoWriter
 from arreg.calib.atomic_write import atomic_write
 from arreg.calib.correction import save_model
+from arreg.calib.json_output import write_json
 from arreg.calib.pose_json import pose_to_json
 from arreg.tracking.camera.model import save_camera
 from arreg.tracking.fob.log import LogWriter
@@ -31,10 +31,9 @@ from arreg.tracking.readings import TrackerReadings
 def write_calib(calib_dir: Path, camera, cam2receiver: np.ndarray, board2world: np.ndarray, models: dict) -> None:
     calib_dir.mkdir(parents=True, exist_ok=True)
     save_camera(calib_dir / "camera.json", camera)
-    with atomic_write(calib_dir / "head_camera.json") as f:
-        json.dump({"cam2receiver": pose_to_json(cam2receiver), "board2transmitter": pose_to_json(board2world),
-                   "note": "written by arreg run (pipeline export)"}, f, indent=2)
-        f.write("\n")
+    write_json(calib_dir / "head_camera.json",
+               {"cam2receiver": pose_to_json(cam2receiver), "board2transmitter": pose_to_json(board2world),
+                "note": "written by arreg run (pipeline export)"})
     for name, model in models.items():
         save_model(model, calib_dir / f"{name}.npz")
 

@@ -51,7 +51,8 @@ def label_tile(image_rgb: np.ndarray, title: str, lines: list[str]) -> np.ndarra
     return out
 
 
-def _fmt(v: float, unit: str) -> str:
+def format_error(v: float, unit: str) -> str:
+    """A live error for a label or a progress line: one decimal and its unit, ``-`` when unmeasured."""
     return "-" if not np.isfinite(v) else f"{v:.1f} {unit}"
 
 
@@ -60,7 +61,8 @@ def labelled_tiles(rows: list[dict], images: dict[str, np.ndarray]) -> dict[str,
     live error (``rows``: the frame's ``registration_frames.csv`` rows)."""
     return {r["variant"]: label_tile(images[r["variant"]], r["variant"], [
         f"{r['status']}  landmarks {r['n_landmarks_used']}  features {r['n_features_measured']}",
-        f"median {_fmt(r['px_median'], 'px')}  max {_fmt(r['px_max'], 'px')}  {_fmt(r['mm_mean'], 'mm')}"])
+        f"median {format_error(r['px_median'], 'px')}  max {format_error(r['px_max'], 'px')}  "
+        f"{format_error(r['mm_mean'], 'mm')}"])
         for r in rows}
 
 

@@ -25,7 +25,7 @@ from arreg.app.pipeline.frame import FrameProcessor, make_detector
 from arreg.app.pipeline.frames_csv import write_frames
 from arreg.app.pipeline.latency import estimate_from_source
 from arreg.app.pipeline.models import load_models
-from arreg.app.pipeline.recording import ComparisonRecorder, labelled_tiles
+from arreg.app.pipeline.recording import ComparisonRecorder, format_error, labelled_tiles
 from arreg.app.pipeline.schedule import overlapped, sequential
 from arreg.app.pipeline.sources import open_source
 from arreg.app.pipeline.summary import RunSummary
@@ -34,10 +34,6 @@ from arreg.app.progress import progress
 from arreg.app.render.context import create_context
 from arreg.calib.errors import InputError
 from arreg.calib.json_output import write_json
-
-
-def _fmt(v: float) -> str:
-    return "-" if not np.isfinite(v) else f"{v:.1f} px"
 
 
 def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = True, ctx=None) -> dict:
@@ -98,7 +94,7 @@ def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = Tr
                     if exporter is not None:
                         exporter.add(item.frame.image, item.frame.t_s)
                     bar.update(task, advance=1, status="  ".join(
-                        f"{r['variant']} {_fmt(r['px_median'])}" for r in result.rows))
+                        f"{r['variant']} {format_error(r['px_median'], 'px')}" for r in result.rows))
                     summary.timing["record"].append(time.perf_counter() - t_out)
         if not rows:
             raise InputError(config.video, None, "no frames")
