@@ -23,14 +23,17 @@ $(STAMP): requirements.lock pyproject.toml setup.py
 
 install: $(STAMP) egl
 
-# Offscreen rendering needs Mesa's EGL. Install it when we can (root), else say what to run.
+# Offscreen rendering needs Mesa's EGL; the board-print tests rasterise PDFs with poppler's
+# pdftoppm. Install them when we can (root), else say what to run.
+SYSTEM_PACKAGES := libegl1 libgl1-mesa-dri poppler-utils
 egl:
-	@if ! ldconfig -p | grep -q 'libEGL.so.1' || ! ls /usr/lib/*/dri/swrast_dri.so >/dev/null 2>&1; then \
+	@if ! ldconfig -p | grep -q 'libEGL.so.1' || ! ls /usr/lib/*/dri/swrast_dri.so >/dev/null 2>&1 \
+	    || ! command -v pdftoppm >/dev/null; then \
 	  if [ "$$(id -u)" = 0 ]; then \
-	    echo "installing Mesa EGL (libegl1 libgl1-mesa-dri)"; \
-	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libegl1 libgl1-mesa-dri >/dev/null; \
+	    echo "installing $(SYSTEM_PACKAGES)"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(SYSTEM_PACKAGES) >/dev/null; \
 	  else \
-	    echo "Mesa EGL is missing: run  sudo apt-get install -y libegl1 libgl1-mesa-dri" >&2; exit 1; \
+	    echo "system packages are missing: run  sudo apt-get install -y $(SYSTEM_PACKAGES)" >&2; exit 1; \
 	  fi; \
 	fi
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from arreg.calib.transforms import Pose
 
-_ARRAYS = ("t_host_s", "bird", "position_m", "quat_wxyz", "button")
+_ARRAYS = ("t_host_s", "bird", "position_m", "quat_wxyz", "button", "t_sender_s")
 
 
 @dataclass(frozen=True)
@@ -36,6 +36,8 @@ class TrackerReadings:
     position_m : (N, 3), or None when the output format has no position.
     quat_wxyz : (N, 4) ``src2dst``, or None when the format has no orientation.
     button : (N,) int button bytes, or None without BUTTON MODE.
+    t_sender_s : (N,) the sender's own stamp of each reading (seconds since 1970 UTC, e.g. an
+        OpenIGTLink message's header timestamp), or None for a device that sends none (the FOB).
     src, dst : the frames (``receiver``/``transmitter`` for the magnetic tracker).
     """
 
@@ -44,12 +46,14 @@ class TrackerReadings:
     position_m: np.ndarray | None
     quat_wxyz: np.ndarray | None
     button: np.ndarray | None = None
+    t_sender_s: np.ndarray | None = None
     src: str = "receiver"
     dst: str = "transmitter"
 
     def __post_init__(self) -> None:
         n = len(self.t_host_s)
-        for name, width in (("bird", None), ("position_m", 3), ("quat_wxyz", 4), ("button", None)):
+        for name, width in (("bird", None), ("position_m", 3), ("quat_wxyz", 4), ("button", None),
+                            ("t_sender_s", None)):
             value = getattr(self, name)
             if value is None:
                 continue

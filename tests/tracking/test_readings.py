@@ -43,3 +43,15 @@ def test_a_reading_as_a_named_pose():
     b = TrackerReadings(np.zeros(1), np.zeros(1, int), np.array([[0.1, 0.2, 0.3]]), np.array([rot.IDENTITY_WXYZ]),
                         src="tip", dst="base")
     assert b.pose(0).name == "tip2base" and b.pose(0).position_m.tolist() == [0.1, 0.2, 0.3]
+
+
+def test_the_senders_stamps_travel_with_slices_and_joins():
+    a = TrackerReadings(np.arange(3.0), np.zeros(3, int), np.zeros((3, 3)), np.tile(rot.IDENTITY_WXYZ, (3, 1)),
+                        t_sender_s=1.7e9 + np.arange(3.0))
+    assert_array_equal(a[1:].t_sender_s, 1.7e9 + np.array([1.0, 2.0]))
+    assert_array_equal(TrackerReadings.concat([a, a]).t_sender_s[3:], a.t_sender_s)
+    assert _batch(2).t_sender_s is None  # the FOB sends no stamp of its own
+    with pytest.raises(ValueError, match="with and without t_sender_s"):
+        TrackerReadings.concat([a, _batch(2)])
+    with pytest.raises(ValueError, match=r"t_sender_s has shape \(2,\), expected \(3,\)"):
+        TrackerReadings(a.t_host_s, a.bird, a.position_m, a.quat_wxyz, t_sender_s=np.zeros(2))
