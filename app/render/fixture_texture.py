@@ -1,9 +1,7 @@
 """Print the calibration fixture (grid, tag36h11 tags, circles) into a texture.
 
-Tag images come from ``cv2.aruco``'s ``DICT_APRILTAG_36h11``, whose bit patterns are the
-official ones but drawn rotated by 180 degrees (``generateImageMarker`` vs. the AprilTag
-reference images); we rotate them back so that the AprilTag detector's corner order and
-pose frame match the fixture's layout (pinned by ``tests/tracking/landmarks``).
+Tag images come from :mod:`arreg.tracking.landmarks.tag36h11` (official bits and orientation),
+the same source ``arreg board print`` prints from, so the simulated board is the printed one.
 """
 from __future__ import annotations
 
@@ -12,15 +10,9 @@ import numpy as np
 
 from arreg.app.render.scene import TexturedQuad
 from arreg.tracking.landmarks.layout import Fixture
+from arreg.tracking.landmarks.tag36h11 import tag36h11_image
 
 _SUBPIXEL_BITS = 4
-
-
-def tag36h11_image(tag_id: int, cell_px: int) -> np.ndarray:
-    """Official tag36h11 image of one tag: 8x8 cells (black border + 6x6 data), uint8 gray."""
-    dictionary = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11)
-    img = cv2.aruco.generateImageMarker(dictionary, tag_id, 8 * cell_px, borderBits=1)
-    return np.ascontiguousarray(img[::-1, ::-1])
 
 
 def _texel(fixture: Fixture, x_m: float, y_m: float) -> tuple[float, float]:
