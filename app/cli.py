@@ -19,6 +19,7 @@ from arreg.calib.errors import InputError
 
 # name: (module in arreg.app.commands, one-line help shown by `arreg --help`)
 COMMANDS = {
+    "board": ("board", "print the calibration board at 1:1 scale (PDF, SVG, PNG)"),
     "calibrate": ("calibrate", "calibrate the camera: intrinsics and head-to-camera"),
     "collect": ("collect", "collect paired FOB/truth samples into a crash-safe journal"),
     "demo": ("demo", "the whole story on the simulated lab, ending in a report"),
