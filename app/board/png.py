@@ -8,6 +8,7 @@ cells leave no seam. Discs use the usual one-pixel ramp at the rim, text Pillow'
 from __future__ import annotations
 
 import io
+from typing import Callable
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
@@ -58,13 +59,18 @@ def _paint_disc(img: np.ndarray, cx: float, cy: float, radius: float, rgb) -> No
     img[r0:r1, c0:c1] = np.rint(region).astype(np.uint8)
 
 
-def render(page: Page, dpi: float) -> np.ndarray:
-    """The page as RGB uint8 (H, W, 3) at ``dpi``; pixel (r, c) covers page mm ``[c, c+1) * 25.4 / dpi``."""
+def render(page: Page, dpi: float, advance: Callable[[], None] | None = None) -> np.ndarray:
+    """The page as RGB uint8 (H, W, 3) at ``dpi``; pixel (r, c) covers page mm ``[c, c+1) * 25.4 / dpi``.
+
+    ``advance`` is called after each shape (a progress bar's step; ``len(page.shapes)`` in all).
+    """
     k = dpi / MM_PER_INCH  # px per mm
     w, h = pixel_size(page, dpi)
     img = np.full((h, w, 3), 255, np.uint8)
     texts = []
     for s in page.shapes:
+        if advance is not None:
+            advance()
         if isinstance(s, Rect):
             _paint_grid(img, np.array([s.x_mm, s.x_mm + s.w_mm]) * k, np.array([s.y_mm, s.y_mm + s.h_mm]) * k,
                         np.ones((1, 1), bool), s.rgb)
@@ -88,7 +94,7 @@ def render(page: Page, dpi: float) -> np.ndarray:
     return img
 
 
-def png_bytes(page: Page, dpi: float) -> bytes:
+def png_bytes(page: Page, dpi: float, advance: Callable[[], None] | None = None) -> bytes:
     buffer = io.BytesIO()
-    Image.fromarray(render(page, dpi)).save(buffer, format="PNG", dpi=(dpi, dpi), compress_level=3)
+    Image.fromarray(render(page, dpi, advance)).save(buffer, format="PNG", dpi=(dpi, dpi), compress_level=3)
     return buffer.getvalue()

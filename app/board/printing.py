@@ -19,7 +19,7 @@ from arreg.tracking.landmarks.layout import load_fixture
 FORMATS = {".pdf": "pdf", ".svg": "svg", ".png": "png"}
 DEFAULT_DPI = 300
 DPI_RANGE = (50, 1200)
-MAX_PIXELS = 300_000_000  # a PNG page beyond this is a mistake, not a print
+MAX_PIXELS = 120_000_000  # ~1.5 GB while painting; the packaged board at 600 dpi is 118 Mpx
 CAPTION = "{name}  sha256 {sha}  print at 100 % (no fit to page); check the scale bar"
 
 
@@ -85,8 +85,11 @@ def check_dpi(dpi) -> int:
 
 
 def print_board(fixture_path: str | os.PathLike, output: str | os.PathLike, paper: str | None = None,
-                dpi: int = DEFAULT_DPI, margin_mm: float | None = None) -> BoardPrint:
-    """Write the fixture's board at 1:1 to ``output`` (.pdf, .svg or .png) and say what was written."""
+                dpi: int = DEFAULT_DPI, margin_mm: float | None = None, show_progress: bool = False) -> BoardPrint:
+    """Write the fixture's board at 1:1 to ``output`` (.pdf, .svg or .png) and say what was written.
+
+    ``show_progress``: a progress bar on stderr while a PNG is painted (the vector formats are instant).
+    """
     fmt = output_format(output)
     dpi = check_dpi(dpi)
     if margin_mm is not None and not (math.isfinite(margin_mm) and margin_mm >= 0):
@@ -108,7 +111,14 @@ def print_board(fixture_path: str | os.PathLike, output: str | os.PathLike, pape
         if pixels[0] * pixels[1] > MAX_PIXELS:
             raise InputError(None, "--dpi", f"{dpi} dpi makes a {pixels[0]} x {pixels[1]} px page "
                                             f"(> {MAX_PIXELS // 1_000_000} Mpx); use a lower --dpi")
-        data = png_bytes(page, dpi)
+        if show_progress:
+            from arreg.app.progress import progress
+
+            with progress() as bar:
+                task = bar.add_task(f"painting {pixels[0]} x {pixels[1]} px", total=len(page.shapes), status="")
+                data = png_bytes(page, dpi, lambda: bar.advance(task))
+        else:
+            data = png_bytes(page, dpi)
     with atomic_write(output, "wb") as handle:
         handle.write(data)
     return BoardPrint(os.fspath(output), fmt, page.width_mm, page.height_mm, paper, page.orientation,

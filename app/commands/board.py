@@ -38,6 +38,7 @@ def _print(args) -> int:
     from arreg.tracking.resources import ASSETS_DIR
 
     fixture = args.fixture or ASSETS_DIR / "fixtures" / "board.toml"
-    written = print_board(fixture, args.output, paper=args.paper, dpi=args.dpi, margin_mm=args.margin)
+    written = print_board(fixture, args.output, paper=args.paper, dpi=args.dpi, margin_mm=args.margin,
+                          show_progress=True)
     print(json.dumps(written.to_json(), indent=2) if args.json else written.line())
     return 0
