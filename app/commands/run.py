@@ -28,7 +28,14 @@ def configure(p) -> None:
                    help="--sim: cam2receiver from 'arreg calibrate head-camera' (default the rig's truth)")
     p.add_argument("--tracker-log", metavar="FILE", help="tracker log of the recording ('arreg fob record')")
     p.add_argument("--port", help="live tracker serial port (or sim:// URL)")
-    p.add_argument("--calib", metavar="DIR", help="folder with camera.json, head_camera.json and *.npz models")
+    p.add_argument("--calib", metavar="DIR",
+                   help="folder with camera.json, head_camera.json and any *.npz models (none: the model-free "
+                        "variants raw, raw+vision, raw+pnp, vision)")
+    p.add_argument("--fixture", metavar="TOML",
+                   help="the board in view (--sim renders it); default: the one --calib's results were made with, "
+                        "else assets/fixtures/board.toml")
+    p.add_argument("--holdout-tags", metavar="IDS",
+                   help="comma-separated tag ids measured, never corrected with (default: the fixture's [tags] holdout)")
     p.add_argument("--config", metavar="FILE", help="pipeline configuration (.toml/.json); options override it")
     p.add_argument("--model", action="append", default=[], metavar="NAME=FILE",
                    help="correction model for variant base NAME (repeatable); in --sim, NAME without a file "
@@ -113,6 +120,11 @@ def _overrides(args) -> dict:
         o["overlap"] = args.overlap
     if args.model:
         o["models"] = _models(args.model)
+    if args.holdout_tags is not None:
+        try:
+            o["holdout_tags"] = tuple(int(x) for x in args.holdout_tags.split(",") if x.strip())
+        except ValueError:
+            raise InputError(None, "--holdout-tags", f"expected comma-separated tag ids, got {args.holdout_tags!r}") from None
     return o
 
 
@@ -122,17 +134,19 @@ def build_config(args):
 
     base = load_config(args.config) if args.config else PipelineConfig()
     o = _overrides(args)
+    if args.fixture:  # before --calib: a fixture named here wins over the one its results recorded
+        base = base.with_(fixture=args.fixture)
+    if base.variants is not None and (args.video or args.camera is not None):
+        o.setdefault("variants", [v for v in base.variants if v != "truth"])
     if args.video:
         if not (args.tracker_log and args.calib):
             raise InputError(None, "--video", "needs --tracker-log FILE and --calib DIR")
         base = resolve_calib_dir(base.with_(source="recording", video=args.video, tracker_log=args.tracker_log),
                                  args.calib)
-        o.setdefault("variants", [v for v in base.variants if v != "truth"])
     elif args.camera is not None:
         if not (args.port and args.calib):
             raise InputError(None, "--camera", "needs --port P and --calib DIR")
         base = resolve_calib_dir(base.with_(source="live", camera_index=args.camera, port=args.port), args.calib)
-        o.setdefault("variants", [v for v in base.variants if v != "truth"])
     elif args.sim or not args.config:
         base = base.with_(source="sim", lab=args.sim or base.lab)
     try:

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import json
 import os
+import sys
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
@@ -27,15 +29,13 @@ import numpy as np
 from arreg.calib.errors import InputError
 from arreg.calib.input_files import load_json, load_toml
 from arreg.calib.pose_json import pose_from_json
+from arreg.calib.provenance import file_sha256
 from arreg.tracking.camera.model import CameraModel, load_camera
+from arreg.tracking.landmarks.layout import DEFAULT_FIXTURE, Fixture, load_fixture
 
 SOURCES = ("sim", "recording", "live")
 # transform settings read from a head-camera JSON, and the key each has there
 TRANSFORM_KEYS = {"cam2receiver": "cam2receiver", "board2world": "board2transmitter"}
-DEFAULT_VARIANTS = ("raw", "lut", "lut+vision", "truth")
-# Tags whose corners the hybrid never uses: measured instead (the centre column of board.toml,
-# so measurement sits between correcting tags, and grid intersections everywhere else).
-DEFAULT_HOLDOUT_TAGS = (1, 4)
 
 
 @dataclass
@@ -56,7 +56,8 @@ class PipelineConfig:
         ``board2transmitter``); None in sim = truth.
     models : correction model files by name, e.g. ``{"lut": "lut.npz", "orient": "o.npz"}``;
         in sim, a name without a file gets a quick model of that method (:mod:`arreg.app.pipeline.sim_models`).
-    variants : what to compare, in display order.
+    variants : what to compare, in display order; None = :func:`~arreg.app.pipeline.variants.default_variants`
+        for the source and models (:meth:`variant_names`).
     n_frames, size, fps : frames to process, (width, height) pixels, frame rate.
     tracker_latency_s : how much later the tracker's clock stamps a pose than the video's
         (the pose for frame time t is read at t + latency); ``None`` = estimate from the data.
@@ -65,7 +66,10 @@ class PipelineConfig:
     rig : the simulated head rig: "pipeline" (:meth:`arreg.app.pipeline.rig.Rig.default`), or "head" /
         a head-rig TOML: the rig ``arreg calibrate head-camera --simulate`` calibrates (its camera,
         bracket, room and board), so that tool's results can be passed as ``camera`` / ``cam2receiver``.
-    holdout_tags : tag ids never used for correction, only measured.
+    holdout_tags : tag ids never used for correction, only measured; None = the fixture's own
+        (``[tags] holdout`` of its TOML, :attr:`~arreg.tracking.landmarks.layout.Fixture.holdout_tags`).
+    fixture : the board the camera looks at (a Fixture; a fixture TOML path is read on
+        construction; None = the packaged ``assets/fixtures/board.toml``). A simulated run renders it.
     dropouts : (start_s, duration_s) windows with no tracker records (sim fault injection).
     drop_frames : frame indices the simulated camera never delivers (sim fault injection: the
         frame after each is flagged ``frame_gap``).
@@ -107,7 +111,7 @@ class PipelineConfig:
     cam2receiver: np.ndarray | None = None
     board2world: np.ndarray | None = None
     models: dict[str, str | None] = field(default_factory=lambda: {"lut": None})
-    variants: list[str] = field(default_factory=lambda: list(DEFAULT_VARIANTS))
+    variants: list[str] | None = None
     n_frames: int = 300
     size: tuple[int, int] = (640, 480)
     fps: float = 30.0
@@ -116,7 +120,8 @@ class PipelineConfig:
     sim_latency_s: float = 0.0
     trajectory: str = "fixture"
     rig: str = "pipeline"
-    holdout_tags: tuple[int, ...] = DEFAULT_HOLDOUT_TAGS
+    holdout_tags: tuple[int, ...] | None = None
+    fixture: Fixture | None = None
     dropouts: list[tuple[float, float]] = field(default_factory=list)
     drop_frames: list[int] = field(default_factory=list)
     max_tracker_gap_s: float = 0.1
@@ -146,12 +151,13 @@ class PipelineConfig:
         w, h = self.size
         if w < 64 or h < 48:
             raise ValueError(f"size too small: {w}x{h}")
-        if not self.variants:
-            raise ValueError("no variants to run")
+        if self.variants is not None:
+            self.variants = list(self.variants)
+            if not self.variants:
+                raise ValueError("no variants to run")
         if self.fps <= 0:
             raise ValueError(f"fps must be positive, got {self.fps}")
         self.size = (int(w), int(h))
-        self.holdout_tags = tuple(int(t) for t in self.holdout_tags)
         self.dropouts = [(float(a), float(b)) for a, b in self.dropouts]
         self.drop_frames = sorted({int(i) for i in self.drop_frames})
         self.files = dict(self.files)
@@ -169,6 +175,31 @@ class PipelineConfig:
                 setattr(self, name, load_transform(value, key))
             elif value is not None:
                 setattr(self, name, rigid_transform(value, None, name))
+        if self.fixture is None:
+            self.fixture = load_fixture(DEFAULT_FIXTURE)
+        elif isinstance(self.fixture, (str, os.PathLike)):
+            self.files["fixture"] = os.fspath(self.fixture)
+            self.fixture = load_fixture(self.fixture)
+        elif not isinstance(self.fixture, Fixture):
+            raise TypeError(f"fixture must be a Fixture or a TOML path, got {type(self.fixture).__name__}")
+        if self.holdout_tags is not None:
+            self.holdout_tags = tuple(int(t) for t in self.holdout_tags)
+            missing = [t for t in self.holdout_tags if t not in self.fixture.tag_centres_m]
+            if missing:
+                raise InputError(None, "holdout_tags", f"tag {missing[0]} is not on the board "
+                                 f"{os.path.basename(self.fixture.source)} (its tags: {self.fixture.tag_ids})")
+
+    def variant_names(self) -> list[str]:
+        """The variants this run compares: :attr:`variants`, or the default for the source and models."""
+        from arreg.app.pipeline.variants import default_variants
+
+        if self.variants is not None:
+            return list(self.variants)
+        return default_variants(self.source, [n for n, p in self.models.items() if p or self.source == "sim"])
+
+    def held_out_tags(self) -> tuple[int, ...]:
+        """The tags measured, never used for correction: :attr:`holdout_tags`, or the fixture's."""
+        return self.holdout_tags if self.holdout_tags is not None else self.fixture.holdout_tags
 
     @classmethod
     def simulated(cls, lab: str = "unc-lab", camera=None, cam2receiver=None, models=None, **kwargs) -> "PipelineConfig":
@@ -188,6 +219,8 @@ class PipelineConfig:
             v = getattr(self, f.name)
             if isinstance(v, CameraModel):
                 v = v.to_dict()
+            elif isinstance(v, Fixture):  # the TOML it came from; None for the packaged board
+                v = self.files.get("fixture") or (None if v.source == os.fspath(DEFAULT_FIXTURE) else v.source)
             elif isinstance(v, np.ndarray):
                 v = v.tolist()
             elif isinstance(v, tuple):
@@ -207,6 +240,8 @@ def _from_mapping(d: dict, path) -> PipelineConfig:
     for key in ("camera", "sim_camera"):
         if isinstance(d.get(key), dict):
             d[key] = CameraModel.from_dict(d[key], path)
+    if isinstance(d.get("fixture"), dict):  # the record registration.json's "config" holds
+        d["fixture"] = d["fixture"].get("path")
     for key in TRANSFORM_KEYS:
         if isinstance(d.get(key), list):
             d[key] = rigid_transform(d[key], path, key)
@@ -259,11 +294,21 @@ def load_transform(path: str | os.PathLike, key: str) -> np.ndarray:
     return pose_from_json(load_json(path), key, src, dst, path).as_matrix()
 
 
-def resolve_calib_dir(config: PipelineConfig, calib_dir: str | os.PathLike) -> PipelineConfig:
-    """Fill camera / cam2receiver / board2world / models from a calibration folder:
+def _stderr_warning(line: str) -> None:
+    print(f"arreg: warning: {line}", file=sys.stderr)
+
+
+def resolve_calib_dir(config: PipelineConfig, calib_dir: str | os.PathLike,
+                      warn: Callable[[str], None] = _stderr_warning) -> PipelineConfig:
+    """Fill camera / cam2receiver / board2world / models / fixture from a calibration folder:
     ``head_camera.json`` (``arreg calibrate head-camera``: ``cam2receiver``,
     ``board2transmitter`` and the camera it used), ``camera.json`` (intrinsics; overrides the
-    one inside ``head_camera.json``), and every ``*.npz`` correction model (named by file stem)."""
+    one inside ``head_camera.json``), and every ``*.npz`` correction model (named by file stem;
+    none is fine: the model-free variants need none, and a variant that names a missing model
+    is an error naming the folder, :func:`arreg.app.pipeline.models.load_models`).
+
+    The fixture is the one these files were made with (:func:`calib_fixture`) unless the
+    configuration names one (``--fixture``); ``warn`` gets one line when the two differ."""
     d = Path(calib_dir)
     if not d.is_dir():
         raise InputError(d, None, "no such calibration folder")
@@ -273,9 +318,50 @@ def resolve_calib_dir(config: PipelineConfig, calib_dir: str | os.PathLike) -> P
     camera = d / "camera.json" if (d / "camera.json").is_file() else head
     if camera == head and "camera" not in load_json(head):
         raise InputError(d / "camera.json", None, "missing (camera intrinsics from 'arreg calibrate camera')")
-    models = {p.stem: str(p) for p in sorted(d.glob("*.npz"))}
-    return config.with_(camera=str(camera), cam2receiver=str(head), board2world=str(head),
-                        models=models or config.models)
+    models = {**{n: p for n, p in config.models.items() if p}, **{p.stem: str(p) for p in sorted(d.glob("*.npz"))}}
+    changes = {"camera": str(camera), "cam2receiver": str(head), "board2world": str(head), "models": models}
+    fixture = calib_fixture(config, [head, camera], warn)
+    if fixture is not None:
+        changes["fixture"] = fixture
+    out = config.with_(**changes)
+    out.files["calib"] = str(d)
+    return out
+
+
+def recorded_fixture(path: str | os.PathLike) -> dict | None:
+    """The ``fixture`` record (``{"file", "path", "sha256"}``) of a calibration result, or None
+    for a file without one (made before results recorded their fixture: on the packaged board)."""
+    doc = load_json(path)
+    rec = doc.get("fixture") if isinstance(doc, dict) else None
+    if rec is None:
+        return None
+    if not (isinstance(rec, dict) and isinstance(rec.get("path"), str) and isinstance(rec.get("sha256"), str)):
+        raise InputError(path, "fixture", 'expected {"file": NAME, "path": ABS, "sha256": HEX}')
+    return rec
+
+
+def calib_fixture(config: PipelineConfig, results: list[Path], warn: Callable[[str], None]) -> str | None:
+    """The fixture TOML a run on these calibration ``results`` should use, or None to keep the
+    configuration's: the one it names (``config.files["fixture"]``, e.g. ``--fixture``) wins, with
+    one warning when it is not the recorded one (sha256); else the first recorded one (an error
+    when its file is gone); results without a record keep the configuration's fixture."""
+    recs = [(p, r) for p in dict.fromkeys(results) if (r := recorded_fixture(p)) is not None]
+    if len(recs) == 2 and recs[0][1]["sha256"] != recs[1][1]["sha256"]:
+        warn(f"{recs[0][0]} was made with fixture {recs[0][1]['path']} but {recs[1][0]} with "
+             f"{recs[1][1]['path']} (sha256 differ); using the first")
+    if not recs:
+        return None
+    where, rec = recs[0]
+    given = config.files.get("fixture")
+    if given is not None:
+        if config.fixture.sha256 != rec["sha256"]:
+            warn(f"fixture {given} is not {rec['path']}, the one {where} was made with (sha256 differ); using {given}")
+        return None
+    if not os.path.isfile(rec["path"]):
+        raise InputError(where, "fixture", f"recorded fixture {rec['path']} no longer exists (give --fixture TOML)")
+    if file_sha256(rec["path"]) != rec["sha256"]:
+        warn(f"fixture {rec['path']} changed since {where} was made with it (sha256 differ)")
+    return rec["path"]
 
 
 def check_camera_size(camera: CameraModel, size: tuple[int, int], origin: str | None = None) -> CameraModel:
@@ -287,5 +373,9 @@ def check_camera_size(camera: CameraModel, size: tuple[int, int], origin: str | 
 
 
 def config_summary(config: PipelineConfig) -> dict:
-    """The configuration as stored in ``registration.json`` (arrays as lists)."""
-    return json.loads(json.dumps(config.to_dict()))
+    """The configuration as stored in ``registration.json`` (arrays as lists; the fixture as its
+    record ``{"file", "path", "sha256"}``; variants and hold-out tags as used, defaults resolved)."""
+    d = config.to_dict()
+    d["variants"], d["holdout_tags"] = config.variant_names(), list(config.held_out_tags())
+    d["fixture"] = config.fixture.record()
+    return json.loads(json.dumps(d))

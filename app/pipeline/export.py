@@ -28,12 +28,15 @@ from arreg.tracking.fob.log import LogWriter
 from arreg.tracking.readings import TrackerReadings
 
 
-def write_calib(calib_dir: Path, camera, cam2receiver: np.ndarray, board2world: np.ndarray, models: dict) -> None:
+def write_calib(calib_dir: Path, camera, cam2receiver: np.ndarray, board2world: np.ndarray, models: dict,
+                fixture=None) -> None:
     calib_dir.mkdir(parents=True, exist_ok=True)
     save_camera(calib_dir / "camera.json", camera)
-    write_json(calib_dir / "head_camera.json",
-               {"cam2receiver": pose_to_json(cam2receiver), "board2transmitter": pose_to_json(board2world),
-                "note": "written by arreg run (pipeline export)"})
+    head = {"cam2receiver": pose_to_json(cam2receiver), "board2transmitter": pose_to_json(board2world),
+            "note": "written by arreg run (pipeline export)"}
+    if fixture is not None:  # the board the frames show: a replay of this folder uses it
+        head["fixture"] = fixture.record()
+    write_json(calib_dir / "head_camera.json", head)
     for name, model in models.items():
         save_model(model, calib_dir / f"{name}.npz")
 
@@ -60,7 +63,7 @@ class SourceExporter:
         self.times.append(t_s)
 
     def close(self, tracker, t0_s: float, camera, cam2receiver, board2world, models: dict,
-              keep: bool = True, port: str = "sim") -> None:
+              keep: bool = True, port: str = "sim", fixture=None) -> None:
         self.video.close(keep)
         if not keep:
             return
@@ -69,4 +72,4 @@ class SourceExporter:
         write_tracker_log(self.dir / "tracker_log.csv", *records,
                           {"video_t0_s": repr(float(t0_s)), "video_fps": repr(float(self.fps)), "port": port})
         write_frame_times(self.dir / "frame_times.csv", self.times)
-        write_calib(self.dir / "calib", camera, cam2receiver, board2world, models)
+        write_calib(self.dir / "calib", camera, cam2receiver, board2world, models, fixture)

@@ -87,7 +87,7 @@ class FrameProcessor:
                  latency_s: float):
         self.config, self.source, self.variants, self.detector = config, source, variants, detector
         self.latency_s = float(latency_s)
-        self.finder = FeatureFinder(source.fixture, source.camera, config.holdout_tags)
+        self.finder = FeatureFinder(source.fixture, source.camera, config.held_out_tags())
         self.overlay = Overlay(ctx, source.camera, source.fixture, source.board2world, config.overlay_samples)
         prepare_composite()
         self.faults = FaultMarker(source.fps)
@@ -137,7 +137,7 @@ class FrameProcessor:
         stage = dict.fromkeys(STAGES, 0.0)
         dets, observed = sensed.detections, sensed.observed
         t1 = time.perf_counter()
-        landmarks = correction_landmarks(dets, src.fixture, cam, self.config.holdout_tags)
+        landmarks = correction_landmarks(dets, src.fixture, cam, self.config.held_out_tags())
         poses = self.variants.poses(reading, landmarks, truth)
         t2 = time.perf_counter()
         flags = ";".join(self.faults.flags(frame.t_s, reading.status, len(landmarks),

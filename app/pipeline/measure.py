@@ -37,13 +37,7 @@ BORDER_PX = 8.0
 
 def cross_points(fixture: Fixture) -> np.ndarray:
     """Grid intersections (N, 3), board frame, whose four arms are all printed."""
-    s = fixture.grid_spacing_m
-    p = fixture.grid_points()
-    xy = p[:, :2]
-    ok = (np.abs(xy[:, 0]) < fixture.width_m / 2 - s / 2) & (np.abs(xy[:, 1]) < fixture.height_m / 2 - s / 2)
-    for d in ([s / 2, 0], [-s / 2, 0], [0, s / 2], [0, -s / 2]):
-        ok &= ~fixture.covered_by_tag(xy + d)
-    return p[ok]
+    return fixture.grid_crossings()
 
 
 @dataclass(frozen=True)

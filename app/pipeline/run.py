@@ -47,7 +47,8 @@ def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = Tr
     ``ctx``: the GL context to render with (made and released here when None); it must belong
     to this thread.
     """
-    if "truth" in config.variants and config.source != "sim":
+    names = config.variant_names()
+    if "truth" in names and config.source != "sim":
         raise InputError(None, "variants", "'truth' exists only in simulation")
     out_dir = Path(out_dir)
     own_ctx = ctx is None
@@ -57,7 +58,7 @@ def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = Tr
         source = open_source(config, ctx)
         models = load_models(config, source)
         try:
-            variants = Variants(config.variants, models, source.cam2receiver, source.board2world,
+            variants = Variants(names, models, source.cam2receiver, source.board2world,
                                 source.camera, source.fixture)
         except ValueError as exc:
             raise InputError(None, "variants", str(exc)) from None
@@ -103,13 +104,14 @@ def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = Tr
         records = source.tracker_records()
         if exporter is not None:
             exporter.close(records, source.t0_s, source.camera, source.cam2receiver, source.board2world, models,
-                           port=config.port or config.source)
+                           port=config.port or config.source, fixture=source.fixture)
             exporter = None
             files["source"] = str(out_dir / "source")
         result = {"variants": summary.variants(), **summary.speed(), "overlap": config.overlap,
                   "tracker_latency": {"used_s": float(latency_s), "estimate": latency_info,
                                       "true_s": config.sim_latency_s if config.source == "sim" else None},
                   "n_frames": summary.n_frames, "size": list(config.size), "files": files,
+                  "fixture": source.fixture.record(),
                   "config": config_summary(config),
                   "faults": processor.faults.summary(records, source.faults())}
         if processor.roi is not None:

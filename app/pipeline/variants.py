@@ -23,6 +23,10 @@ from arreg.app.pipeline.tracker_stream import OK, FrameReading
 from arreg.calib.transforms import transform_from_pq
 
 MODES = ("vision", "pnp")
+# What a real source runs without a correction model: nothing here needs a table.
+MODEL_FREE_VARIANTS = ("raw", "raw+vision", "raw+pnp", "vision")
+# The simulation's default: the paper's comparison, with the truth beside.
+SIM_VARIANTS = ("raw", "lut", "lut+vision", "truth")
 
 
 @dataclass(frozen=True)
@@ -44,6 +48,29 @@ def parse_variant(name: str, model_names) -> VariantSpec:
         raise ValueError(f"variant {name!r}: unknown base {base!r} (known: raw, truth, vision, "
                          f"{', '.join(model_names) or 'no models given'})")
     return VariantSpec(name, base, mode or None)
+
+
+def default_variants(source: str, model_names) -> list[str]:
+    """The variants a run compares when none are named: in simulation :data:`SIM_VARIANTS`;
+    from a recording or live devices ``raw``, each model and its ``+vision`` hybrid, or, with no
+    model at all, :data:`MODEL_FREE_VARIANTS`."""
+    if source == "sim":
+        return list(SIM_VARIANTS)
+    names = list(model_names)
+    if not names:
+        return list(MODEL_FREE_VARIANTS)
+    return ["raw", *(v for m in names for v in (m, f"{m}+vision"))]
+
+
+def model_bases(names) -> list[str]:
+    """The correction models ``names`` (variant names) need, in first-use order: every base that is
+    not ``raw``, ``truth`` or ``vision``."""
+    out = []
+    for name in names:
+        base = name.partition("+")[0]
+        if base not in ("raw", "truth", "vision") and base not in out:
+            out.append(base)
+    return out
 
 
 @dataclass

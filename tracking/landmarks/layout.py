@@ -5,17 +5,26 @@ printed face, metres. Tag corners are listed in the order OpenCV's
 ``SOLVEPNP_IPPE_SQUARE`` wants and :mod:`arreg.tracking.landmarks.apriltags` returns:
 top-left, top-right, bottom-right, bottom-left of the tag as printed, i.e. tag-frame
 ``(-L/2, L/2), (L/2, L/2), (L/2, -L/2), (-L/2, -L/2)``.
+
+:func:`load_fixture` refuses a board that cannot be printed or measured
+(:mod:`arreg.tracking.landmarks.fixture_checks`); every refusal is one line naming the file,
+the line and TOML key, and the tags concerned, e.g.
+``board-a4.toml: line 17: [tags] size_m: expected float, got 'x'``.
+
+The held-out tags (``[tags] holdout``) are measured, never used for correction; without the
+key, the tag nearest the board centre is held out (lowest id on a tie).
 """
 from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from arreg.calib.errors import InputError
-from arreg.calib.input_files import load_toml
+from arreg.calib.input_files import load_toml, locate_toml_error, read_text
+from arreg.calib.provenance import file_sha256
 from arreg.tracking.resources import ASSETS_DIR
 
 DEFAULT_FIXTURE = ASSETS_DIR / "fixtures" / "board.toml"
@@ -33,9 +42,10 @@ class Circle:
     inner_rgb: tuple[int, int, int]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Fixture:
-    """Everything printed on the calibration board."""
+    """Everything printed on the calibration board; ``holdout_tags`` are the tags a pipeline run
+    measures and never corrects with; ``source`` the TOML and ``sha256`` its bytes' hash."""
 
     width_m: float
     height_m: float
@@ -49,7 +59,20 @@ class Fixture:
     quiet_zone_m: float
     tag_centres_m: dict[int, np.ndarray]
     circles: list[Circle] = field(default_factory=list)
+    holdout_tags: tuple[int, ...] = ()
     source: str = ""
+    sha256: str = ""
+
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, Fixture):
+            return NotImplemented
+        return all(_same(getattr(self, f.name), getattr(other, f.name)) for f in fields(self))
+
+    __hash__ = None
+
+    def record(self) -> dict:
+        """What a result stores about the board it was made with: ``{"file", "path", "sha256"}``."""
+        return {"file": os.path.basename(self.source), "path": os.path.abspath(self.source), "sha256": self.sha256}
 
     @property
     def tag_ids(self) -> list[int]:
@@ -99,6 +122,34 @@ class Fixture:
         xy = xy[~self.covered_by_tag(xy)]
         return np.column_stack([xy, np.zeros(len(xy))])
 
+    def grid_crossings(self) -> np.ndarray:
+        """Grid intersections (N, 3), board frame, whose four arms are all printed: not on the
+        board's border, not next to a tag's quiet zone or a circle (what the pipeline measures)."""
+        s = self.grid_spacing_m
+        p = self.grid_points()
+        xy = p[:, :2]
+        ok = (np.abs(xy[:, 0]) < self.width_m / 2 - s / 2) & (np.abs(xy[:, 1]) < self.height_m / 2 - s / 2)
+        for d in ([s / 2, 0], [-s / 2, 0], [0, s / 2], [0, -s / 2]):
+            ok &= ~self.covered_by_tag(xy + d)
+        return p[ok]
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, (list, tuple)):
+        return type(a) is type(b) and len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, np.ndarray):
+        return isinstance(b, np.ndarray) and np.array_equal(a, b)
+    if isinstance(a, Circle):
+        return isinstance(b, Circle) and all(_same(getattr(a, f.name), getattr(b, f.name)) for f in fields(a))
+    return a == b
+
+
+def nearest_centre_tag(centres: dict[int, np.ndarray]) -> int:
+    """The tag whose centre is nearest the board centre (lowest id on a tie): the default hold-out."""
+    return min(centres, key=lambda i: (round(float(np.linalg.norm(centres[i])), 9), i))
+
 
 def _get(d: dict, path: str, key: str, kind, where: str):
     if key not in d:
@@ -126,9 +177,29 @@ def read_toml(path: str | os.PathLike) -> dict:
 
 
 def load_fixture(path: str | os.PathLike = DEFAULT_FIXTURE) -> Fixture:
-    """Parse and check a fixture TOML; any problem is an :class:`InputError`."""
+    """Parse and check a fixture TOML; any problem is an :class:`InputError` located by line and key."""
+    from arreg.tracking.landmarks.fixture_checks import check_fixture
+
     path = os.fspath(path)
     d = read_toml(path)
+    try:
+        fixture = _parse(d, path)
+        check_fixture(fixture)
+    except InputError as exc:
+        raise locate_toml_error(exc, read_text(path)[0]) from None
+    return fixture
+
+
+def _holdout(t: dict, path: str, centres: dict[int, np.ndarray]) -> tuple[int, ...]:
+    if "holdout" not in t:
+        return (nearest_centre_tag(centres),) if centres else ()
+    v = _get(t, path, "holdout", list, "tags")
+    if not all(isinstance(i, int) and not isinstance(i, bool) for i in v):
+        raise InputError(path, "[tags] holdout", f"expected a list of tag ids, got {v!r}")
+    return tuple(v)
+
+
+def _parse(d: dict, path: str) -> Fixture:
     for section in ("board", "grid", "tags"):
         if not isinstance(d.get(section), dict):
             raise InputError(path, f"[{section}]", "missing section")
@@ -140,21 +211,21 @@ def load_fixture(path: str | os.PathLike = DEFAULT_FIXTURE) -> Fixture:
         raise InputError(path, "[tags] family", f"only tag36h11 is supported, got {family!r}")
     centres: dict[int, np.ndarray] = {}
     for i, row in enumerate(_get(t, path, "layout", list, "tags")):
-        if not (isinstance(row, list) and len(row) == 3 and isinstance(row[0], int)
-                and all(isinstance(v, (int, float)) and math.isfinite(v) for v in row[1:])):
+        if not (isinstance(row, list) and len(row) == 3 and isinstance(row[0], int) and not isinstance(row[0], bool)
+                and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                        for v in row[1:])):
             raise InputError(path, f"[tags] layout[{i}]", f"expected [id, x, y], got {row!r}")
         if row[0] in centres:
-            raise InputError(path, f"[tags] layout[{i}]", f"duplicate tag id {row[0]}")
+            first = list(centres).index(row[0])
+            raise InputError(path, f"[tags] layout[{i}]", f"duplicate tag id {row[0]} (also layout[{first}])")
         if not 0 <= row[0] < 587:
             raise InputError(path, f"[tags] layout[{i}]", f"tag36h11 ids are 0..586, got {row[0]}")
         centres[row[0]] = np.array(row[1:], dtype=float)
-    # Tags are printed cell by cell: cells and edges must be whole texels or they get resampled.
-    for tag_id, c in centres.items():
-        edges = np.concatenate([c - size / 2, [size / 8]]) * tpm
-        if np.any(np.abs(edges - np.round(edges)) > 1e-6):
-            raise InputError(path, "[tags] layout", f"tag {tag_id}: edges/cells not on whole texels at {tpm} texels/m")
     circles = []
-    for i, c in enumerate(d.get("circles", [])):
+    raw_circles = d.get("circles", [])
+    if not (isinstance(raw_circles, list) and all(isinstance(c, dict) for c in raw_circles)):
+        raise InputError(path, "[[circles]]", "expected an array of tables")
+    for i, c in enumerate(raw_circles):
         where = f"circles[{i}]"
         centre = _get(c, path, "centre", list, where)
         if len(centre) != 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
@@ -169,4 +240,5 @@ def load_fixture(path: str | os.PathLike = DEFAULT_FIXTURE) -> Fixture:
         grid_spacing_m=_get(g, path, "spacing_m", float, "grid"),
         grid_line_width_m=_get(g, path, "line_width_m", float, "grid"), grid_rgb=_rgb(g, path, "rgb", "grid"),
         tag_family=family, tag_size_m=size, quiet_zone_m=_get(t, path, "quiet_zone_m", float, "tags"),
-        tag_centres_m=centres, circles=circles, source=path)
+        tag_centres_m=centres, circles=circles, holdout_tags=_holdout(t, path, centres), source=path,
+        sha256=file_sha256(path))

@@ -23,7 +23,6 @@ from arreg.app.pipeline.tracker_stream import OUT_OF_SPAN, FrameReading, Tracker
 from arreg.calib.errors import InputError
 from arreg.tracking.camera.frame_sources import Frame
 from arreg.tracking.fob.driver import FobConfig, FobDriver, open_port
-from arreg.tracking.landmarks.layout import load_fixture
 from arreg.tracking.readings import TrackerReadings
 
 WINDOW_S = 2.0  # tracker history interpolated over
@@ -61,7 +60,7 @@ class LiveSource:
             raise InputError(None, "--calib", "a live run needs camera.json and head_camera.json")
         self.config = config
         self.fps = config.fps
-        self.fixture = load_fixture()
+        self.fixture = config.fixture
         self.camera = check_camera_size(config.camera, config.size, config.files.get("camera"))
         self.cam2receiver, self.board2world = config.cam2receiver, config.board2world
         self.capture = open_capture(config.camera_index, config.size)

@@ -20,7 +20,6 @@ from arreg.app.pipeline.tracker_stream import FrameReading, TrackerStream
 from arreg.calib.errors import InputError
 from arreg.tracking.camera.frame_sources import Frame, VideoFileSource
 from arreg.tracking.fob.log import read_log
-from arreg.tracking.landmarks.layout import load_fixture
 
 
 class RecordingSource:
@@ -31,7 +30,7 @@ class RecordingSource:
         if not (config.video and config.tracker_log):
             raise InputError(None, "recording", "needs --video FILE and --tracker-log FILE")
         self.config = config
-        self.fixture = load_fixture()
+        self.fixture = config.fixture
         self.video = VideoFileSource(config.video)
         log = read_log(config.tracker_log)
         if len(log) < 2:

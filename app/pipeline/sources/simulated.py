@@ -27,7 +27,6 @@ from arreg.tracking.fob.emulator import FobEmulator
 from arreg.tracking.fob.pose_sources import TrajectorySource, load_lab
 from arreg.tracking.fob.trajectory import read_trajectory
 from arreg.tracking.fob.transport import InProcessSerial
-from arreg.tracking.landmarks.layout import load_fixture
 from arreg.tracking.readings import TrackerReadings
 
 DEFAULT_SENSOR = SensorModel(blur_sigma_px=0.6, read_noise=2.0, shot_noise=0.3)
@@ -43,7 +42,7 @@ class SimSource:
         self.fps = config.fps
         self.rig = Rig.default() if config.rig == "pipeline" else Rig.from_head_rig(
             None if config.rig == "head" else config.rig)
-        self.fixture = load_fixture()
+        self.fixture = config.fixture
         w, h = config.size
         # Same horizontal field of view at every size: 1280x720 sees the board with more pixels.
         true_camera = (config.sim_camera if config.sim_camera is not None

@@ -87,3 +87,28 @@ def test_cli_camera_index_that_does_not_exist_is_one_line(tmp_path, capfd, sim_r
     err = capfd.readouterr().err  # fd level: OpenCV's own C++ warnings would land here too
     assert code == 2 and err == f"arreg: error: camera {index}: cannot open the camera (no such device, or it is busy)\n"
     assert not (tmp_path / "out" / "registration.json").exists()
+
+
+def _model_free_calib(sim_run, tmp_path) -> Path:
+    """The saved source's calibration without its *.npz models."""
+    calib = tmp_path / "calib"
+    calib.mkdir()
+    for name in ("camera.json", "head_camera.json"):
+        (calib / name).write_bytes((sim_run[1] / "source" / "calib" / name).read_bytes())
+    return calib
+
+
+def test_cli_recording_with_a_model_free_calib_folder(sim_run, tmp_path, capsys):
+    src, calib = sim_run[1] / "source", _model_free_calib(sim_run, tmp_path)
+    args = ["run", "--video", str(src / "video.mkv"), "--tracker-log", str(src / "tracker_log.csv"),
+            "--calib", str(calib), "--frames", "6", "--no-record", "--quiet", "--json"]
+    assert main([*args, "--variants", "raw,vision,raw+vision", "--out", str(tmp_path / "a")]) == 0
+    assert list(json.loads(capsys.readouterr().out)["variants"]) == ["raw", "vision", "raw+vision"]
+    assert main([*args, "--out", str(tmp_path / "b")]) == 0  # no model, no --variants: the model-free ones
+    result = json.loads(capsys.readouterr().out)
+    assert list(result["variants"]) == ["raw", "raw+vision", "raw+pnp", "vision"]
+    assert result["variants"]["raw+pnp"]["frames"].get("ok", 0) > 0
+    assert main([*args, "--variants", "raw,lut+vision", "--out", str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"arreg: error: {calib}: variant 'lut+vision': needs correction model 'lut'")
+    assert "lut.npz" in err and err.count("\n") == 1 and not (tmp_path / "c" / "registration.json").exists()

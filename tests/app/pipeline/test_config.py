@@ -60,7 +60,8 @@ def test_calib_dir_needs_its_files(tmp_path):
     (tmp_path / "head_camera.json").write_text(json.dumps({"cam2receiver": m, "board2transmitter": m,
                                                            "camera": camera.to_dict()}))
     c = resolve_calib_dir(PipelineConfig(), tmp_path)  # the head-camera result carries its camera
-    assert c.files["camera"] == str(tmp_path / "head_camera.json") and c.models == {"lut": None}
+    assert c.files["camera"] == str(tmp_path / "head_camera.json") and c.files["calib"] == str(tmp_path)
+    assert c.models == {}  # no *.npz: nothing to correct with, which the model-free variants do not need
     np.testing.assert_array_equal(c.camera.K, camera.K)
     with pytest.raises(InputError, match="no such calibration folder"):
         resolve_calib_dir(PipelineConfig(), tmp_path / "nope")
