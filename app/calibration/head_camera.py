@@ -13,7 +13,7 @@ simulated lab, measures the error against the simulator's truth.
 The result file, format ``arreg-head-camera/1``: ``cam2receiver`` and ``board2transmitter``
 in the one pose shape (:mod:`arreg.calib.pose_json`; the pipeline reads them there), the
 chosen method, residuals and leave-one-out error, every closed form, the camera, the
-provenance; with a correction model on a simulated lab also the ``uncorrected`` solution and
+fixture (``{"file", "path", "sha256"}``: ``arreg run --calib`` uses that board), the provenance; with a correction model on a simulated lab also the ``uncorrected`` solution and
 ``improvement_from_correction``.
 """
 from __future__ import annotations
@@ -63,6 +63,7 @@ class HeadCameraStations:
     truth: dict[str, np.ndarray] | None = None
     source: str | None = None
     provenance: dict = field(default_factory=dict)
+    fixture: dict | None = None  # Fixture.record() of the board the stations saw
 
 
 def _corrected(correction: PathLike, position_m: np.ndarray, quat_wxyz: np.ndarray):
@@ -112,7 +113,8 @@ def simulated_stations(fixture: Fixture, lab: str = "unc-lab", rig: PathLike | N
                          "orientation_bias_deg": orientation_bias_deg(q, vq)}
         sets[name] = StationSet([s for s in stations if s is not None], tracker_error)
     truth = {"cam2receiver": head.cam2receiver, "board2transmitter": sim.board2world}
-    return HeadCameraStations(sets, model, truth, provenance={"lab": the_lab.name, "rig": str(rig_path)})
+    return HeadCameraStations(sets, model, truth, provenance={"lab": the_lab.name, "rig": str(rig_path)},
+                              fixture=fixture.record())
 
 
 def recorded_stations(fixture: Fixture, video: PathLike, tracker_log: PathLike, camera: PathLike,
@@ -137,7 +139,7 @@ def recorded_stations(fixture: Fixture, video: PathLike, tracker_log: PathLike, 
                                                latency_s, every)
     name = "corrected" if correction else "raw"
     return HeadCameraStations({name: StationSet(stations)}, model, source=os.fspath(video),
-                              provenance={"frames_used": frames})
+                              provenance={"frames_used": frames}, fixture=fixture.record())
 
 
 @dataclass(frozen=True)
@@ -183,6 +185,7 @@ class HeadCameraResult:
     solves: dict[str, HeadCameraSolve]
     camera: CameraModel
     provenance: dict
+    fixture: dict | None = None
 
     @property
     def main(self) -> HeadCameraSolve:
@@ -198,6 +201,8 @@ class HeadCameraResult:
     def to_json(self) -> dict:
         """The ``arreg-head-camera/1`` document."""
         out = {"format": FORMAT, **self.main.to_json(), "camera": self.camera.to_dict(), "provenance": self.provenance}
+        if self.fixture is not None:
+            out["fixture"] = self.fixture
         improvement = self.improvement_from_correction()
         if improvement is not None:
             out["uncorrected"] = self.solves["raw"].to_json()
@@ -255,4 +260,5 @@ def calibrate_head_camera(stations: HeadCameraStations, refinement: str = "joint
         solves[name] = dataclasses.replace(solve, tracker_error=found.tracker_error)
         if on_solve is not None:
             on_solve(name, solves[name])
-    return HeadCameraResult(solves, stations.camera, {**provenance(command, seed, inputs or {}), **stations.provenance})
+    return HeadCameraResult(solves, stations.camera, {**provenance(command, seed, inputs or {}), **stations.provenance},
+                            stations.fixture)

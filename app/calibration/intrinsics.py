@@ -82,6 +82,7 @@ class CameraResult:
     frames_read: int
     provenance: dict
     truth: CameraModel | None = None
+    fixture: dict | None = None  # Fixture.record() of the board the views show
 
     def focal_error_pct(self) -> list[float] | None:
         """fx and fy error against the truth, percent (None without a truth)."""
@@ -91,10 +92,13 @@ class CameraResult:
 
     def to_json(self) -> dict:
         """The intrinsics file: the camera model at the top (``load_camera`` reads it) and under
-        ``camera``, the fit's statistics, settings, provenance and, when simulated, the truth."""
+        ``camera``, the fit's statistics, settings, provenance, the fixture (``{"file", "path",
+        "sha256"}``: ``arreg run --calib`` uses that board) and, when simulated, the truth."""
         cam = self.camera.to_dict()
         out = {**cam, "camera": cam, **self.fit.summary(), "dist_model": self.dist_model, "passes": self.passes,
                "frames_read": self.frames_read, "provenance": self.provenance}
+        if self.fixture is not None:
+            out["fixture"] = self.fixture
         if self.truth is not None:
             out["truth"] = {"camera": self.truth.to_dict(), "focal_error_pct": self.focal_error_pct()}
         return out
@@ -142,4 +146,4 @@ def calibrate_camera(views: FixtureViews, fixture: Fixture, dist_model: str = "k
     except ValueError as exc:
         raise InputError(views.path, None, f"{exc} (of {n_frames} frames)") from None
     return CameraResult(CameraModel(fit.K, fit.dist, *size), fit, dist_model, passes, n_frames,
-                        provenance(command, seed, inputs or {}), views.truth)
+                        provenance(command, seed, inputs or {}), views.truth, fixture.record())

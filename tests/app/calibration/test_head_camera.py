@@ -53,3 +53,4 @@ def test_the_pipeline_reads_the_result_file(tmp_path):
     assert "leave_one_out_rms_px" not in doc["residuals"] and "uncorrected" not in doc
     pose = pose_from_json(doc, "cam2receiver", "cam", "receiver", tmp_path / "head_camera.json")
     np.testing.assert_allclose(pose.as_matrix(), result.main.cam2receiver, atol=1e-9)
+    assert doc["fixture"] == load_fixture().record()  # the board a run on this result uses

@@ -19,6 +19,19 @@ def test_rendered_views_calibrate_to_the_truth(tmp_path):
     assert doc["provenance"]["command"] == "arreg test" and doc["provenance"]["inputs"] == {}
     result.save(tmp_path / "camera.json")
     assert load_camera(tmp_path / "camera.json").size == (640, 480)
+    assert doc["fixture"] == fixture.record() and doc["fixture"]["file"] == "board.toml"
+
+
+def test_rendered_views_of_the_a4_board_calibrate_to_the_truth():
+    """A smaller board with fewer, smaller tags (5 of 40 mm) still recovers the simulator's intrinsics."""
+    from arreg.tracking.resources import ASSETS_DIR
+
+    fixture = load_fixture(ASSETS_DIR / "fixtures" / "board-a4.toml")
+    result = calibrate_camera(rendered_views(fixture, 8, seed=0), fixture, seed=0)
+    doc = result.to_json()
+    assert doc["rms_px"] < 0.2 and len(result.fit.per_view_rms_px) == 8
+    assert max(abs(e) for e in doc["truth"]["focal_error_pct"]) < 0.5
+    assert doc["fixture"]["file"] == "board-a4.toml" and doc["fixture"]["sha256"] == fixture.sha256
 
 
 def test_calibrate_camera_from_a_video_and_an_image_folder(tmp_path):

@@ -73,3 +73,17 @@ def test_unknown_distortion_model_is_refused_with_the_library_s_names(tmp_path, 
     assert main(["calibrate", "camera", "--simulate", "--dist-model", "k9", "-o", str(tmp_path / "o.json")]) == 2
     assert capsys.readouterr().err == f"arreg: error: --dist-model: choose from {', '.join(DIST_MODELS)}\n"
     assert not (tmp_path / "o.json").exists()
+
+
+def test_head_camera_simulated_on_the_a4_board(tmp_path, capsys):
+    from arreg.tracking.landmarks.layout import load_fixture
+    from arreg.tracking.resources import ASSETS_DIR
+
+    a4 = ASSETS_DIR / "fixtures" / "board-a4.toml"
+    out = tmp_path / "hc.json"
+    assert main(["calibrate", "head-camera", "--simulate", "--fixture", str(a4), "--stations", "6",
+                 "--refinement", "pose", "--no-loo", "-o", str(out)]) == 0
+    r = json.loads(out.read_text())
+    assert r["stations"] >= 5 and r["truth"]["rotation_error_deg"] < 5 and r["truth"]["translation_error_mm"] < 60
+    assert r["fixture"] == load_fixture(a4).record() and r["provenance"]["inputs"]["fixture"]["sha256"]
+    assert "RESULT vs simulator truth" in capsys.readouterr().err

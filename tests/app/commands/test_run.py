@@ -112,3 +112,20 @@ def test_cli_recording_with_a_model_free_calib_folder(sim_run, tmp_path, capsys)
     err = capsys.readouterr().err
     assert err.startswith(f"arreg: error: {calib}: variant 'lut+vision': needs correction model 'lut'")
     assert "lut.npz" in err and err.count("\n") == 1 and not (tmp_path / "c" / "registration.json").exists()
+
+
+def test_cli_fixture_and_holdout_tags_options(capsys):
+    from arreg.tracking.resources import ASSETS_DIR
+
+    a4 = str(ASSETS_DIR / "fixtures" / "board-a4.toml")
+    parser = build_parser()
+    c = build_config(parser.parse_args(["run", "--sim", "--fixture", a4]))
+    assert c.fixture.tag_ids == [10, 11, 12, 13, 14] and c.held_out_tags() == (12,)
+    c = build_config(parser.parse_args(["run", "--sim", "--fixture", a4, "--holdout-tags", "10,14"]))
+    assert c.held_out_tags() == (10, 14)
+    assert build_config(parser.parse_args(["run", "--sim", "--holdout-tags", "0"])).held_out_tags() == (0,)
+    assert main(["run", "--sim", "--fixture", a4, "--holdout-tags", "4"]) == 2
+    err = capsys.readouterr().err
+    assert "holdout_tags: tag 4 is not on the board board-a4.toml" in err and err.count("\n") == 1
+    assert main(["run", "--sim", "--holdout-tags", "one"]) == 2
+    assert "--holdout-tags: expected comma-separated tag ids" in capsys.readouterr().err
