@@ -10,7 +10,8 @@ def run_demo_command(args) -> int:
     from arreg.app.demo.summary import print_summary
 
     changes = {k: v for k, v in (("out", args.out), ("samples", args.samples), ("frames", args.frames),
-                                 ("seed", args.seed), ("workers", args.workers)) if v is not None}
+                                 ("seed", args.seed), ("workers", args.workers),
+                                 ("fixture", args.fixture)) if v is not None}
     cfg = DemoConfig.quick_config(**changes) if args.quick else DemoConfig(**changes)
     result = run_demo(cfg, show_progress=not args.no_progress, log=lambda msg: print(msg, file=sys.stderr))
     if args.json:
@@ -31,6 +32,8 @@ def configure(p) -> None:
     p.add_argument("--frames", type=int, help="pipeline frames (300; quick 12)")
     p.add_argument("--seed", type=int, help="base seed of every step (1)")
     p.add_argument("--workers", type=int, help="processes for independent steps (2)")
+    p.add_argument("--fixture", metavar="TOML",
+                   help="the board the camera is calibrated on and the pipeline sees (default assets/fixtures/board.toml)")
     p.add_argument("--quick", action="store_true", help="small numbers everywhere, for a first look or a test")
     p.add_argument("--json", action="store_true", help="print paths, times and targets as JSON")
     p.add_argument("--no-progress", dest="no_progress", action="store_true", help="no progress bars")

@@ -32,6 +32,9 @@ class DemoConfig:
     camera_views: int = 20
     stations: int = 20
     workers: int = 2
+    # the board the camera calibrations and the pipeline see: a fixture TOML (None: the packaged
+    # assets/fixtures/board.toml); the simulated rig renders it
+    fixture: str | None = None
     # the §4.7 sweep: positions at the [volume] box's centre and quartiles (per_axis³ + 1), a coarse
     # azimuth x elevation grid at rolls -40, 0, 40 deg (still samples, so it is quick)
     orientation_per_axis: int = 2

@@ -23,6 +23,17 @@ def _command_line(*argv) -> str:
     return " ".join(["arreg", *map(str, argv)])
 
 
+def _fixture(cfg: DemoConfig):
+    """The board of the calibration steps (``cfg.fixture``, or the packaged one)."""
+    from arreg.tracking.landmarks.layout import DEFAULT_FIXTURE, load_fixture
+
+    return load_fixture(cfg.fixture or DEFAULT_FIXTURE)
+
+
+def _fixture_args(cfg: DemoConfig) -> list:
+    return ["--fixture", cfg.fixture] if cfg.fixture else []
+
+
 def step_collect(cfg: DemoConfig, layout: RunLayout, show_progress: bool = True) -> None:
     """Collect through the FOB protocol into the journal (resuming one that is there), then export."""
     from arreg.app.collection.export import export_journal
@@ -102,13 +113,13 @@ def step_orientation(cfg: DemoConfig, layout: RunLayout) -> None:
 def step_intrinsics(cfg: DemoConfig, layout: RunLayout) -> None:
     """Camera intrinsics from rendered views of the board, to ``camera/intrinsics.json``."""
     from arreg.app.calibration.intrinsics import calibrate_camera, rendered_views
-    from arreg.tracking.landmarks.layout import load_fixture
 
     seed = cfg.seeds()["camera"]
-    fixture = load_fixture()
+    fixture = _fixture(cfg)
     command = _command_line("calibrate", "camera", "--simulate", "--frames", cfg.camera_views, "--seed", seed,
-                            "-o", layout.intrinsics_json)
-    result = calibrate_camera(rendered_views(fixture, cfg.camera_views, seed), fixture, seed=seed, command=command)
+                            *_fixture_args(cfg), "-o", layout.intrinsics_json)
+    result = calibrate_camera(rendered_views(fixture, cfg.camera_views, seed), fixture, seed=seed, command=command,
+                              inputs={"fixture": cfg.fixture})
     result.save(layout.intrinsics_json)
     _note(f"intrinsics from {len(result.fit.per_view_rms_px)} of {result.frames_read} views: "
           f"RMS {result.fit.rms_px:.3f} px, focal length error {result.focal_error_pct()[0]:+.3f} %")
@@ -117,18 +128,19 @@ def step_intrinsics(cfg: DemoConfig, layout: RunLayout) -> None:
 def step_head_camera(cfg: DemoConfig, layout: RunLayout) -> None:
     """Head-to-camera from simulated stations, tracker poses corrected by the best model built."""
     from arreg.app.calibration.head_camera import calibrate_head_camera, simulated_stations
-    from arreg.tracking.landmarks.layout import load_fixture
 
     aware = layout.model(ORIENTATION_METHOD)
     model = aware if aware.is_file() else layout.model("lut")  # --quick builds no orientation-aware table
     seed = cfg.seeds()["camera"]
     argv = ["calibrate", "head-camera", "--simulate", "--lab", cfg.lab, "--camera", layout.intrinsics_json,
-            "--correction", model, "--stations", cfg.stations, "--seed", seed, "-o", layout.head_camera_json]
-    stations = simulated_stations(load_fixture(), cfg.lab, camera=layout.intrinsics_json, n_stations=cfg.stations,
+            "--correction", model, "--stations", cfg.stations, "--seed", seed, *_fixture_args(cfg),
+            "-o", layout.head_camera_json]
+    stations = simulated_stations(_fixture(cfg), cfg.lab, camera=layout.intrinsics_json, n_stations=cfg.stations,
                                   seed=seed, correction=model, log=_note)
     result = calibrate_head_camera(stations, with_leave_one_out=not cfg.quick, seed=seed,
                                    command=_command_line(*argv, *(["--no-loo"] if cfg.quick else [])),
-                                   inputs={"camera": layout.intrinsics_json, "correction": model})
+                                   inputs={"camera": layout.intrinsics_json, "correction": model,
+                                           "fixture": cfg.fixture})
     result.save(layout.head_camera_json)
     truth = result.main.truth_error
     _note(f"head-to-camera from {result.main.stations} stations: rotation error {truth['rotation_error_deg']:.3f} deg, "
@@ -142,7 +154,7 @@ def _pipeline_config(cfg: DemoConfig, layout: RunLayout, variants: list[str], n_
     return PipelineConfig.simulated(lab=cfg.lab, camera=str(layout.intrinsics_json),
                                     cam2receiver=str(layout.head_camera_json), rig="head", models=models,
                                     variants=variants, n_frames=n_frames, size=cfg.size,
-                                    seed=cfg.seeds()["pipeline"], **kw)
+                                    seed=cfg.seeds()["pipeline"], fixture=cfg.fixture, **kw)
 
 
 def step_throughput(cfg: DemoConfig, layout: RunLayout) -> dict:
