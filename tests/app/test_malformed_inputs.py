@@ -375,7 +375,7 @@ CASES = [
     # calibration fixture TOML (arreg calibrate camera --fixture)
     Case("fixture-syntax-error", "fixture", _toml_replace(r"^\[tags\]", "[tags"), r"line \d+, column \d+"),
     Case("fixture-not-utf8", "fixture", _bytes(lambda b: b.replace(b"tag36h11", b"tag36h\xb11", 1)), r"byte \d+"),
-    Case("fixture-inf", "fixture", _toml_replace(r"^size_m = [\d.]+", "size_m = inf"), r"\[tags\] size_m"),
+    Case("fixture-inf", "fixture", _toml_replace(r"^size_m = [\d.]+", "size_m = inf"), r"line \d+: \[tags\] size_m"),
     Case("fixture-missing-section", "fixture", _toml_replace(r"^\[grid\]", "[gridlines]"), r"\[grid\]"),
 ]
 
