@@ -33,6 +33,10 @@ def registration_section(summary: dict | None, frames: dict[str, FrameTable] | N
                     "counterparts in the frame, at grid intersections and tag corners not used for the correction. "
                     "Targets: lut+vision median <= 2 px at 640x480, raw an order of magnitude worse, lut between."),
              h.table(["variant", "px mean", "px median", "px max", "mm mean", "mm median"], rows)]
+    fixture = summary.get("fixture")  # registration.json before fixtures were recorded: the packaged board
+    if isinstance(fixture, dict):
+        parts.append(h.note(f"Fixture: {fixture.get('file')} (sha256 {str(fixture.get('sha256'))[:12]}…, "
+                            f"holdout tags {summary.get('config', {}).get('holdout_tags')})"))
     pose = {name: dict(flatten(v["pose"])) for name, v in variants.items() if isinstance(v.get("pose"), dict)}
     keys = list(dict.fromkeys(k for p in pose.values() for k in p))
     if keys:
