@@ -13,7 +13,7 @@ texels_per_m = 4000
 rgb = [240, 240, 240]
 
 [grid]
-spacing_m = 0.03
+spacing_m = 0.015
 line_width_m = 0.001
 rgb = [50, 50, 50]
 
