@@ -18,10 +18,9 @@ from __future__ import annotations
 from typing import Callable, Iterator, Protocol
 
 from arreg.tracking.readings import TrackerReadings
+from arreg.tracking.tracker_error import TrackerError
 
-
-class TrackerError(RuntimeError):
-    """A tracker failed in a way its driver could not recover from (one line, for the user)."""
+__all__ = ["Tracker", "TrackerError", "open_tracker"]
 
 
 class Tracker(Protocol):
@@ -49,3 +48,42 @@ class Tracker(Protocol):
 
     def __exit__(self, *exc) -> None:
         ...
+
+
+def open_tracker(port: str, timeout_s: float | None = None, src: str | None = None, dst: str | None = None,
+                 **fob_options) -> Tracker:
+    """The tracker ``port`` names, connected and streaming-ready.
+
+    * ``igtl://...``: an :class:`~arreg.tracking.igtl.client.IgtlTracker` (``timeout_s``: the
+      connect and first-reading timeout; ``src``/``dst``: the readings' frames, default
+      ``receiver``/``transmitter``);
+    * anything else: a Flock of Birds, detected and initialised as ``arreg fob stream`` does
+      (:func:`arreg.tracking.fob.detect.open_detected`; ``fob_options`` are its settings:
+      ``birds``, ``ert``, ``hemisphere``, ``quaternion``...). Its readings are always
+      ``receiver2transmitter`` and its waits are the driver's own (``timeout_s`` is not used).
+
+    A bad ``port`` is an :class:`~arreg.calib.errors.InputError`; a device that does not
+    answer, a :class:`TrackerError` (:class:`~arreg.tracking.fob.driver.FobError` is one).
+    """
+    from arreg.calib.errors import InputError
+    from arreg.tracking.igtl.url import is_igtl_url
+
+    if is_igtl_url(port):
+        from arreg.tracking.igtl.client import IgtlTracker
+
+        if fob_options:
+            raise InputError(port, None, f"option(s) {', '.join(sorted(fob_options))} are for a Flock of Birds port")
+        frames = {k: v for k, v in (("src", src), ("dst", dst)) if v is not None}
+        return IgtlTracker(port, timeout_s=timeout_s, **frames)
+    if (src, dst) not in ((None, None), ("receiver", "transmitter")):
+        raise InputError(port, None, "a Flock of Birds reads receiver2transmitter only")
+    from arreg.tracking.fob.detect import open_detected
+    from arreg.tracking.fob.records import Format
+
+    fob_options.setdefault("format", Format.POSITION_QUATERNION)
+    try:
+        return open_detected(port, **fob_options)
+    except (TypeError, ValueError) as exc:
+        if isinstance(exc, InputError):
+            raise
+        raise InputError(port, "options", str(exc)) from None

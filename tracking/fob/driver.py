@@ -56,6 +56,7 @@ from arreg.tracking.fob.parser import RecordBatch, StreamParser
 from arreg.tracking.fob.records import Format, Layout, decode_pose
 from arreg.tracking.fob.scaling import POSITION_FULL_SCALE_IN, UNIT_FULL_SCALE, from_word
 from arreg.tracking.readings import TrackerReadings
+from arreg.tracking.tracker_error import TrackerError
 
 log = logging.getLogger(__name__)
 
@@ -65,7 +66,7 @@ PLAUSIBLE_TOL = 0.01
 AUTOCONFIG_MIN_S = 0.6  # the manual: wait at least 600 ms after AUTO-CONFIG
 
 
-class FobError(RuntimeError):
+class FobError(TrackerError):
     """A device or link failure, one line: timeouts, short replies, device error codes."""
 
 
@@ -214,6 +215,7 @@ class FobDriver:
         self.port = open_port(port, config.baud) if isinstance(port, str) else port
         self._now = getattr(self.port, "monotonic", time.monotonic)
         self._sleep = getattr(self.port, "sleep", time.sleep)
+        self.clock = self._now  # the Tracker contract's clock of t_host_s
         self.parser = StreamParser(config.layout, tail="hold")
         self.reinitialisations = 0
         self.reopenings = 0
@@ -525,12 +527,19 @@ class FobDriver:
         self.port = open_port(self.path, self.config.baud)
         self.reopenings += 1
 
+    def meta(self) -> dict[str, str]:
+        """What a tracker log's header records about this flock."""
+        name = self.path if self.path is not None else getattr(self.port, "port", None) or type(self.port).__name__
+        return {"port": str(name), "quaternion": self.config.quaternion,
+                "birds": ",".join(map(str, self.config.addresses))}
+
     def health(self) -> dict:
         """Counters and the recovery events so far (JSON-ready)."""
         p = self.parser
         return {"records": p.records, "resyncs": p.resyncs, "discarded_bytes": p.discarded_bytes,
                 "implausible": self.implausible, "distrusted": self.distrusted,
                 "reinitialisations": self.reinitialisations, "reopenings": self.reopenings,
+                "dropped": {"implausible": self.implausible, "distrusted": self.distrusted},
                 "events": [e.to_json() for e in self.events]}
 
     def close(self) -> None:
