@@ -33,6 +33,7 @@ COMMANDS = {
     "restricted": ("restricted", "orientation-restricted (hmd) vs general collections: the paper's §6 trade-off"),
     "run": ("run", "run the see-through pipeline and measure misregistration"),
     "sim": ("sim", "the simulated lab: survey its errors, collect sample sessions"),
+    "tracker": ("tracker", "read any tracker (FOB port, sim://, igtl://): stream, record"),
 }
 
 

@@ -12,14 +12,18 @@ a flock, an ERT flock, or ``arreg emulate fob --link P`` alike. ``--birds``, ``-
 and ``--autoconfig-wait`` override the detection.
 
 The work is the driver's (:mod:`arreg.tracking.fob.driver`) and
-:func:`arreg.tracking.fob.log.record_log`; this module parses, calls them and prints.
+:func:`arreg.tracking.fob.log.record_log`; this module parses, calls them and prints (with
+``arreg tracker``'s printing, :mod:`arreg.app.commands.tracker`, which reads any tracker).
 """
 from __future__ import annotations
 
 import argparse
 import json
-import signal
-import sys
+
+from arreg.app.commands.tracker import fail as _fail
+from arreg.app.commands.tracker import print_readings as _print_readings
+from arreg.app.commands.tracker import print_recording
+from arreg.app.commands.tracker import sigterm_as_interrupt as _sigterm_as_interrupt
 
 
 def _port_options(p) -> None:
@@ -52,17 +56,6 @@ def _driver(args):
         raise InputError(None, "options", str(exc)) from None
 
 
-def _sigterm_as_interrupt() -> None:
-    def handler(signum, frame):
-        raise KeyboardInterrupt
-    signal.signal(signal.SIGTERM, handler)
-
-
-def _fail(exc) -> int:
-    print(f"arreg: error: {exc}", file=sys.stderr)
-    return 1
-
-
 def info(args) -> int:
     from arreg.tracking.fob.driver import FobError
 
@@ -83,18 +76,6 @@ def info(args) -> int:
         print(f"flock unit {f.address:>2}: accessible={f.accessible} running={f.running} sensor={f.has_sensor} "
               f"ert={f.ert} transmitters={f.transmitters:#x}")
     return 0
-
-
-def _print_readings(batch, as_json: bool) -> None:
-    """One line per reading of ``batch`` (a JSON object with ``as_json``)."""
-    for t, bird, p, q in zip(batch.t_host_s.tolist(), batch.bird.tolist(), batch.position_m.tolist(),
-                             batch.quat_wxyz.tolist()):
-        if as_json:
-            print(json.dumps({"t": round(t, 6), "bird": bird, "position_m": [round(v, 6) for v in p],
-                              "quaternion_wxyz": [round(v, 7) for v in q]}), flush=True)
-        else:
-            print(f"{t:12.4f}  bird {bird:>2}  pos [{p[0]:+.4f} {p[1]:+.4f} {p[2]:+.4f}] m  "
-                  f"q [{q[0]:+.4f} {q[1]:+.4f} {q[2]:+.4f} {q[3]:+.4f}]", flush=True)
 
 
 def stream(args) -> int:
@@ -125,13 +106,7 @@ def record(args) -> int:
                                  on_readings=lambda batch: bar.advance(task, len(batch)))
     except FobError as exc:
         return _fail(exc)
-    s = summary
-    events = ", ".join(f"{e['kind']} at {e['t_s']:.1f} s" for e in s.events) or "no recovery events"
-    print(json.dumps(s.to_json()) if args.json else f"wrote {s.rows} readings to {args.output} "
-          f"({s.resyncs} resyncs, {s.reinitialisations} re-initialisations; {events})")
-    if s.error is not None:
-        return _fail(f"recording stopped after {s.rows} readings (kept in {args.output}): {s.error}")
-    return 0
+    return print_recording(summary, args.output, args.json)
 
 
 def configure(fob) -> None:

@@ -1,4 +1,5 @@
-"""Live devices as a pipeline source: a camera (OpenCV capture index) and a Flock of Birds.
+"""Live devices as a pipeline source: a camera (OpenCV capture index) and a tracker (``--port``:
+a Flock of Birds or ``igtl://HOST:PORT/DEVICE``, :func:`arreg.tracking.tracker_port.open_tracker`).
 
 Frames are stamped with the host clock the tracker driver uses (``time.monotonic``, or a
 ``sim://`` port's simulated clock) when the capture returns them. The reading for a time is
@@ -12,7 +13,6 @@ must be given (``--latency``): estimate it once on such a replay with ``--latenc
 from __future__ import annotations
 
 import bisect
-import time
 from typing import Iterator
 
 import cv2
@@ -22,9 +22,9 @@ from arreg.app.pipeline.sources.base import SourceFrame
 from arreg.app.pipeline.tracker_stream import OUT_OF_SPAN, FrameReading, TrackerStream
 from arreg.calib.errors import InputError
 from arreg.tracking.camera.frame_sources import Frame
-from arreg.tracking.fob.driver import FobConfig, FobDriver, open_port
 from arreg.tracking.landmarks.layout import load_fixture
 from arreg.tracking.readings import TrackerReadings
+from arreg.tracking.tracker_port import open_tracker
 
 WINDOW_S = 2.0  # tracker history interpolated over
 PUMP_MARGIN_S = 0.02  # read records this far past the time asked for
@@ -51,7 +51,7 @@ def open_capture(index: int, size: tuple[int, int]):
 
 
 class LiveSource:
-    """A camera and a FOB read as the frames come (see the module docstring)."""
+    """A camera and a tracker read as the frames come (see the module docstring)."""
 
     def __init__(self, config: PipelineConfig, ctx=None):
         if config.tracker_latency_s is None:
@@ -66,13 +66,11 @@ class LiveSource:
         self.cam2receiver, self.board2world = config.cam2receiver, config.board2world
         self.capture = open_capture(config.camera_index, config.size)
         try:
-            port = open_port(config.port)
+            self.driver = open_tracker(config.port)
         except BaseException:
             self.capture.release()
             raise
-        self.clock = getattr(port, "monotonic", time.monotonic)
-        self.driver = FobDriver(port, FobConfig())
-        self.driver.initialize()
+        self.clock = self.driver.clock
         self._stream = self.driver.readings()
         self._batches: list[TrackerReadings] = []  # every batch read, in order
         self._ends: list[float] = []  # the last time of each batch
