@@ -83,7 +83,7 @@ def open_tracker(port: str, timeout_s: float | None = None, src: str | None = No
     fob_options.setdefault("format", Format.POSITION_QUATERNION)
     try:
         return open_detected(port, **fob_options)
-    except (TypeError, ValueError) as exc:
-        if isinstance(exc, InputError):
-            raise
+    except InputError:
+        raise
+    except ValueError as exc:  # a setting FobConfig refuses
         raise InputError(port, "options", str(exc)) from None

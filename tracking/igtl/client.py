@@ -201,33 +201,9 @@ class IgtlTracker:
 
     def _accept(self, messages: list[Message], t: float) -> None:
         """Readings of this device's good pose messages, queued for :meth:`readings`."""
-        scale = self.url.m_per_unit
-        rows, matrices = [], []
-        for m in messages:
-            self.devices[m.device] = self.devices.get(m.device, 0) + 1
-            if m.device != self.url.device:
-                self.dropped["other_device"] += 1
-            elif m.type == "TRANSFORM":
-                r, p = transform_content(m.content)
-                if rigid(r, p):
-                    rows.append((t, m.t_sender_s, p * scale, None))
-                    matrices.append(r)
-                else:
-                    self.dropped["not_rigid"] += 1
-            elif m.type == "POSITION":
-                p, q = position_content(m.content)
-                if q is None:
-                    self.dropped["no_orientation"] += 1
-                elif unit_quaternion(q, p):
-                    rows.append((t, m.t_sender_s, p * scale, rot.canonical(rot.normalize(q))))
-                else:
-                    self.dropped["not_rigid"] += 1
-            else:
-                self.dropped["other_type"] += 1
+        rows = pose_rows(messages, t, self.url.device, self.url.m_per_unit, self.devices, self.dropped)
         if not rows:
             return
-        quats = iter(rot.quat_from_matrix(np.array(matrices))) if matrices else iter(())
-        rows = [(t_h, t_s, p, next(quats) if q is None else q) for t_h, t_s, p, q in rows]
         with self._cond:
             self._pending.extend(rows)
             self.received += len(rows)
@@ -270,6 +246,39 @@ class IgtlTracker:
             log.info("OpenIGTLink %s: reconnected", self.url.address)
             return sock
         return None
+
+
+def pose_rows(messages: list[Message], t_host_s: float, device: str, m_per_unit: float,
+              devices: dict[str, int], dropped: dict[str, int]) -> list[tuple]:
+    """``(t_host_s, t_sender_s, position_m (3,), quat_wxyz (4,))`` of each usable pose message
+    of ``device``; ``devices`` counts every message by device, ``dropped`` the rest by reason
+    (keys :data:`OWN_DROPS`). One scipy call converts all the rotations of a feed."""
+    rows, matrices = [], []
+    for m in messages:
+        devices[m.device] = devices.get(m.device, 0) + 1
+        if m.device != device:
+            dropped["other_device"] += 1
+        elif m.type == "TRANSFORM":
+            r, p = transform_content(m.content)
+            if rigid(r, p):
+                rows.append((t_host_s, m.t_sender_s, p * m_per_unit, None))
+                matrices.append(r)
+            else:
+                dropped["not_rigid"] += 1
+        elif m.type == "POSITION":
+            p, q = position_content(m.content)
+            if q is None:
+                dropped["no_orientation"] += 1
+            elif unit_quaternion(q, p):
+                rows.append((t_host_s, m.t_sender_s, p * m_per_unit, rot.canonical(rot.normalize(q))))
+            else:
+                dropped["not_rigid"] += 1
+        else:
+            dropped["other_type"] += 1
+    if matrices:
+        quats = iter(rot.quat_from_matrix(np.array(matrices)))
+        rows = [(t_h, t_s, p, next(quats) if q is None else q) for t_h, t_s, p, q in rows]
+    return rows
 
 
 def _reason(exc: BaseException) -> str:
