@@ -8,7 +8,8 @@ once in 64 KiB feeds (a backlog). The baseline is pyigtl's own unpacking of the 
 message by message as its receiver does (``parse_header``, ``create_message``, ``unpack``:
 no CRC check, no rigidity check, a 4x4 matrix in millimetres).
 
-Latency: a loopback sender writes one TRANSFORM every 10 ms (100 Hz) to an
+Latency: a loopback sender in another process (as PlusServer is) writes one TRANSFORM every
+10 ms (100 Hz) to an
 :class:`~arreg.tracking.igtl.client.IgtlTracker`; for each reading, the time from its
 ``t_host_s`` (taken when the recv that read its bytes returned) to the moment
 :meth:`~arreg.tracking.igtl.client.IgtlTracker.readings` handed it to the caller (which
@@ -17,8 +18,8 @@ repeats.
 """
 from __future__ import annotations
 
+import multiprocessing
 import statistics
-import threading
 import time
 
 import numpy as np
@@ -69,36 +70,46 @@ def _pyigtl(messages: list[bytes]) -> int:
     return n
 
 
+def _sender_process(conn, n: int, rate_hz: float) -> None:
+    """A loopback sender in its own process (as PlusServer would be): ``n`` TRANSFORMs at ``rate_hz``."""
+    with LoopbackSender() as sender:
+        conn.send(sender.port)
+        sender.wait_for_client(timeout_s=10.0)
+        matrix = np.eye(4)
+        t0 = time.perf_counter()
+        for i in range(n):
+            delay = t0 + i / rate_hz - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+            matrix[0, 3] = i
+            sender.send_transform("ProbeToTracker", matrix, time.time())
+        conn.recv()  # the reader has everything: close
+
+
 def _latency_once() -> np.ndarray:
     """Seconds from each reading's receipt to its hand-over by readings(), 100 Hz loopback."""
-    matrix = np.eye(4)
-    with LoopbackSender() as sender:
-        tracker = IgtlTracker(f"{sender.url_base}/ProbeToTracker")
+    parent, child = multiprocessing.Pipe()
+    sender = multiprocessing.get_context("spawn").Process(
+        target=_sender_process, args=(child, LATENCY_MESSAGES, LATENCY_RATE_HZ), daemon=True)
+    sender.start()
+    try:
+        if not parent.poll(30.0):
+            raise RuntimeError("the sender process did not start")
+        tracker = IgtlTracker(f"igtl://127.0.0.1:{parent.recv()}/ProbeToTracker")
         try:
-            sender.wait_for_client()
-
-            def send():
-                t0 = time.perf_counter()
-                for i in range(LATENCY_MESSAGES):
-                    delay = t0 + i / LATENCY_RATE_HZ - time.perf_counter()
-                    if delay > 0:
-                        time.sleep(delay)
-                    matrix[0, 3] = i
-                    sender.send_transform("ProbeToTracker", matrix, time.time())
-
-            thread = threading.Thread(target=send, daemon=True)
-            thread.start()
             latency = []
-            done = 0
             for batch in tracker.readings(LATENCY_MESSAGES):
                 now = tracker.clock()
                 latency.extend((now - batch.t_host_s).tolist())
-                done += len(batch)
-                if done % 500 < len(batch):
-                    print(f"  latency: {done}/{LATENCY_MESSAGES} readings", flush=True)
-            thread.join()
+                if len(latency) % 500 < len(batch):
+                    print(f"  latency: {len(latency)}/{LATENCY_MESSAGES} readings", flush=True)
         finally:
             tracker.close()
+        parent.send("done")
+    finally:
+        sender.join(timeout=10.0)
+        if sender.is_alive():
+            sender.terminate()
     return np.array(latency)
 
 

@@ -12,6 +12,11 @@ batches (metres, scalar-first quaternions, ``t_host_s`` on :attr:`Tracker.clock`
 that stamps its own readings also fills ``t_sender_s``), says what a tracker log's header
 should record (:meth:`Tracker.meta`) and how the link behaved (:meth:`Tracker.health`).
 A device failure it cannot recover from is a :class:`TrackerError` (one line).
+:func:`open_tracker` turns a ``--port`` string into the right one.
+
+(:class:`~arreg.tracking.fob.driver.FobDriver` predates the contract: its ``port`` is the
+open serial-like object that the collection code reaches the simulated clock through, and
+its ``--port`` string is ``meta()["port"]``.)
 """
 from __future__ import annotations
 

@@ -23,10 +23,16 @@ RIGID_TOL = 1e-3
 _F32 = np.dtype(">f4")
 
 
+def transforms_content(contents: list[bytes]) -> tuple[np.ndarray, np.ndarray]:
+    """``(R (N, 3, 3), t (N, 3))`` of N TRANSFORM bodies, float64, t in the sender's units."""
+    v = np.frombuffer(b"".join(contents), _F32).reshape(-1, 12).astype(float)
+    return v[:, :9].reshape(-1, 3, 3).transpose(0, 2, 1), v[:, 9:12]
+
+
 def transform_content(content: bytes) -> tuple[np.ndarray, np.ndarray]:
-    """``(R (3, 3), t (3,))`` of a TRANSFORM body, float64, t in the sender's units."""
-    v = np.frombuffer(content, _F32, 12).astype(float)
-    return v[:9].reshape(3, 3).T, v[9:12]
+    """``(R (3, 3), t (3,))`` of one TRANSFORM body."""
+    r, t = transforms_content([content])
+    return r[0], t[0]
 
 
 def position_content(content: bytes) -> tuple[np.ndarray, np.ndarray | None]:
@@ -42,12 +48,18 @@ def position_content(content: bytes) -> tuple[np.ndarray, np.ndarray | None]:
     return v[:3], np.array([v[6], v[3], v[4], v[5]])
 
 
+def rigid_mask(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+    """(N,) bool: ``rotation[i]`` (N, 3, 3) is a rotation matrix within :data:`RIGID_TOL` and
+    ``rotation[i]``, ``translation[i]`` (N, 3) are finite."""
+    finite = np.isfinite(rotation).all(axis=(1, 2)) & np.isfinite(translation).all(axis=1)
+    r = np.where(finite[:, None, None], rotation, 0.0)  # NaN-free, so the checks raise no warnings
+    off = np.abs(r.transpose(0, 2, 1) @ r - np.eye(3)).max(axis=(1, 2))
+    return finite & (off <= RIGID_TOL) & (np.abs(np.linalg.det(r) - 1.0) <= RIGID_TOL)
+
+
 def rigid(rotation: np.ndarray, translation: np.ndarray) -> bool:
-    """True when ``rotation`` is a rotation matrix within :data:`RIGID_TOL` and all is finite."""
-    if not (np.all(np.isfinite(rotation)) and np.all(np.isfinite(translation))):
-        return False
-    off = np.abs(rotation.T @ rotation - np.eye(3)).max()
-    return bool(off <= RIGID_TOL and abs(np.linalg.det(rotation) - 1.0) <= RIGID_TOL)
+    """:func:`rigid_mask` of one ``rotation`` (3, 3) and ``translation`` (3,)."""
+    return bool(rigid_mask(rotation[None], np.asarray(translation)[None])[0])
 
 
 def unit_quaternion(q_wxyz: np.ndarray, translation: np.ndarray) -> bool:

@@ -35,7 +35,7 @@ import numpy as np
 
 from arreg.calib import rotations as rot
 from arreg.tracking.fob.driver import RecoveryEvent
-from arreg.tracking.igtl.bodies import position_content, rigid, transform_content, unit_quaternion
+from arreg.tracking.igtl.bodies import position_content, rigid_mask, transforms_content, unit_quaternion
 from arreg.tracking.igtl.url import parse_igtl_url
 from arreg.tracking.igtl.wire import Message, MessageReader
 from arreg.tracking.readings import TrackerReadings
@@ -252,19 +252,18 @@ def pose_rows(messages: list[Message], t_host_s: float, device: str, m_per_unit:
               devices: dict[str, int], dropped: dict[str, int]) -> list[tuple]:
     """``(t_host_s, t_sender_s, position_m (3,), quat_wxyz (4,))`` of each usable pose message
     of ``device``; ``devices`` counts every message by device, ``dropped`` the rest by reason
-    (keys :data:`OWN_DROPS`). One scipy call converts all the rotations of a feed."""
-    rows, matrices = [], []
+    (keys :data:`OWN_DROPS`). The TRANSFORMs of a feed are decoded, checked and converted
+together: scipy's ``Rotation.from_matrix`` costs ~110 us a call whatever the batch size
+(benchmarks/RESULTS.md, OpenIGTLink), so a backlog is one call, not one per message."""
+    rows: list = []
+    transforms: list[tuple[int, Message]] = []  # (row index, message): decoded together below
     for m in messages:
         devices[m.device] = devices.get(m.device, 0) + 1
         if m.device != device:
             dropped["other_device"] += 1
         elif m.type == "TRANSFORM":
-            r, p = transform_content(m.content)
-            if rigid(r, p):
-                rows.append((t_host_s, m.t_sender_s, p * m_per_unit, None))
-                matrices.append(r)
-            else:
-                dropped["not_rigid"] += 1
+            transforms.append((len(rows), m))
+            rows.append(None)
         elif m.type == "POSITION":
             p, q = position_content(m.content)
             if q is None:
@@ -275,9 +274,15 @@ def pose_rows(messages: list[Message], t_host_s: float, device: str, m_per_unit:
                 dropped["not_rigid"] += 1
         else:
             dropped["other_type"] += 1
-    if matrices:
-        quats = iter(rot.quat_from_matrix(np.array(matrices)))
-        rows = [(t_h, t_s, p, next(quats) if q is None else q) for t_h, t_s, p, q in rows]
+    if transforms:
+        r, p = transforms_content([m.content for _, m in transforms])
+        keep = rigid_mask(r, p)
+        dropped["not_rigid"] += int(np.count_nonzero(~keep))
+        quats = iter(rot.quat_from_matrix(r[keep])) if keep.any() else iter(())
+        for (i, m), ok, p_i in zip(transforms, keep.tolist(), p * m_per_unit):
+            if ok:
+                rows[i] = (t_host_s, m.t_sender_s, p_i, next(quats))
+        rows = [row for row in rows if row is not None]
     return rows
 
 
