@@ -12,6 +12,8 @@ All functions are batched over leading axes.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
@@ -59,11 +61,68 @@ def matrix_from_quat(q_wxyz: ArrayLike) -> np.ndarray:
 
 
 def quat_from_matrix(matrix: ArrayLike) -> np.ndarray:
-    """Unit quaternions (..., 4), ``w >= 0``, from rotation matrices (..., 3, 3)."""
+    """Unit quaternions (..., 4), ``w >= 0``, from rotation matrices (..., 3, 3).
+
+    Markley's method (J. Guidance 31(2), 2008; the one scipy's ``Rotation.from_matrix`` uses
+    for orthonormal input): per matrix, the quaternion component of largest magnitude (chosen
+    from the trace and the diagonal) is computed first and the others from it, so none comes
+    from a difference of nearly equal numbers. Written here, like :func:`matrix_from_quat`,
+    because scipy 1.17 costs ~0.1 ms per call whatever the batch, which a live stream
+    converting one OpenIGTLink message at a time cannot afford; one or two matrices take a
+    scalar path with the same arithmetic (the same bits as the batched one).
+    """
     m = np.asarray(matrix, dtype=float)
     flat = m.reshape(-1, 3, 3)
-    q = quat_from_rotation(Rotation.from_matrix(flat))
+    if len(flat) <= _SCALAR_BATCH:
+        q = np.array([_markley_wxyz(r.tolist()) for r in flat]).reshape(-1, 4)
+    else:
+        q = _markley_batch(flat)
     return q.reshape(m.shape[:-2] + (4,))
+
+
+_SCALAR_BATCH = 2
+
+
+def _markley_wxyz(r: list[list[float]]) -> list[float]:
+    """One matrix (nested lists) -> (w, x, y, z), w >= 0: :func:`_markley_batch` in scalars."""
+    d = (r[0][0], r[1][1], r[2][2])
+    trace = d[0] + d[1] + d[2]
+    q = [0.0, 0.0, 0.0, 0.0]  # x, y, z, w while building
+    i = max(range(4), key=lambda n: (d[n] if n < 3 else trace, -n))  # first maximum, as argmax
+    if i < 3:
+        j, k = (i + 1) % 3, (i + 2) % 3
+        q[i] = 1 - trace + 2 * r[i][i]
+        q[j] = r[j][i] + r[i][j]
+        q[k] = r[k][i] + r[i][k]
+        q[3] = r[k][j] - r[j][k]
+    else:
+        q = [r[2][1] - r[1][2], r[0][2] - r[2][0], r[1][0] - r[0][1], 1 + trace]
+    norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    sign = -1.0 if q[3] < 0 else 1.0
+    return [sign * q[3] / norm, sign * q[0] / norm, sign * q[1] / norm, sign * q[2] / norm]
+
+
+def _markley_batch(flat: np.ndarray) -> np.ndarray:
+    d = np.stack([flat[:, 0, 0], flat[:, 1, 1], flat[:, 2, 2]], axis=1)
+    trace = d[:, 0] + d[:, 1] + d[:, 2]
+    choice = np.argmax(np.column_stack([d, trace]), axis=1)
+    q = np.empty((len(flat), 4))  # x, y, z, w while building, as in Markley's paper
+    rows = np.arange(len(flat))
+    diag = choice < 3
+    i, r = choice[diag], rows[diag]
+    j, k = (i + 1) % 3, (i + 2) % 3
+    q[r, i] = 1 - trace[diag] + 2 * flat[r, i, i]
+    q[r, j] = flat[r, j, i] + flat[r, i, j]
+    q[r, k] = flat[r, k, i] + flat[r, i, k]
+    q[r, 3] = flat[r, k, j] - flat[r, j, k]
+    r = rows[~diag]
+    q[r, 0] = flat[r, 2, 1] - flat[r, 1, 2]
+    q[r, 1] = flat[r, 0, 2] - flat[r, 2, 0]
+    q[r, 2] = flat[r, 1, 0] - flat[r, 0, 1]
+    q[r, 3] = 1 + trace[~diag]
+    q /= np.sqrt(q[:, 0] * q[:, 0] + q[:, 1] * q[:, 1] + q[:, 2] * q[:, 2] + q[:, 3] * q[:, 3])[:, None]
+    q *= np.where(q[:, 3] < 0, -1.0, 1.0)[:, None]
+    return q[:, [3, 0, 1, 2]]
 
 
 def quat_from_rotvec(rotvec: ArrayLike) -> np.ndarray:

@@ -74,3 +74,19 @@ def test_euler_zyx_matches_scipy_intrinsic(rng):
 def test_bad_shape_rejected():
     with pytest.raises(ValueError, match="4 components"):
         rot.matrix_from_quat([1, 0, 0])
+
+
+def test_matrix_to_quaternion_agrees_with_scipy_and_its_scalar_path_gives_the_same_bits():
+    from scipy.spatial.transform import Rotation
+
+    m = Rotation.random(2000, random_state=7).as_matrix()
+    # the branches of Markley's method: trace largest, and each diagonal element largest (180° turns)
+    m = np.concatenate([m, np.eye(3)[None], np.diag([1.0, -1, -1])[None], np.diag([-1.0, 1, -1])[None],
+                        np.diag([-1.0, -1, 1])[None]])
+    batch = rot.quat_from_matrix(m)
+    scipy_q = rot.quat_from_rotation(Rotation.from_matrix(m))
+    assert_allclose(np.abs(np.sum(batch * scipy_q, axis=1)), 1.0, atol=1e-12)  # the same rotations
+    assert np.all(batch[:, 0] >= 0)
+    one_by_one = np.array([rot.quat_from_matrix(mi) for mi in m])  # the scalar path
+    assert np.array_equal(one_by_one, batch)
+    assert_allclose(rot.matrix_from_quat(batch), m, atol=1e-12)
