@@ -6,9 +6,11 @@ between the trackers' frames (``tracker2transmitter``) are unknown at this point
 are compared through quantities those transforms do not change:
 
 * the **angular speed** ``|omega|``, the same for every frame rigidly attached to the body and
-  whatever the tracker's frame (exactly invariant);
-* the **linear speed** of each tracked origin, invariant to the trackers' frames; the two
-  origins differ by the lever arm ``omega x r``, small against the motion between stations.
+  whatever the tracker's frame (exactly invariant): the signal used;
+* the **linear speed** of each tracked origin, invariant to the trackers' frames but not to the
+  lever arm between the two origins (``v_b = v_a + omega x r``), which skews its peak: on the
+  simulated freehand session with a 90 mm lever arm it was off by up to 3.3 ms where the
+  angular speed was within 0.02 ms. It is the fallback for a body that only translates.
 
 Each stream is resampled on one uniform time base (``step_s``; linear position, slerp
 rotation), its speeds taken over a ``baseline_s`` baseline (dividing the readings' noise),
@@ -77,8 +79,9 @@ def estimate_clock_offset(t_a_s: ArrayLike, position_a_m: ArrayLike, quat_a_wxyz
     max_offset_s : the largest offset searched, either sign.
     step_s : the common time base's step (the peak is refined below it).
     baseline_s : the speeds' baseline; longer divides more noise, shorter keeps more detail.
-    min_speed_m_s : stream A must move at least this fast (its linear-speed spread) somewhere,
-        else the result is NaN: a still body has no clock to read.
+    min_speed_m_s : stream A must move at least this fast (its linear-speed spread) somewhere, or
+        turn (angular-speed spread 1e-3 rad/s), else the result is NaN: a still body has no clock
+        to read.
 
     Returns NaN when the streams overlap less than :data:`MIN_OVERLAP_S` beyond the search range
     or do not move.
@@ -86,6 +89,9 @@ def estimate_clock_offset(t_a_s: ArrayLike, position_a_m: ArrayLike, quat_a_wxyz
     ta, tb = np.asarray(t_a_s, float), np.asarray(t_b_s, float)
     if len(ta) < 2 or len(tb) < 2:
         return ClockOffset(float("nan"), float("nan"), 0.0)
+    # Relative to A's first reading: np.arange from ~1.7e9 s (Unix stamps) rounds its step to
+    # 2.4e-7 s, a drift of milliseconds over a minute-long time base.
+    ta, tb = ta - ta[0], tb - ta[0]
     n_lag = int(round(max_offset_s / step_s))
     reach = n_lag * step_s
     start = max(ta[0], tb[0] + reach) + baseline_s
@@ -99,7 +105,8 @@ def estimate_clock_offset(t_a_s: ArrayLike, position_a_m: ArrayLike, quat_a_wxyz
     v_b, w_b = speeds(tb, position_b_m, quat_b_wxyz, grid_b, baseline_s)
     if np.std(v_a) < min_speed_m_s and np.std(w_a) < 1e-3:
         return ClockOffset(float("nan"), float("nan"), float(overlap))
-    pairs = [(a, b) for a, b in ((_normalised(v_a), v_b), (_normalised(w_a), w_b)) if a is not None]
+    turning = _normalised(w_a) if np.std(w_a) >= 1e-3 else None
+    pairs = [(turning, w_b)] if turning is not None else [(_normalised(v_a), v_b)]
     n = len(grid_a)
     scores = np.zeros(2 * n_lag + 1)
     for a, b in pairs:

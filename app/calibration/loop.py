@@ -9,6 +9,23 @@ touches), closes the loop over every sample (:func:`loop_check`) and, on a simul
 compares each estimate with the truth (:func:`errors_vs_truth`) and can measure the paper's
 future-work idea (:func:`recalibration_study`): rebuild the table after re-running the
 auxiliary calibration on LUT-corrected readings.
+
+Names: the loop is written for the paper's Faro arm, whose ``tip`` carries the receiver and
+whose ``base`` is fixed to the transmitter. Any truth tracker fills the same two roles; for an
+optical tracker streaming a marker on the receiver's body (a freehand journal,
+:mod:`arreg.app.collection.freehand`, truth rows ``marker2tracker``) the **marker plays the tip**
+and the **optical tracker plays the base**:
+
+=====================  ===================================
+auxiliary-transforms   optical tracker
+=====================  ===================================
+``receiver2tip``       ``receiver2marker`` = inverse of ``marker2receiver``
+``base2transmitter``   ``tracker2transmitter``
+=====================  ===================================
+
+The auxiliary-transforms JSON keeps the Faro names (so ``arreg collect --aux`` and ``arreg
+import`` read it unchanged); the report of such a journal adds ``optical`` with the transforms
+under their own names.
 """
 from __future__ import annotations
 
@@ -159,6 +176,9 @@ def journal_samples(journal: str | os.PathLike, lab: str | None = None) -> LoopS
     if lab is None and str(meta.get("port", "")).startswith("sim://"):
         lab = meta.get("lab")
     provenance = {"journal": os.fspath(journal), "seed": meta.get("seed"), "lab": meta.get("lab")}
+    names = meta.get("truth", {}).get("names")
+    if names:  # a truth device other than the Faro arm: which of its frames plays tip and base
+        provenance["truth_names"] = names
     return LoopSamples(samples, _load_lab(lab), provenance, os.fspath(journal))
 
 
@@ -196,6 +216,8 @@ class LoopResult:
         if cal.frame2base is not None:
             out["frame2base_rms_mm"] = 1000 * cal.frame2base.rms_m
             out["frame2transmitter_rms_mm"] = 1000 * cal.frame2transmitter.rms_m
+        if self.provenance.get("truth_names", {}).get("tip") == "marker":
+            out["optical"] = optical_names(cal.aux)
         if self.errors_vs_truth is not None:
             out["errors_vs_truth"] = self.errors_vs_truth
         if self.recalibration is not None:
@@ -207,6 +229,14 @@ class LoopResult:
         other keys beside the transforms, atomically."""
         report = self.to_json()
         save_auxiliary(path, self.aux, {k: v for k, v in report.items() if k not in ("receiver2tip", "base2transmitter")})
+
+
+def optical_names(aux: AuxiliaryTransforms) -> dict:
+    """The loop of an optical truth tracker under its own names (see the module docstring)."""
+    from arreg.calib.pose_json import pose_to_json
+
+    return {"marker2receiver": pose_to_json(aux.receiver2tip.inverse()),
+            "tracker2transmitter": pose_to_json(aux.base2transmitter)}
 
 
 def calibrate_loop(source: LoopSamples, procedure: str = "hand-eye", count: int | None = 200,

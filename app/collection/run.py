@@ -68,7 +68,8 @@ def run_collection(journal: str | os.PathLike, samples: int | None = None, *, re
                    orientations: OrientationPlan | None = None, plan: str | os.PathLike | None = None,
                    clock_origin_s: float | None = None, autoconfig_wait_s: float | None = None,
                    show_progress: bool = False, on_start: Callable[[int], None] | None = None,
-                   on_sample: Callable[[Progress], None] | None = None) -> CollectionSummary:
+                   on_sample: Callable[[Progress], None] | None = None, truth: str | None = None,
+                   freehand=None, on_station=None):
     """Take the samples of a session that ``journal`` does not hold yet; see the module docstring.
 
     Parameters
@@ -88,11 +89,18 @@ def run_collection(journal: str | os.PathLike, samples: int | None = None, *, re
     show_progress : draw a progress bar on stderr.
     on_start, on_sample : called with sample ``k`` when it is about to be read, and with the
         running counts after each commit.
+    truth, freehand, on_station : a streaming port (``igtl://``) pairs with the ``truth`` stream
+        and collects freehand stations instead (:func:`arreg.app.collection.freehand.run_freehand`
+        with :class:`~arreg.app.collection.freehand.FreehandOptions` ``freehand``), returning its
+        :class:`~arreg.app.collection.freehand.FreehandSummary`.
     """
     stored = None
     if resume:
         with Journal.open(journal, writable=False) as j:
             stored = j.meta()
+    if _is_stream(port) or truth is not None or (stored is not None and "freehand" in stored):
+        return _freehand(journal, samples, resume, port, truth, freehand, aux, show_progress, on_station,
+                         lab=lab, seed=seed, orientations=orientations, plan=plan, truth_replay=truth_replay)
     given = {"lab": lab, "port": port, "seed": seed, "tracker_readings": tracker_readings,
              "truth_readings": truth_readings, "samples": samples}
     replay = _replay_plan(plan, stored)
@@ -141,6 +149,25 @@ def run_collection(journal: str | os.PathLike, samples: int | None = None, *, re
         kept, rejected = j.counts()
     return CollectionSummary(str(journal), total, n_committed, kept, rejected, state.done_this_run, state.skipped,
                              round(state.rate(), 2), s["seed"], s.get("lab") or s["port"])
+
+
+def _is_stream(port: str | None) -> bool:
+    """A port streaming poses on its own (OpenIGTLink), rather than a FOB polled sample by sample."""
+    return port is not None and port.startswith("igtl://")
+
+
+def _freehand(journal, samples, resume, port, truth, options, aux, show_progress, on_station, **fob_only):
+    """The freehand path (:mod:`arreg.app.collection.freehand`); refuses the FOB session's options."""
+    from arreg.app.collection.freehand import FreehandOptions, run_freehand
+
+    given = [k for k, v in fob_only.items() if v is not None]
+    if given:
+        raise InputError(None, f"--{given[0].replace('_', '-')}", "does not apply to a freehand collection "
+                                                                  "(--port igtl://... --truth igtl://...)")
+    if not resume and not _is_stream(port):
+        raise InputError(port, None, "--truth pairs with a streaming tracker: --port igtl://HOST:PORT/DEVICE")
+    return run_freehand(journal, samples, port, truth, resume=resume, options=options or FreehandOptions(),
+                        aux=aux, show_progress=show_progress, on_station=on_station)
 
 
 def _settings(journal, given: dict, stored: dict | None) -> dict:

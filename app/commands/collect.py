@@ -35,6 +35,40 @@ def _orientation_grid(args):
     return OrientationPlan(position, args.az_step, args.el_step, rolls)
 
 
+def _duration_s(text: str | None, option: str) -> float | None:
+    """``5ms``, ``0.5s`` or plain seconds as seconds; a one-line InputError otherwise."""
+    if text is None:
+        return None
+    value, scale = text.strip(), 1.0
+    for suffix, factor in (("ms", 1e-3), ("s", 1.0)):
+        if value.endswith(suffix):
+            value, scale = value[:-len(suffix)], factor
+            break
+    try:
+        seconds = float(value) * scale
+    except ValueError:
+        raise InputError(None, option, f"expected a duration like 5ms or 0.5s, got {text!r}") from None
+    if not seconds > 0:
+        raise InputError(None, option, f"must be positive, got {text!r}")
+    return seconds
+
+
+def _freehand_options(args):
+    """The freehand station options (None unless streaming trackers are collected)."""
+    if args.truth is None and not (args.port or "").startswith("igtl://"):
+        return None
+    from arreg.app.collection.freehand import FreehandOptions
+
+    given = {"tracker_readings": args.tracker_readings, "truth_readings": args.truth_readings,
+             "max_skew_s": _duration_s(args.max_skew, "--max-skew"), "still_s": _duration_s(args.still, "--still"),
+             "warmup_s": _duration_s(args.warmup, "--warmup")}
+    return FreehandOptions(**{k: v for k, v in given.items() if v is not None})
+
+
+def _station(station) -> None:
+    print(f"\a{station.line()}", file=sys.stderr, flush=True)
+
+
 def _log(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
@@ -43,6 +77,7 @@ def run_collect(args) -> int:
     if args.journal is None:
         raise InputError(None, "--journal", "required: the SQLite file the samples are committed to")
     grid = _orientation_grid(args)
+    freehand = _freehand_options(args)
     from arreg.app.collection.run import run_collection
 
     s = run_collection(
@@ -52,7 +87,8 @@ def run_collect(args) -> int:
         autoconfig_wait_s=args.autoconfig_wait, show_progress=not args.no_progress,
         on_start=(lambda k: _log(f"taking {k}")) if args.log_samples else None,
         on_sample=(lambda st: _log(f"committed {st.last.k} {'kept' if st.last.kept else 'rejected'}"))
-        if args.log_samples else None)
+        if args.log_samples else None, truth=args.truth, freehand=freehand,
+        on_station=None if args.quiet_stations else _station)
     if args.json:
         print(json.dumps(s.to_json(), indent=2))
     else:
@@ -76,9 +112,14 @@ def run_plan(args) -> int:
 
 
 def run_export(args) -> int:
-    from arreg.app.collection.export import export_journal
+    if args.aux:
+        from arreg.app.collection.reclose import export_reclosed
 
-    summary = export_journal(args.journal_file, args.output, kept_only=args.kept_only)
+        summary = export_reclosed(args.journal_file, args.output, args.aux, kept_only=args.kept_only)
+    else:
+        from arreg.app.collection.export import export_journal
+
+        summary = export_journal(args.journal_file, args.output, kept_only=args.kept_only)
     if args.json:
         print(json.dumps(summary.to_json()))
     else:
@@ -92,9 +133,13 @@ def configure(p) -> None:
                      "continues the same session (sample k depends only on the seed and k). "
                      "`arreg collect export JOURNAL -o FILE.csv` writes the interchange CSV. A FOB on a serial "
                      "port (`arreg emulate fob --link P`) replays a session written by `arreg collect plan`: "
-                     "`arreg collect --port P --plan DIR/plan.json`.")
+                     "`arreg collect --port P --plan DIR/plan.json`. Two streaming trackers on one body (`--port "
+                     "igtl://H:P/EMSensorToTracker --truth igtl://H:P/MarkerToTracker`, try `arreg emulate plus`) "
+                     "are collected freehand: the clocks' offset is found from the motion, and a station is taken "
+                     "whenever both hold still.")
     p.add_argument("--lab", help="simulated lab name or TOML (e.g. unc-lab)")
-    p.add_argument("--port", help="sim://[LAB] for the in-process emulator (default), or a serial port")
+    p.add_argument("--port", help="sim://[LAB] for the in-process emulator (default), a serial port, or "
+                                  "igtl://HOST:PORT/DEVICE (an OpenIGTLink stream; with --truth)")
     p.add_argument("--samples", type=int, help="samples in the session")
     p.add_argument("--tracker-readings", dest="tracker_readings", type=int, help="FOB readings per sample (11)")
     p.add_argument("--truth-readings", dest="truth_readings", type=int, help="truth readings per sample (3)")
@@ -119,6 +164,15 @@ def configure(p) -> None:
     r.add_argument("--autoconfig-wait", dest="autoconfig_wait", type=float, default=None,
                    help="fixed seconds to wait after AUTO-CONFIG (default: poll the flock status until "
                         "every unit runs, at least the manual's 0.6 s, at most 10 s)")
+    f = p.add_argument_group("freehand stations from two streaming trackers (OpenIGTLink, e.g. PlusServer)")
+    f.add_argument("--truth", help="the truth stream beside an igtl:// --port, e.g. igtl://127.0.0.1:18944/MarkerToTracker "
+                                   "(both read at once; a station is taken whenever both hold still)")
+    f.add_argument("--max-skew", dest="max_skew", help="reject a pair whose nearest truth reading is further "
+                                                        "than this (default 5ms)")
+    f.add_argument("--still", help="how long both streams must hold still for a station (default 0.5s)")
+    f.add_argument("--warmup", help="motion to see before the clock offset is first estimated (default 8s)")
+    f.add_argument("--quiet-stations", dest="quiet_stations", action="store_true",
+                   help="no beep line on stderr per station taken")
     p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
     p.add_argument("--no-progress", dest="no_progress", action="store_true", help="no progress bar")
     p.add_argument("--log-samples", dest="log_samples", action="store_true",
@@ -132,6 +186,8 @@ def configure(p) -> None:
     e.add_argument("journal_file", metavar="JOURNAL")
     e.add_argument("-o", "--output", required=True, help="output CSV")
     e.add_argument("--kept-only", dest="kept_only", action="store_true", help="only samples within the noise cut-offs")
+    e.add_argument("--aux", help="auxiliary transforms JSON (arreg loop calibrate -o): re-close the truth rows through "
+                                 "it (a freehand journal's truth is the marker's own pose until then)")
     e.add_argument("--json", action="store_true", help="print the result as JSON")
     e.set_defaults(func=run_export)
     pl = sub.add_parser("plan", help="write a simulated session for a FOB emulator on a serial port to replay",

@@ -43,6 +43,8 @@ def test_offset_recovered_within_2_ms_whatever_the_fixed_transforms(offset):
     found = estimate_clock_offset(*a, *b)
     assert found.ok and abs(found.offset_s - offset) < 0.002
     assert found.correlation > 0.8 and found.overlap_s > 30
+    unix = 1.7e9  # sender stamps are seconds since 1970: the time base must not lose the step there
+    assert abs(estimate_clock_offset(a[0] + unix, *a[1:], b[0] + unix, *b[1:]).offset_s - offset) < 0.002
     swapped = estimate_clock_offset(*b, *a)  # the convention: B stamps offset_s later than A
     assert abs(swapped.offset_s + offset) < 0.002
 

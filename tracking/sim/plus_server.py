@@ -247,3 +247,21 @@ class PlusStandIn:
     def __exit__(self, *exc) -> None:
         self.stop()
 
+
+
+def serve_plus(stop: threading.Event, lab: str = "unc-lab", port: int = 18944, config: StandInConfig = StandInConfig(),
+               on_ready=None) -> ServeSummary:
+    """Serve the stand-in for the lab ``lab`` (a name or TOML) until ``stop`` is set;
+    ``on_ready(server)`` once it listens."""
+    from arreg.tracking.resources import lab_path
+    from arreg.tracking.sim.lab import Lab
+
+    server = PlusStandIn(Lab.from_toml(lab_path(lab)), config, port)
+    try:
+        server.start()
+        if on_ready is not None:
+            on_ready(server)
+        stop.wait()
+    finally:
+        summary = server.stop()
+    return summary
