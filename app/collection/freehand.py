@@ -232,8 +232,8 @@ def run_freehand(journal: str | os.PathLike, samples: int | None, port: str, tru
                  open_stream: Callable | None = None) -> FreehandSummary:
     """Take freehand stations until the session has ``samples``; see the module docstring.
 
-    ``open_stream(url, src, dst)`` opens a tracker (default:
-    :func:`arreg.app.collection.igtl_fallback.open_stream`, the igtl client when installed).
+    ``open_stream(url, src, dst)`` opens a tracker (default: :func:`_open_stream`, the
+    OpenIGTLink client behind :func:`arreg.tracking.tracker_port.open_tracker`).
     """
     stored = None
     if resume:
@@ -255,8 +255,7 @@ def run_freehand(journal: str | os.PathLike, samples: int | None, port: str, tru
     if total is None or total < 1:
         raise InputError(None, "--samples", "required: how many stations the session takes (>= 1)")
     transforms = _aux(journal, aux, stored)
-    if open_stream is None:
-        from arreg.app.collection.igtl_fallback import open_stream
+    open_stream = open_stream or _open_stream
 
     with contextlib.ExitStack() as stack:
         if resume:
@@ -289,6 +288,13 @@ def run_freehand(journal: str | os.PathLike, samples: int | None, port: str, tru
                            state["skipped"], None if offset is None else offset.offset_s,
                            None if offset is None else offset.correlation,
                            round(state["taken"] / elapsed, 3) if elapsed > 0 else 0.0, port, truth)
+
+
+def _open_stream(url: str, src: str, dst: str):
+    """One of the two streams: a tracker whose readings are ``src2dst``."""
+    from arreg.tracking.tracker_port import open_tracker
+
+    return open_tracker(url, src=src, dst=dst)
 
 
 def _meta(port, truth, total, options, aux, em_tracker, truth_tracker) -> dict:

@@ -6,10 +6,10 @@ import time
 import numpy as np
 import pytest
 
-from arreg.app.collection.igtl_fallback import IgtlStream
 from arreg.calib.transforms import invert_transform, transform_from_pq
 from arreg.tracking.readings import TrackerReadings
 from arreg.tracking.sim.freehand import FreehandPath
+from arreg.tracking.igtl.client import IgtlTracker
 from arreg.tracking.sim.plus_server import EM_DEVICE, OPTICAL_DEVICE, LabStreams, PlusStandIn, StandInConfig
 
 
@@ -50,7 +50,8 @@ def test_streams_are_the_lab_readings_and_marker_through_the_fixed_transforms(id
 def test_two_clients_get_every_message_in_mm_with_the_offset_clock(ideal_lab):
     config = StandInConfig(seed=3, offset_s=0.030, em_rate_hz=100.0, optical_rate_hz=40.0)
     with PlusStandIn(ideal_lab, config, port=0) as server:
-        streams = [IgtlStream(server.url(EM_DEVICE)), IgtlStream(server.url(OPTICAL_DEVICE))]
+        streams = [IgtlTracker(server.url(EM_DEVICE)),
+                   IgtlTracker(server.url(OPTICAL_DEVICE), src="marker", dst="tracker")]
         got = {}
 
         def read(name, s):
