@@ -1,7 +1,8 @@
 """One device's poses from an OpenIGTLink server (PlusServer, Slicer, ...), as a :class:`Tracker`.
 
 ``IgtlTracker("igtl://127.0.0.1:18944/ProbeToTracker")`` connects (retrying until its
-timeout, then a one-line :class:`TrackerError` naming ``host:port``) and starts a receiver
+timeout; nobody listening there is an :class:`~arreg.calib.errors.InputError`, like a device
+that never sends: a wrong address or name, exit 2 on the command line) and starts a receiver
 thread. The thread reads the socket, frames the bytes (:class:`~arreg.tracking.igtl.wire.MessageReader`:
 garbage dropped and counted, the stream resyncs) and keeps the TRANSFORM and POSITION
 messages of the URL's device; every other device and type is counted and ignored. Each
@@ -20,8 +21,9 @@ A server that goes away (the connection closes or errors) is a ``server-lost``
 :class:`~arreg.tracking.fob.driver.RecoveryEvent` in ``health()["events"]``: the thread
 reconnects with backoff (50 ms doubling to 1 s) and readings resume; the event records the
 last reading before, the first after and the failed attempts. After ``recover_timeout_s``
-without the server, :meth:`readings` raises :class:`TrackerError`. So does a device whose
-first reading does not come within ``timeout_s`` (default 5 s), naming the devices that did.
+without the server, :meth:`readings` raises :class:`TrackerError` (a device failure: what was
+read is kept). A device whose first reading does not come within ``timeout_s`` (default 5 s)
+is an InputError naming the devices that did.
 """
 from __future__ import annotations
 
@@ -34,6 +36,7 @@ from typing import Callable, Iterator
 import numpy as np
 
 from arreg.calib import rotations as rot
+from arreg.calib.errors import InputError
 from arreg.tracking.fob.driver import RecoveryEvent
 from arreg.tracking.igtl.bodies import position_content, rigid_mask, transforms_content, unit_quaternion
 from arreg.tracking.igtl.url import parse_igtl_url
@@ -145,7 +148,7 @@ class IgtlTracker:
                     continue
                 remaining = self._started_s + self.timeout_s - time.monotonic()
                 if remaining <= 0:
-                    raise TrackerError(self._never_arrived())
+                    raise InputError(None, None, self._never_arrived())
                 self._cond.wait(remaining)
             n = len(self._pending) if limit is None else min(limit, len(self._pending))
             rows, self._pending = self._pending[:n], self._pending[n:]
@@ -174,7 +177,7 @@ class IgtlTracker:
                 return sock
             except OSError as exc:
                 if time.monotonic() + delay > deadline:
-                    raise TrackerError(f"{self.url}: cannot connect to {self.url.address} within "
+                    raise InputError(None, None, f"{self.url}: cannot connect to {self.url.address} within "
                                        f"{self.timeout_s:g} s ({_reason(exc)})") from None
                 time.sleep(delay)
                 delay = min(2 * delay, 0.5)

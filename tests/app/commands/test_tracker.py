@@ -100,17 +100,17 @@ def test_bad_urls_exit_2_with_one_line(url, why, capsys):
     assert err.startswith(f"arreg: error: {url}: ") and why in err and err.count("\n") == 1
 
 
-def test_nobody_listening_exits_1_with_one_line(capsys):
+def test_nobody_listening_exits_2_with_one_line(capsys):
     with LoopbackSender() as sender:
         port = sender.port
-    assert main(["tracker", "stream", "--port", f"igtl://127.0.0.1:{port}/Probe", "--timeout", "0.3"]) == 1
+    assert main(["tracker", "stream", "--port", f"igtl://127.0.0.1:{port}/Probe", "--timeout", "0.3"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"cannot connect to 127.0.0.1:{port} within 0.3 s" in err
 
 
-def test_a_device_that_never_arrives_exits_1_naming_the_others(capsys):
+def test_a_device_that_never_arrives_exits_2_naming_the_others(capsys):
     with LoopbackSender() as sender:
         _send_when_connected(sender, 3, device="ProbeToTracker")
-        assert main(["tracker", "stream", "--port", f"{sender.url_base}/Stylus", "--timeout", "0.5"]) == 1
+        assert main(["tracker", "stream", "--port", f"{sender.url_base}/Stylus", "--timeout", "0.5"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "'Stylus'" in err and "'ProbeToTracker'" in err and "'Other'" in err

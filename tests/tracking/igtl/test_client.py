@@ -138,7 +138,7 @@ def test_a_device_that_never_arrives_names_those_that_did(sender):
         sender.send_transform("ProbeToTracker", _matrix([0, 0, 0]))
         sender.send_transform("ReferenceToTracker", _matrix([0, 0, 0]))
         t0 = time.monotonic()
-        with pytest.raises(TrackerError) as err:
+        with pytest.raises(InputError) as err:  # a wrong device name is bad input, not a device failure
             _read(tracker, 1)
     text = str(err.value)
     assert 0.3 < time.monotonic() - t0 < 2.0 and "\n" not in text
@@ -154,7 +154,7 @@ def _free_port() -> int:
 def test_nobody_listening_is_one_line_after_the_connect_timeout():
     port = _free_port()
     t0 = time.monotonic()
-    with pytest.raises(TrackerError) as err:
+    with pytest.raises(InputError) as err:  # a wrong address is bad input
         open_tracker(f"igtl://127.0.0.1:{port}/Probe", timeout_s=0.4)
     assert 0.2 < time.monotonic() - t0 < 2.0
     assert str(err.value) == (f"igtl://127.0.0.1:{port}/Probe: cannot connect to 127.0.0.1:{port} within 0.4 s "
