@@ -42,10 +42,11 @@ def write_calib(calib_dir: Path, camera, cam2receiver: np.ndarray, board2world: 
 
 
 def write_tracker_log(path: Path, t_s: np.ndarray, position_m: np.ndarray, quat_wxyz: np.ndarray,
-                      meta: dict) -> None:
+                      meta: dict, t_sender_s: np.ndarray | None = None) -> None:
     with atomic_write(path) as f:
-        w = LogWriter(f, {k: str(v) for k, v in meta.items()})
-        w.write(TrackerReadings(np.asarray(t_s, float), np.zeros(len(t_s), dtype=int), position_m, quat_wxyz))
+        w = LogWriter(f, {k: str(v) for k, v in meta.items()}, sender_stamps=t_sender_s is not None)
+        w.write(TrackerReadings(np.asarray(t_s, float), np.zeros(len(t_s), dtype=int), position_m, quat_wxyz,
+                                t_sender_s=t_sender_s))
 
 
 class SourceExporter:
@@ -69,7 +70,9 @@ class SourceExporter:
             return
         none = (np.zeros(0), np.zeros((0, 3)), np.zeros((0, 4)))  # a live run that read no record
         records = none if tracker is None else (tracker.t_s, tracker.position_m, tracker.quat_wxyz)
-        write_tracker_log(self.dir / "tracker_log.csv", *records,
-                          {"video_t0_s": repr(float(t0_s)), "video_fps": repr(float(self.fps)), "port": port})
+        meta = {**({} if tracker is None else tracker.meta), "port": port,
+                "video_t0_s": repr(float(t0_s)), "video_fps": repr(float(self.fps))}
+        write_tracker_log(self.dir / "tracker_log.csv", *records, meta,
+                          t_sender_s=None if tracker is None else tracker.t_sender_s)
         write_frame_times(self.dir / "frame_times.csv", self.times)
         write_calib(self.dir / "calib", camera, cam2receiver, board2world, models, fixture)

@@ -19,7 +19,7 @@ log reader) and are not normalised again here.
 from __future__ import annotations
 
 import bisect
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -56,6 +56,10 @@ class TrackerStream:
     quat_wxyz : (N, 4) receiver2transmitter, unit.
     max_gap_s : longest record gap interpolated across.
     duplicates_dropped : records dropped for repeating a time stamp (counted on construction).
+    t_sender_s : (N,) the sender's own stamps (an OpenIGTLink header's), or None; kept for the
+        tracker log a run saves, never used for timing (the host clock is the video's).
+    meta : what the tracker said about itself (:meth:`arreg.tracking.tracker_port.Tracker.meta`),
+        for the same log.
     """
 
     t_s: np.ndarray
@@ -63,6 +67,8 @@ class TrackerStream:
     quat_wxyz: np.ndarray
     max_gap_s: float = 0.1
     duplicates_dropped: int = 0
+    t_sender_s: np.ndarray | None = None
+    meta: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         t = np.asarray(self.t_s, float)
@@ -76,6 +82,8 @@ class TrackerStream:
         object.__setattr__(self, "t_s", t[keep])
         object.__setattr__(self, "position_m", np.asarray(self.position_m, float).reshape(-1, 3)[keep])
         object.__setattr__(self, "quat_wxyz", np.asarray(self.quat_wxyz, float).reshape(-1, 4)[keep])
+        if self.t_sender_s is not None:
+            object.__setattr__(self, "t_sender_s", np.asarray(self.t_sender_s, float)[keep])
         object.__setattr__(self, "_times", self.t_s.tolist())  # bisect on a list: the per-frame lookup
 
     @classmethod
@@ -83,7 +91,7 @@ class TrackerStream:
         """The records of one bird (the lowest address unless ``bird``) of a batch of readings."""
         b = min(readings.birds()) if bird is None else bird
         one = readings.of_bird(b)
-        return cls(one.t_host_s, one.position_m, one.quat_wxyz, **kwargs)
+        return cls(one.t_host_s, one.position_m, one.quat_wxyz, t_sender_s=one.t_sender_s, **kwargs)
 
     def faults(self) -> dict:
         """``{"records", "duplicate_timestamps", "gaps", "longest_gap_s"}``: records kept,

@@ -112,7 +112,8 @@ class LiveSource:
         readings = TrackerReadings.concat(self._batches[first_batch:])
         if len(readings) < 2:
             return None
-        return TrackerStream(readings.t_host_s, readings.position_m, readings.quat_wxyz, self.config.max_tracker_gap_s)
+        return TrackerStream(readings.t_host_s, readings.position_m, readings.quat_wxyz, self.config.max_tracker_gap_s,
+                             t_sender_s=readings.t_sender_s, meta=self.driver.meta())
 
     def faults(self) -> None:
         return None

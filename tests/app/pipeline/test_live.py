@@ -61,3 +61,48 @@ def test_live_needs_a_fixed_latency_and_a_camera(monkeypatch):
     with pytest.raises(InputError, match="cannot open the camera"):
         live.LiveSource(_config(rig, camera, camera_index=3))
     assert closed.index == 3 and closed.released
+
+
+@pytest.mark.timeout(60)
+def test_live_run_reads_an_openigtlink_tracker(ctx, tmp_path, monkeypatch):
+    """``arreg run --camera N --port igtl://...``: the receiver's true pose streamed in mm at 100 Hz by a
+    loopback OpenIGTLink sender; the raw variant then registers as well as the truth allows."""
+    import threading
+    import time
+
+    from tests.igtl_servers import LoopbackSender
+
+    rig, camera = Rig.default(), CameraModel.from_fov(640, 480, 60)
+    sim = SimulatedCamera(camera, load_fixture(), DEFAULT_SENSOR, rig.room2world, rig.board2room, ctx=ctx)
+    _, cam2world = rig.camera_trajectory(1.0, rate_hz=10)
+    try:
+        rgb = sim.capture(invert_transform(cam2world[0]), np.random.default_rng(0))
+    finally:
+        sim.renderer.release()
+    receiver2transmitter = cam2world[0] @ invert_transform(rig.cam2receiver)
+    wire = receiver2transmitter.copy()
+    wire[:3, 3] *= 1000.0  # OpenIGTLink carries millimetres
+    monkeypatch.setattr(live.cv2, "VideoCapture", FakeCapture([rgb[..., ::-1].copy() for _ in range(5)]))
+    with LoopbackSender() as sender:
+        stop = threading.Event()
+
+        def stream():
+            sender.wait_for_client()
+            while not stop.is_set():
+                sender.send_transform("EMSensorToTracker", wire, t_sender_s=time.time())
+                time.sleep(0.01)
+
+        thread = threading.Thread(target=stream, daemon=True)
+        thread.start()
+        try:
+            config = _config(rig, camera, camera_index=0).with_(port=f"{sender.url_base}/EMSensorToTracker",
+                                                                variants=["raw", "vision"])
+            result = run_pipeline(config, tmp_path, show_progress=False, ctx=ctx)
+        finally:
+            stop.set()
+            thread.join(2)
+    raw = result["variants"]["raw"]
+    assert result["n_frames"] == 5 and raw["frames"] == {"ok": 5}
+    assert raw["pixels"]["median"] < 1.0  # the true pose, through float32 millimetres
+    log = read_log(tmp_path / "source" / "tracker_log.csv")
+    assert log.meta["protocol"] == "openigtlink" and np.isfinite(log.readings.t_sender_s).all()
