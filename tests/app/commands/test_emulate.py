@@ -70,3 +70,35 @@ def test_emulate_fob_rejects_a_bad_fault_window(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert "--fault-vanish" in err and "expected START:DURATION" in err and "\n" not in err
     assert not (tmp_path / "fob").exists()
+
+
+@pytest.mark.timeout(60)
+def test_emulate_plus_serves_both_devices_until_sigterm(capsys):
+    """``arreg emulate plus --port 0``: the two igtl:// URLs on stdout, then ``arreg tracker stream``
+    reads each device (mm on the wire, metres out, the optical clock's offset in its stamps)."""
+    import json
+
+    proc = subprocess.Popen([sys.executable, "-m", "arreg.app.cli", "emulate", "plus", "--port", "0", "--lab", "undistorted",
+                             "--offset-ms", "30"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        em_url, optical_url = proc.stdout.readline().split()
+        assert em_url.endswith("/EMSensorToTracker") and optical_url.endswith("/MarkerToTracker")
+        for url in (em_url, optical_url):
+            capsys.readouterr()
+            assert main(["tracker", "stream", "--port", url, "--count", "5", "--json"]) == 0
+            lines = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
+            assert len(lines) == 5 and all(0.2 < sum(v * v for v in r["position_m"]) ** 0.5 < 3.0 for r in lines)
+            assert all(abs(r["t_sender_s"] - time.time()) < 5 for r in lines)  # seconds since 1970
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=10)
+    assert proc.returncode == 0 and "stopped after" in proc.stderr.read()
+
+
+def test_emulate_plus_refuses_bad_options_in_one_line(capsys):
+    assert main(["emulate", "plus", "--volume", "1,2,3"]) == 2
+    assert main(["emulate", "plus", "--port", "70000"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert err == ["arreg: error: --volume: expected 6 comma-separated numbers, got '1,2,3'",
+                   "arreg: error: --port: expected 0..65535, got 70000"]
