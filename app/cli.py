@@ -21,6 +21,7 @@ from arreg.calib.errors import InputError
 COMMANDS = {
     "board": ("board", "print the calibration board at 1:1 scale (PDF, SVG, PNG)"),
     "calibrate": ("calibrate", "calibrate the camera: intrinsics and head-to-camera"),
+    "capture": ("capture", "record a live camera and a tracker together (video, frame times, tracker log)"),
     "collect": ("collect", "collect paired FOB/truth samples into a crash-safe journal"),
     "demo": ("demo", "the whole story on the simulated lab, ending in a report"),
     "emulate": ("emulate", "emulate devices on pseudo-terminals"),

@@ -22,6 +22,7 @@ import dataclasses
 import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -122,21 +123,29 @@ def recorded_stations(fixture: Fixture, video: PathLike, tracker_log: PathLike, 
                       latency_s: float = 0.0, every: int = 1) -> HeadCameraStations:
     """Stations from a recorded video of the board and the tracker log recorded with it.
 
-    ``camera`` is the camera JSON (``arreg calibrate camera``); ``video_start_s`` the host time
-    of frame 0 (default: the log's first time), ``latency_s`` the tracker-to-video delay; every
-    ``every``-th frame is used. With ``correction`` the logged poses are corrected first.
+    ``camera`` is the camera JSON (``arreg calibrate camera``). Frames are paired with the log
+    by host time: ``frame_times.csv`` beside the video when there is one (``arreg capture``,
+    ``arreg run --save-source``), else ``video_start_s`` (the host time of frame 0; default
+    the log's ``video_t0_s``, else its first time) plus the frame's time in the video.
+    ``latency_s`` is the tracker-to-video delay; every ``every``-th frame is used. With
+    ``correction`` the logged poses are corrected first.
     """
+    from arreg.app.pipeline.frame_times import read_frame_times
     from arreg.tracking.camera.frame_sources import open_source
     from arreg.tracking.camera.stations import stations_from_recording
     from arreg.tracking.fob.log import read_log
 
     model = load_camera(camera)
-    readings = read_log(tracker_log).readings
+    log = read_log(tracker_log)
+    readings = log.readings
+    frame_times = read_frame_times(Path(video).with_name("frame_times.csv"))
+    if video_start_s is None and "video_t0_s" in log.meta:
+        video_start_s = float(log.meta["video_t0_s"])
     if correction:
         p, q = _corrected(correction, readings.position_m, readings.quat_wxyz)
         readings = dataclasses.replace(readings, position_m=p, quat_wxyz=q)
     stations, frames = stations_from_recording(open_source(video), readings, fixture, model, video_start_s,
-                                               latency_s, every)
+                                               latency_s, every, frame_times_s=frame_times)
     name = "corrected" if correction else "raw"
     return HeadCameraStations({name: StationSet(stations)}, model, source=os.fspath(video),
                               provenance={"frames_used": frames}, fixture=fixture.record())

@@ -42,12 +42,16 @@ def station_from_frame(image: np.ndarray, receiver2transmitter: np.ndarray, fixt
 
 def stations_from_recording(frames, log, fixture: Fixture, camera: CameraModel, video_start_s: float | None = None,
                             latency_s: float = 0.0, every: int = 1, min_tags: int = 2,
-                            detector: TagDetector | None = None) -> tuple[list[Station], list[int]]:
+                            detector: TagDetector | None = None,
+                            frame_times_s=None) -> tuple[list[Station], list[int]]:
     """Stations from a frame source and tracker readings (:class:`arreg.tracking.readings.TrackerReadings`,
     e.g. a tracker log's).
 
-    ``video_start_s``: host time of frame 0 (default: the log's first time). ``latency_s`` is
-    added to frame times (tracker-to-video delay). Returns the stations and their frame indices.
+    Frame ``i`` is at host time ``frame_times_s[i]`` when given (``frame_times.csv``, written
+    by ``arreg capture`` and the pipeline; frames past its end are skipped), else
+    ``video_start_s`` (host time of frame 0; default: the log's first time) plus the frame's
+    time in the video. ``latency_s`` is added (tracker-to-video delay). Returns the stations
+    and their frame indices.
     A real recording should hold the head still at each station: moving frames blur and
     the interpolated pose is only as good as the motion is smooth.
     """
@@ -59,7 +63,10 @@ def stations_from_recording(frames, log, fixture: Fixture, camera: CameraModel, 
     for frame in frames:
         if frame.index % every:
             continue
-        pose = interpolate_pose(log.t_host_s, log.position_m, log.quat_wxyz, t0 + frame.t_s + latency_s)
+        if frame_times_s is not None and frame.index >= len(frame_times_s):
+            break
+        t = t0 + frame.t_s if frame_times_s is None else float(frame_times_s[frame.index])
+        pose = interpolate_pose(log.t_host_s, log.position_m, log.quat_wxyz, t + latency_s)
         if pose is None:
             continue
         st = station_from_frame(frame.image, pose, fixture, camera, detector, min_tags)

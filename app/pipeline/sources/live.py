@@ -12,7 +12,6 @@ must be given (``--latency``): estimate it once on such a replay with ``--latenc
 """
 from __future__ import annotations
 
-import bisect
 from typing import Iterator
 
 import cv2
@@ -22,31 +21,12 @@ from arreg.app.pipeline.sources.base import SourceFrame
 from arreg.app.pipeline.tracker_stream import OUT_OF_SPAN, FrameReading, TrackerStream
 from arreg.calib.errors import InputError
 from arreg.tracking.camera.frame_sources import Frame
-from arreg.tracking.readings import TrackerReadings
+from arreg.tracking.camera.live_capture import open_capture
+from arreg.tracking.tracker_history import TrackerHistory
 from arreg.tracking.tracker_port import open_tracker
 
 WINDOW_S = 2.0  # tracker history interpolated over
 PUMP_MARGIN_S = 0.02  # read records this far past the time asked for
-
-
-def open_capture(index: int, size: tuple[int, int]):
-    """``cv2.VideoCapture(index)`` asked for ``size`` (width, height); InputError (one line) when
-    no camera opens there. OpenCV's own warnings about the failed open are silenced for the
-    call: the error says it once. Frames of another size are refused per frame by
-    :meth:`LiveSource.frames` (a camera may ignore the request)."""
-    level = cv2.utils.logging.getLogLevel()
-    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
-    try:
-        capture = cv2.VideoCapture(int(index))
-        opened = capture.isOpened()
-    finally:
-        cv2.utils.logging.setLogLevel(level)
-    if not opened:
-        capture.release()
-        raise InputError(f"camera {index}", None, "cannot open the camera (no such device, or it is busy)")
-    capture.set(cv2.CAP_PROP_FRAME_WIDTH, size[0])
-    capture.set(cv2.CAP_PROP_FRAME_HEIGHT, size[1])
-    return capture
 
 
 class LiveSource:
@@ -70,19 +50,12 @@ class LiveSource:
             self.capture.release()
             raise
         self.clock = self.driver.clock
-        self._stream = self.driver.readings()
-        self._batches: list[TrackerReadings] = []  # every batch read, in order
-        self._ends: list[float] = []  # the last time of each batch
+        self.history = TrackerHistory(self.driver)
         self.t0_s = None
         self._pump_until(self.clock())  # the stream is running before the first frame is taken
 
     def _pump_until(self, t_needed: float) -> None:
-        """Read batches until one ends past ``t_needed``, or the gap limit has passed."""
-        deadline = self.clock() + self.config.max_tracker_gap_s + 0.5
-        while (not self._ends or self._ends[-1] < t_needed) and self.clock() < deadline:
-            batch = next(self._stream)
-            self._batches.append(batch)
-            self._ends.append(float(batch.t_host_s[-1]))
+        self.history.pump_until(t_needed, self.config.max_tracker_gap_s + 0.5)
 
     def frames(self) -> Iterator[SourceFrame]:
         c = self.config
@@ -100,16 +73,16 @@ class LiveSource:
 
     def reading_at(self, t_s: float) -> FrameReading:
         self._pump_until(t_s + PUMP_MARGIN_S)
-        window = self._records(bisect.bisect_left(self._ends, t_s - WINDOW_S - PUMP_MARGIN_S))
+        window = self._records(t_s - WINDOW_S - PUMP_MARGIN_S)
         return FrameReading.missing(OUT_OF_SPAN) if window is None else window.reading_at(t_s)
 
     def tracker_records(self) -> TrackerStream | None:
         """Every record the run read (None with fewer than two)."""
-        return self._records(0)
+        return self._records(None)
 
-    def _records(self, first_batch: int) -> TrackerStream | None:
-        """The records of the batches from ``first_batch`` on, or None with fewer than two."""
-        readings = TrackerReadings.concat(self._batches[first_batch:])
+    def _records(self, since_s: float | None) -> TrackerStream | None:
+        """The records of the batches ending at or after ``since_s`` (all: None), or None with fewer than two."""
+        readings = self.history.readings(since_s)
         if len(readings) < 2:
             return None
         return TrackerStream(readings.t_host_s, readings.position_m, readings.quat_wxyz, self.config.max_tracker_gap_s,

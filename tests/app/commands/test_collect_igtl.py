@@ -28,7 +28,7 @@ from arreg.tracking.resources import lab_path
 from arreg.tracking.sim.lab import Lab
 from arreg.tracking.sim.plus_server import EM_DEVICE, OPTICAL_DEVICE, PlusStandIn, StandInConfig
 
-STATIONS = 90
+STATIONS = 180  # a table from half of them removes >= 75 % (90 gave 64-71 %: too sparse for the table)
 OFFSET_S = 0.030
 BOX = ([-0.1, -0.3, 0.6], [0.3, 0.1, 1.0])  # a 0.4 m cube of stations, dense enough for a table
 
@@ -51,7 +51,7 @@ def _json(capsys, argv, with_err=False):
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(150)
+@pytest.mark.timeout(300)
 def test_freehand_collection_loop_and_table(tmp_path, capsys):
     lab = Lab.from_toml(_gain_receiver_lab(tmp_path))
     config = StandInConfig(seed=4, em_rate_hz=80.0, optical_rate_hz=50.0, jitter=0.2, offset_s=OFFSET_S, dwell_s=0.45,
@@ -89,14 +89,13 @@ def test_freehand_collection_loop_and_table(tmp_path, capsys):
     readings = read_readings(tmp_path / "all.csv")
     write_readings(tmp_path / "train.csv", readings.subset(readings.sample % 2 == 0))
     write_readings(tmp_path / "test.csv", readings.subset(readings.sample % 2 == 1))
-    # The brief's target is >= 75 % removed by the LUT. Measured here the LUT removes 64-71 % (the
-    # loop absorbs most of the gain error, leaving ~2.6 mm, and 45 training stations leave a ~0.75 mm
-    # floor); the polynomial fit removes 81 %. The LUT is held to what it does, the polynomial to 75 %.
+    # Issue 13's target: a table built from this collection removes >= 75 % of the position error on
+    # held-out stations, as the Faro path does (measured: 73-81 % with 150 stations, 64-71 % with 90).
     assert main(["lut", "build", str(tmp_path / "train.csv"), "-o", str(tmp_path / "t.npz"), "--resolution", "0.05",
-                 "--sigma", "0.05", "--cutoff", "0.15"]) == 0
+                 "--sigma", "0.04", "--cutoff", "0.12"]) == 0
     result = _json(capsys, ["lut", "evaluate", str(tmp_path / "t.npz"), str(tmp_path / "test.csv"), "--json"])
     before, after = result["position_mm"]["before"]["mean"], result["position_mm"]["after"]["mean"]
-    assert result["inside"] >= 0.75 * STATIONS / 2 and after <= 0.4 * before, result["position_mm"]
+    assert result["inside"] >= 0.75 * STATIONS / 2 and after <= 0.25 * before, result["position_mm"]
     assert main(["lut", "build", str(tmp_path / "train.csv"), "-o", str(tmp_path / "p.npz"), "--method",
                  "polynomial"]) == 0
     poly = _json(capsys, ["lut", "evaluate", str(tmp_path / "p.npz"), str(tmp_path / "test.csv"), "--json"])

@@ -43,5 +43,10 @@ def test_stations_from_a_recording(tmp_path):
     assert used == [0, 1, 2]
     assert_allclose(stations[1].receiver2transmitter, invert_transform(views[1]), atol=1e-9)
     assert stations[0].object_points.shape == (24, 3) and stations[0].image_points.shape == (24, 2)
+    # frame times from frame_times.csv win over the video's own (here deliberately wrong: all 0)
+    still = [Frame(i, 0.0, f.image) for i, f in enumerate(frames)]
+    by_file, used = stations_from_recording(still, log, fixture, sim.camera, frame_times_s=np.arange(2) / fps + 0.05)
+    assert used == [0, 1]  # the third frame has no time: skipped
+    assert_allclose(by_file[1].receiver2transmitter, invert_transform(views[1]), atol=1e-9)
     with pytest.raises(InputError, match="at least 2 records"):
         stations_from_recording(frames, log[:1], fixture, sim.camera)
