@@ -90,7 +90,7 @@ def test_freehand_collection_loop_and_table(tmp_path, capsys):
     write_readings(tmp_path / "train.csv", readings.subset(readings.sample % 2 == 0))
     write_readings(tmp_path / "test.csv", readings.subset(readings.sample % 2 == 1))
     # Issue 13's target: a table built from this collection removes >= 75 % of the position error on
-    # held-out stations, as the Faro path does (measured: 73-81 % with 150 stations, 64-71 % with 90).
+    # held-out stations, as the Faro path does (measured: 83 % with 180 stations, 73-81 % with 150, 64-71 % with 90).
     assert main(["lut", "build", str(tmp_path / "train.csv"), "-o", str(tmp_path / "t.npz"), "--resolution", "0.05",
                  "--sigma", "0.04", "--cutoff", "0.12"]) == 0
     result = _json(capsys, ["lut", "evaluate", str(tmp_path / "t.npz"), str(tmp_path / "test.csv"), "--json"])
