@@ -10,6 +10,7 @@ end, and nothing listens beyond loopback.
 """
 from __future__ import annotations
 
+import contextlib
 import socket
 import struct
 import threading
@@ -111,3 +112,28 @@ class LoopbackSender:
     @property
     def url_base(self) -> str:
         return f"igtl://127.0.0.1:{self.port}"
+
+
+@contextlib.contextmanager
+def streaming(device: str, matrix, period_s: float = 0.01):
+    """A :class:`LoopbackSender` sending ``matrix`` as ``device`` every ``period_s`` (stamped
+    with ``time.time()``) once a client connects, until the ``with`` block ends; yields the sender."""
+    with LoopbackSender() as sender:
+        stop = threading.Event()
+
+        def stream():
+            try:
+                sender.wait_for_client()
+            except TimeoutError:
+                return
+            while not stop.is_set():
+                sender.send_transform(device, matrix, t_sender_s=time.time())
+                time.sleep(period_s)
+
+        thread = threading.Thread(target=stream, daemon=True)
+        thread.start()
+        try:
+            yield sender
+        finally:
+            stop.set()
+            thread.join(2)

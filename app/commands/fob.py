@@ -21,9 +21,7 @@ import argparse
 import json
 
 from arreg.app.commands.tracker import fail as _fail
-from arreg.app.commands.tracker import print_readings as _print_readings
-from arreg.app.commands.tracker import print_recording
-from arreg.app.commands.tracker import sigterm_as_interrupt as _sigterm_as_interrupt
+from arreg.app.commands.tracker import record_readings, stream_readings
 
 
 def _port_options(p) -> None:
@@ -79,34 +77,11 @@ def info(args) -> int:
 
 
 def stream(args) -> int:
-    from arreg.tracking.fob.driver import FobError
-
-    _sigterm_as_interrupt()
-    try:
-        with _driver(args) as fob:
-            for batch in fob.readings(args.count):
-                _print_readings(batch, args.json)
-    except FobError as exc:
-        return _fail(exc)
-    except KeyboardInterrupt:
-        pass
-    return 0
+    return stream_readings(_driver, args)
 
 
 def record(args) -> int:
-    from arreg.app.progress import progress
-    from arreg.tracking.fob.driver import FobError
-    from arreg.tracking.fob.log import record_log
-
-    _sigterm_as_interrupt()
-    try:
-        with _driver(args) as fob, progress(disable=args.count is None) as bar:
-            task = bar.add_task("record", total=args.count, status="")
-            summary = record_log(fob, args.output, args.count, args.port,
-                                 on_readings=lambda batch: bar.advance(task, len(batch)))
-    except FobError as exc:
-        return _fail(exc)
-    return print_recording(summary, args.output, args.json)
+    return record_readings(_driver, args)
 
 
 def configure(fob) -> None:

@@ -66,11 +66,21 @@ def _open(args):
 
 
 def stream(args) -> int:
+    return stream_readings(_open, args)
+
+
+def record(args) -> int:
+    return record_readings(_open, args)
+
+
+def stream_readings(open_tracker, args) -> int:
+    """Print ``args.count`` readings of the tracker ``open_tracker(args)`` opens (``arreg fob
+    stream`` passes its FOB opener); a device failure is one line and exit 1."""
     from arreg.tracking.tracker_port import TrackerError
 
     sigterm_as_interrupt()
     try:
-        with _open(args) as tracker:
+        with open_tracker(args) as tracker:
             for batch in tracker.readings(args.count):
                 print_readings(batch, args.json)
     except TrackerError as exc:
@@ -80,16 +90,19 @@ def stream(args) -> int:
     return 0
 
 
-def record(args) -> int:
+def record_readings(open_tracker, args) -> int:
+    """Record ``args.count`` readings (until Ctrl-C / SIGTERM without) of the tracker
+    ``open_tracker(args)`` opens into the log ``args.output``; what was read is kept on a failure."""
     from arreg.app.progress import progress
     from arreg.tracking.fob.log import record_log
     from arreg.tracking.tracker_port import TrackerError
 
     sigterm_as_interrupt()
     try:
-        with _open(args) as tracker, progress(disable=args.count is None) as bar:
+        with open_tracker(args) as tracker, progress(disable=args.count is None) as bar:
             task = bar.add_task("record", total=args.count, status="")
-            summary = record_log(tracker, args.output, args.count, on_readings=lambda b: bar.advance(task, len(b)))
+            summary = record_log(tracker, args.output, args.count, args.port,
+                                 on_readings=lambda b: bar.advance(task, len(b)))
     except TrackerError as exc:
         return fail(exc)
     return print_recording(summary, args.output, args.json)

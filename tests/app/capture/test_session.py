@@ -1,8 +1,5 @@
 """``arreg capture``: a stand-in camera and a tracker (sim:// FOB, loopback OpenIGTLink) recorded together."""
 import json
-import threading
-import time
-
 import numpy as np
 import pytest
 
@@ -14,7 +11,7 @@ from arreg.calib.errors import InputError
 from arreg.tracking.camera.frame_sources import VideoFileSource
 from arreg.tracking.fob.log import read_log
 from tests.app.camera_fakes import FakeCapture
-from tests.igtl_servers import LoopbackSender
+from tests.igtl_servers import streaming
 
 
 def _frames(n, size=(64, 48)):
@@ -49,22 +46,8 @@ def test_capture_of_an_openigtlink_tracker_keeps_the_senders_stamps(tmp_path, mo
     monkeypatch.setattr(live_capture.cv2, "VideoCapture", FakeCapture(_frames(5)))
     pose = np.eye(4)
     pose[:3, 3] = [100.0, 0.0, 500.0]  # mm
-    with LoopbackSender() as sender:
-        stop = threading.Event()
-
-        def stream():
-            sender.wait_for_client()
-            while not stop.is_set():
-                sender.send_transform("EMSensorToTracker", pose, t_sender_s=time.time())
-                time.sleep(0.005)
-
-        thread = threading.Thread(target=stream, daemon=True)
-        thread.start()
-        try:
-            s = capture_session(0, f"{sender.url_base}/EMSensorToTracker", tmp_path / "cap", 5, size=(64, 48))
-        finally:
-            stop.set()
-            thread.join(2)
+    with streaming("EMSensorToTracker", pose, period_s=0.005) as sender:
+        s = capture_session(0, f"{sender.url_base}/EMSensorToTracker", tmp_path / "cap", 5, size=(64, 48))
     log = read_log(tmp_path / "cap" / "tracker_log.csv")
     assert s.frames == 5 and log.meta["protocol"] == "openigtlink"
     assert np.allclose(log.readings.position_m, [0.1, 0.0, 0.5]) and np.isfinite(log.readings.t_sender_s).all()

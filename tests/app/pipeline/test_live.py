@@ -24,14 +24,19 @@ def _config(rig, camera, **kw):
                           record=False, **kw)
 
 
-def test_live_run_reads_the_tracker_per_frame_and_saves_a_replayable_source(ctx, tmp_path, monkeypatch, sim_run):
-    rig, camera = Rig.default(), CameraModel.from_fov(640, 480, 60)
+def _first_view(ctx, rig, camera):
+    """The simulated camera's frame (RGB) at the start of the rig's trajectory, and its cam2world."""
     sim = SimulatedCamera(camera, load_fixture(), DEFAULT_SENSOR, rig.room2world, rig.board2room, ctx=ctx)
     _, cam2world = rig.camera_trajectory(1.0, rate_hz=10)
     try:
-        rgb = sim.capture(invert_transform(cam2world[0]), np.random.default_rng(0))
+        return sim.capture(invert_transform(cam2world[0]), np.random.default_rng(0)), cam2world[0]
     finally:
         sim.renderer.release()
+
+
+def test_live_run_reads_the_tracker_per_frame_and_saves_a_replayable_source(ctx, tmp_path, monkeypatch, sim_run):
+    rig, camera = Rig.default(), CameraModel.from_fov(640, 480, 60)
+    rgb, _ = _first_view(ctx, rig, camera)
     fake = FakeCapture([rgb[..., ::-1].copy() for _ in range(6)])  # ends before n_frames
     monkeypatch.setattr(live.cv2, "VideoCapture", fake)
     model = str(sim_run[1] / "source" / "calib" / "lut.npz")
@@ -67,40 +72,18 @@ def test_live_needs_a_fixed_latency_and_a_camera(monkeypatch):
 def test_live_run_reads_an_openigtlink_tracker(ctx, tmp_path, monkeypatch):
     """``arreg run --camera N --port igtl://...``: the receiver's true pose streamed in mm at 100 Hz by a
     loopback OpenIGTLink sender; the raw variant then registers as well as the truth allows."""
-    import threading
-    import time
-
-    from tests.igtl_servers import LoopbackSender
+    from tests.igtl_servers import streaming
 
     rig, camera = Rig.default(), CameraModel.from_fov(640, 480, 60)
-    sim = SimulatedCamera(camera, load_fixture(), DEFAULT_SENSOR, rig.room2world, rig.board2room, ctx=ctx)
-    _, cam2world = rig.camera_trajectory(1.0, rate_hz=10)
-    try:
-        rgb = sim.capture(invert_transform(cam2world[0]), np.random.default_rng(0))
-    finally:
-        sim.renderer.release()
-    receiver2transmitter = cam2world[0] @ invert_transform(rig.cam2receiver)
+    rgb, cam2world = _first_view(ctx, rig, camera)
+    receiver2transmitter = cam2world @ invert_transform(rig.cam2receiver)
     wire = receiver2transmitter.copy()
     wire[:3, 3] *= 1000.0  # OpenIGTLink carries millimetres
     monkeypatch.setattr(live.cv2, "VideoCapture", FakeCapture([rgb[..., ::-1].copy() for _ in range(5)]))
-    with LoopbackSender() as sender:
-        stop = threading.Event()
-
-        def stream():
-            sender.wait_for_client()
-            while not stop.is_set():
-                sender.send_transform("EMSensorToTracker", wire, t_sender_s=time.time())
-                time.sleep(0.01)
-
-        thread = threading.Thread(target=stream, daemon=True)
-        thread.start()
-        try:
-            config = _config(rig, camera, camera_index=0).with_(port=f"{sender.url_base}/EMSensorToTracker",
-                                                                variants=["raw", "vision"])
-            result = run_pipeline(config, tmp_path, show_progress=False, ctx=ctx)
-        finally:
-            stop.set()
-            thread.join(2)
+    with streaming("EMSensorToTracker", wire) as sender:
+        config = _config(rig, camera, camera_index=0).with_(port=f"{sender.url_base}/EMSensorToTracker",
+                                                            variants=["raw", "vision"])
+        result = run_pipeline(config, tmp_path, show_progress=False, ctx=ctx)
     raw = result["variants"]["raw"]
     assert result["n_frames"] == 5 and raw["frames"] == {"ok": 5}
     assert raw["pixels"]["median"] < 1.0  # the true pose, through float32 millimetres
