@@ -34,6 +34,7 @@ COMMANDS = {
     "report": ("report", "write a run's HTML report and metrics.json"),
     "restricted": ("restricted", "orientation-restricted (hmd) vs general collections: the paper's §6 trade-off"),
     "run": ("run", "run the see-through pipeline and measure misregistration"),
+    "serve": ("serve", "correct a tracker live: OpenIGTLink (3D Slicer) and a Flock of Birds proxy pty"),
     "sim": ("sim", "the simulated lab: survey its errors, collect sample sessions"),
     "tracker": ("tracker", "read any tracker (FOB port, sim://, igtl://): stream, record"),
 }
