@@ -2,14 +2,16 @@
 
 :class:`PoseSource` is the protocol: ``poses_at(t_s, birds)`` returns, per bird, the
 reported ``receiver2transmitter`` pose (metres, scalar-first), already distorted by the
-simulated lab but not quantised (the codec quantises). Two sources:
+simulated lab but not quantised (the codec quantises). Three sources:
 
 * :class:`TrajectorySource`: the receivers follow a :class:`Trajectory` of TRUE poses
   (bird ``k`` is offset by :data:`BIRD_SPACING_M` along +Y from the first) and every
   measurement goes through the lab;
 * :class:`PushedPoseSource`: the collection tool (the simulated Faro arm) pushes the
   current true pose of each bird; every measurement of it goes through the lab, so
-  repeated POINTs give fresh noise.
+  repeated POINTs give fresh noise;
+* :class:`LatestPoseSource`: no lab at all; each bird reports the last pose published for it
+  (the FOB proxy's corrected poses of a real device, :mod:`arreg.tracking.fob.proxy`).
 
 A lab is anything with ``measure(true_pos (N,3), true_quat (N,4), rng, quantize=False)
 -> (pos, quat)`` and ``measurement_rate_hz``: ``arreg.tracking.sim.lab.Lab`` or
@@ -117,3 +119,43 @@ class PushedPoseSource(_LabSource):
             n = len(birds)
             self._drawn[key] = [flat[i * n:(i + 1) * n] for i in range(self.PRE_DRAW)][::-1]
         return self._drawn[key].pop()
+
+
+class LatestPoseSource:
+    """Each bird reports the pose last published for it, whatever the time asked.
+
+    :meth:`publish` may be called from another thread than the one reading: a pose is stored
+    as one tuple in one dict slot (a single atomic assignment), so neither side waits for the
+    other. Before a bird's first publication it reports :attr:`DEFAULT` (0.5 m below the
+    transmitter, identity); :meth:`has` tells whether real data exists, for a caller that
+    prefers the FOB's "no data" error to a made-up pose.
+    """
+
+    DEFAULT = PushedPoseSource.DEFAULT
+
+    def __init__(self, measurement_rate_hz: float):
+        self.measurement_rate_hz = float(measurement_rate_hz)
+        self._latest: dict[int, tuple[np.ndarray, np.ndarray, float]] = {}
+
+    def publish(self, bird: int, position_m, quat_wxyz, t_s: float) -> None:
+        """The latest ``receiver2transmitter`` pose of ``bird`` (metres, scalar-first) at host time ``t_s``.
+
+        Copied, so the caller may reuse its buffers."""
+        p = np.array(position_m, dtype=float).reshape(3)
+        q = rot.normalize(np.array(quat_wxyz, dtype=float).reshape(4))
+        self._latest[int(bird)] = (p, q, float(t_s))
+
+    def has(self, birds: Sequence[int]) -> bool:
+        """Whether every bird of ``birds`` has been published at least once."""
+        return all(b in self._latest for b in birds)
+
+    def latest(self, bird: int) -> tuple[np.ndarray, np.ndarray, float] | None:
+        """``(position_m, quat_wxyz, t_s)`` last published for ``bird`` (None: none yet)."""
+        return self._latest.get(bird)
+
+    def poses_at(self, t_s, birds):
+        out = []
+        for b in birds:
+            latest = self._latest.get(b)
+            out.append(self.DEFAULT if latest is None else latest[:2])
+        return out

@@ -10,6 +10,10 @@ and bytes are dropped like a device talking to an unplugged cable.
 for a while the pseudo-terminal is closed (the host's open port gets EIO) and the
 symlink is gone, then a new pseudo-terminal appears at the same symlink path. The
 device itself keeps running (its output meanwhile is lost).
+
+:attr:`PtyLink.wake_fd` (optional, the read end of a pipe) lets another thread wake the
+serving loop at once, for output that is due when something outside the emulator's clock
+happens (the FOB proxy's published poses); the loop drains it and sends what is due.
 """
 from __future__ import annotations
 
@@ -42,6 +46,7 @@ class PtyLink:
         self.bytes_dropped = 0
         self.vanishings: list[tuple[float, float]] = []  # (start_s, end_s), device time
         self.vanished_count = 0  # times the port actually went away
+        self.wake_fd: int | None = None  # readable: output may be due now (see the module doc)
 
     def _make_pty(self) -> None:
         self.master_fd, self.slave_fd = os.openpty()
@@ -100,8 +105,14 @@ class PtyLink:
                 stop.wait(0.01)
                 self.bytes_dropped += len(self.emulator.output_until(self.now()))
                 continue
-            readable, _, _ = select.select([self.master_fd], [], [], wait)
-            if readable:
+            fds = [self.master_fd] if self.wake_fd is None else [self.master_fd, self.wake_fd]
+            readable, _, _ = select.select(fds, [], [], wait)
+            if self.wake_fd is not None and self.wake_fd in readable:
+                try:
+                    os.read(self.wake_fd, 4096)
+                except BlockingIOError:
+                    pass
+            if self.master_fd in readable:
                 try:
                     data = os.read(self.master_fd, 4096)
                 except OSError as exc:
