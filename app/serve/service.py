@@ -24,6 +24,7 @@ returns a :class:`ServeSummary`; a :class:`.status.StatusTicker` reports every s
 from __future__ import annotations
 
 import contextlib
+import gc
 import os
 import threading
 import time
@@ -77,6 +78,7 @@ class ServeSummary:
     outside: int
     rate_hz: float
     latency_ms: dict
+    in_service_latency_ms: dict  # the part of it after the source's driver returned the batch
     igtl: dict
     proxy: dict | None
     source: dict
@@ -132,7 +134,7 @@ class Service:
             if options.fob_link is not None:
                 from arreg.tracking.fob.proxy import FobProxy
 
-                self.proxy = FobProxy(options.fob_link, len(self.source.birds), self.source.ert,
+                self.proxy = FobProxy(options.fob_link, self.source.birds, self.source.ert,
                                       self.source.measurement_rate_hz, replace_stale=True).start()
                 self._closing.callback(self.proxy.close)
         except BaseException:
@@ -140,6 +142,7 @@ class Service:
             raise
         self.clock = WallClock(self.source.tracker.clock)
         self.latency = LatencyRecord(options.latency_window_s)
+        self.in_service = LatencyRecord(options.latency_window_s)  # the part after the source's driver
         self.served = 0
         self.outside = 0
         self.error: BaseException | None = None
@@ -169,6 +172,7 @@ class Service:
             self._done.set()
 
     def _serve_batch(self, batch) -> None:
+        t_batch = time.monotonic()  # the driver handed the batch over: what follows is the service's
         model, names, server, proxy, source = self.model, self.names, self.server, self.proxy, self.source
         correct_outside = self.options.outside == "correct"
         t_host = batch.t_host_s.tolist()
@@ -189,6 +193,7 @@ class Service:
                 proxy.publish(bird, pc, qc, t_read)
             done = time.monotonic()
             self.latency.add(done, done - t_read)
+            self.in_service.add(done, done - t_batch)
             self.served += 1
 
     # --- status and the end --------------------------------------------------------------
@@ -213,6 +218,10 @@ class Service:
         self._last = (self.t0_s, 0)
         deadline = None if options.duration_s is None else self.t0_s + options.duration_s
         stopped_by = "the source ending"
+        # what was allocated until now (numpy, scipy, the model) is never garbage: keep the
+        # collector from walking it while readings wait (p99 of the added latency)
+        gc.collect()
+        gc.freeze()
         self._reader.start()
         if ticker:
             ticker.start()
@@ -234,6 +243,7 @@ class Service:
             self._reader.join(timeout=0.5)
             if ticker:
                 ticker.stop()
+            self._drain()
             self.close()  # also wakes a reader blocked on a silent source
             self._reader.join(timeout=2.0)
         if self.error is not None:
@@ -245,6 +255,24 @@ class Service:
     def close(self) -> None:
         self._closing.close()
 
+    def __enter__(self) -> "Service":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _drain(self, quiet_s: float = 0.05, bound_s: float = 0.5) -> None:
+        """Let the server write what its clients' queues still hold (until nothing moves for
+        ``quiet_s``, at most ``bound_s``), so a stop does not cut the last readings off."""
+        deadline = time.monotonic() + bound_s
+        sent = self.server.stats()["sent"]
+        while time.monotonic() < deadline:
+            time.sleep(quiet_s)
+            now = self.server.stats()["sent"]
+            if now == sent:
+                return
+            sent = now
+
     def _summary(self, duration_s: float, stopped_by: str) -> ServeSummary:
         o = self.options
         return ServeSummary(
@@ -252,7 +280,7 @@ class Service:
             names={str(b): [n.corrected, n.raw] for b, n in self.names.items()}, duration_s=round(duration_s, 3),
             readings=self.served, outside=self.outside,
             rate_hz=round(self.served / duration_s, 2) if duration_s > 0 else 0.0,
-            latency_ms=self.latency.overall(), igtl=self.server.stats(),
+            latency_ms=self.latency.overall(), in_service_latency_ms=self.in_service.overall(), igtl=self.server.stats(),
             proxy=None if self.proxy is None else self.proxy.stats(),
             source=source_status(self.source.health(), self.served), receiver_serial=self.serial.to_json(),
             stopped_by=stopped_by, error=None if self.error is None else _one_line(self.error), notes=self.notes)
