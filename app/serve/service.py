@@ -26,6 +26,7 @@ from __future__ import annotations
 import contextlib
 import gc
 import os
+import sys
 import threading
 import time
 from dataclasses import dataclass, field
@@ -41,7 +42,10 @@ from arreg.app.serve.status import Status, StatusTicker, source_status
 from arreg.calib.errors import InputError
 
 OUTSIDE_POLICIES = ("raw", "correct")
-LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
+# The reader hands the GIL over whenever it wakes the server's or the proxy's thread (their
+# wake-up writes release it); with Python's default 5 ms switch interval a woken thread can
+# keep the reader waiting that long. 0.2 ms bounds the wait (benchmarks/RESULTS.md, arreg serve).
+SWITCH_INTERVAL_S = 0.0002
 
 
 @dataclass(frozen=True)
@@ -222,6 +226,8 @@ class Service:
         # collector from walking it while readings wait (p99 of the added latency)
         gc.collect()
         gc.freeze()
+        switch_s = sys.getswitchinterval()
+        sys.setswitchinterval(SWITCH_INTERVAL_S)
         self._reader.start()
         if ticker:
             ticker.start()
@@ -246,6 +252,7 @@ class Service:
             self._drain()
             self.close()  # also wakes a reader blocked on a silent source
             self._reader.join(timeout=2.0)
+            sys.setswitchinterval(switch_s)
         if self.error is not None:
             if isinstance(self.error, InputError):
                 raise self.error
