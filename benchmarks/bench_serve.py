@@ -44,9 +44,9 @@ def _model(directory: Path) -> Path:
 
     lab = Lab.from_toml(lab_path("unc-lab"))
     rng = np.random.default_rng([7, 0])
-    lo, hi = np.array([0.25, -0.05, 0.3]), np.array([0.6, 0.35, 0.65])
-    position = lo + rng.random((800, 3)) * (hi - lo)
-    quat = st.human_orientations(rng.random((800, 3)), lab.config["operator"])
+    lo, hi = np.array([0.25, -0.2, 0.3]), np.array([0.6, 0.35, 0.65])
+    position = lo + rng.random((1200, 3)) * (hi - lo)
+    quat = st.human_orientations(rng.random((1200, 3)), lab.config["operator"])
     write_readings(directory / "train.csv", st.still_readings(lab, position, quat, 7),
                    [f"receiver_serial: {lab.receiver_serial}", "lab: unc-lab"])
     model = directory / "lut.npz"
@@ -112,13 +112,13 @@ def run_once(model: Path, birds: int, seconds: float, work: Path) -> dict:
     names = ["ReceiverToTracker", "ReceiverToTrackerRaw"] if birds == 1 else \
         [f"Bird{b}ToTracker{s}" for b in range(1, birds + 1) for s in ("", "Raw")]
     ctx = multiprocessing.get_context("spawn")
-    stop, go = ctx.Event(), ctx.Event()
+    stop, go, host_stop = ctx.Event(), ctx.Event(), ctx.Event()
     clients_rx, clients_tx = ctx.Pipe(duplex=False)
     host_rx, host_tx = ctx.Pipe(duplex=False)
     service = Service(ServeOptions(port=f"sim://unc-lab?birds={birds}", model=str(model), igtl_port=port,
                                    fob_link=link, duration_s=seconds))
     children = [ctx.Process(target=_clients_process, args=(port, names, stop, clients_tx), daemon=True),
-                ctx.Process(target=_fob_host_process, args=(link, go, stop, host_tx), daemon=True)]
+                ctx.Process(target=_fob_host_process, args=(link, go, host_stop, host_tx), daemon=True)]
     statuses = []
     with service:
         for child in children:
@@ -135,7 +135,7 @@ def run_once(model: Path, birds: int, seconds: float, work: Path) -> dict:
         def stop_clients_first(status, _inner=on_status):
             _inner(status)
             if time.monotonic() - t0 > seconds - 1.5:
-                stop.set()  # the FOB host stops reading before the pty goes away
+                host_stop.set()  # the FOB host stops reading before the pty goes away
 
         summary = service.run(on_status=stop_clients_first)
     stop.set()
@@ -147,7 +147,7 @@ def run_once(model: Path, birds: int, seconds: float, work: Path) -> dict:
     per_bird = summary.rate_hz / birds
     return {
         "birds": birds, "seconds": summary.duration_s, "readings": summary.readings,
-        "rate_hz": summary.rate_hz, "rate_hz_per_bird": round(per_bird, 2),
+        "outside": summary.outside, "rate_hz": summary.rate_hz, "rate_hz_per_bird": round(per_bird, 2),
         "min_1s_rate_hz": min(rates) if rates else None,
         "latency_ms": summary.latency_ms, "in_service_latency_ms": summary.in_service_latency_ms,
         "igtl": {k: summary.igtl[k] for k in ("connections", "disconnections", "sent", "dropped")},
@@ -165,7 +165,8 @@ def run_once(model: Path, birds: int, seconds: float, work: Path) -> dict:
 def _print(r: dict) -> None:
     lat, ins = r["latency_ms"], r["in_service_latency_ms"]
     got = r["clients_received"]
-    print(f"{r['birds']} bird(s), {r['seconds']:.0f} s: {r['readings']} readings, {r['rate_hz']:.1f}/s "
+    print(f"{r['birds']} bird(s), {r['seconds']:.0f} s: {r['readings']} readings ({r['outside']} outside the model), "
+          f"{r['rate_hz']:.1f}/s "
           f"({r['rate_hz_per_bird']:.1f} per bird; lowest 1 s {r['min_1s_rate_hz']}); added latency p50 "
           f"{lat['p50_ms']:.2f} ms p99 {lat['p99_ms']:.2f} ms max {lat['max_ms']:.2f} ms (after the driver: "
           f"p50 {ins['p50_ms']:.2f} p99 {ins['p99_ms']:.2f}); dropped {r['igtl']['dropped']} (clients), "

@@ -9,7 +9,7 @@ from arreg.tracking.resources import lab_path
 from arreg.tracking.sim.lab import Lab
 
 #: the box the ``head`` trajectory of ``sim://unc-lab`` moves in, with a margin (metres)
-NEAR_HEAD = (np.array([0.25, -0.05, 0.3]), np.array([0.6, 0.25, 0.65]))
+NEAR_HEAD = (np.array([0.25, -0.2, 0.3]), np.array([0.6, 0.2, 0.65]))
 
 
 def _still_samples_near_head(path, lab, n: int, seed: int) -> None:
