@@ -1,7 +1,7 @@
 """The status line the service prints once a second (stderr; ``--json``: one JSON object a line).
 
-``arreg serve: 103 readings/s, latency p50 0.21 ms p99 0.48 ms, 2 OpenIGTLink clients,
-0 dropped, proxy host connected, source ok (1 event: server-lost, back after 2.03 s)``
+``arreg serve: 103 readings/s, latency p50 0.81 ms p99 1.90 ms, 2 OpenIGTLink clients,
+0 dropped, proxy host connected, source ok (1 event, last: server-lost, back after 2.03 s)``
 
 A :class:`StatusTicker` thread takes a :class:`Status` snapshot every ``period_s`` whatever
 the source does, so a source that stops sending shows as 0 readings/s and a ``lost`` event
@@ -48,8 +48,10 @@ class Status:
                    else f"latency p50 {lat['p50_ms']:.2f} ms p99 {lat['p99_ms']:.2f} ms")
         clients = self.igtl.get("clients", 0)
         dropped = self.igtl.get("dropped", 0)
+        source_dropped = sum(self.source.get("dropped", {}).values())
+        drops = f"{dropped} dropped" + (f" ({source_dropped} by the source)" if source_dropped else "")
         parts = [f"{self.readings_per_s:.0f} readings/s", latency,
-                 f"{clients} OpenIGTLink client{'s' if clients != 1 else ''}", f"{dropped} dropped"]
+                 f"{clients} OpenIGTLink client{'s' if clients != 1 else ''}", drops]
         if self.outside:
             parts.append(f"{self.outside} outside the model (served raw)")
         if self.proxy is not None:
