@@ -190,8 +190,12 @@ class Service:
                 pc, qc = model.correct_one(p, q) if correct_outside else (p, q)
             device = names[bird]
             stamp = self.clock.stamp(t_host[i], t_sender[i])
-            server.send(pose_message(device.corrected, pc, qc, stamp))
-            server.send(pose_message(device.raw, p, q, stamp))
+            # both messages packed before the first send: a send wakes the server's thread, which
+            # takes the GIL; packing after it would wait for the GIL to come back
+            corrected = pose_message(device.corrected, pc, qc, stamp)
+            raw = pose_message(device.raw, p, q, stamp)
+            server.send(corrected)
+            server.send(raw)
             t_read = source.read_time_s(t_host[i])
             if proxy is not None:
                 proxy.publish(bird, pc, qc, t_read)
