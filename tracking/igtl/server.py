@@ -15,7 +15,8 @@ the thread is not already due to wake, writes one byte to a socketpair that wake
 whatever the clients (a thread per client would be created and joined on every connect and
 disconnect). Each client's deque holds at most ``queue_messages``; when it is full its
 oldest message is dropped and counted for that client. A client that never reads fills its
-kernel socket buffer; its writes then wait for the socket to be writable (the selector says
+kernel socket buffer (``send_buffer_bytes``, bounded so that a stalled client is not handed
+minutes of stale poses when it resumes); its writes then wait for the socket to be writable (the selector says
 when) while its deque fills and drops, and nobody else waits. A message is written whole or
 its remainder is kept for the next write, so a client's stream never has a cut message in
 it. Client sockets have TCP_NODELAY (one small message per reading must not wait for the
@@ -46,6 +47,10 @@ from arreg.tracking.igtl.wire import RESYNC_MAX_BODY_BYTES, MessageReader, pack_
 log = logging.getLogger(__name__)
 
 DEFAULT_QUEUE_MESSAGES = 256
+#: each client socket's kernel send buffer (Linux doubles it): ~600 TRANSFORMs, 3 s at 200/s.
+#: Left to autotuning it grows to 4 MiB, minutes of stale poses queued for a client that stalls
+#: before its own queue starts dropping the oldest.
+SEND_BUFFER_BYTES = 1 << 16
 RECV_BYTES = 1 << 16
 WRITE_BATCH = 64  # queued messages joined into one write when a client lags
 LISTEN_BACKLOG = 16
@@ -123,17 +128,19 @@ class IgtlServer:
     host : the address to listen on (default loopback; ``0.0.0.0`` is every interface).
     port : TCP port (default 18944, OpenIGTLink's); 0 picks a free one, see :attr:`port`.
     queue_messages : the messages a client may lag behind before its oldest are dropped.
+    send_buffer_bytes : each client socket's SO_SNDBUF (None: the system's autotuning).
 
     The port in use is an :class:`InputError` naming ``host:port``. Use it as a context
     manager, or call :meth:`close`.
     """
 
     def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
-                 queue_messages: int = DEFAULT_QUEUE_MESSAGES):
+                 queue_messages: int = DEFAULT_QUEUE_MESSAGES, send_buffer_bytes: int | None = SEND_BUFFER_BYTES):
         if queue_messages < 1:
             raise ValueError(f"queue_messages must be at least 1, got {queue_messages}")
         self.host = host
         self.queue_messages = int(queue_messages)
+        self.send_buffer_bytes = send_buffer_bytes
         self._listener = _listen(host, port)
         bound = self._listener.getsockname()
         self.port: int = int(bound[1])
@@ -266,6 +273,8 @@ class IgtlServer:
                 return
             sock.setblocking(False)
             sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            if self.send_buffer_bytes is not None:
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, self.send_buffer_bytes)
             client = _Client(sock)
             sel.register(sock, selectors.EVENT_READ, client)
             with self._lock:
