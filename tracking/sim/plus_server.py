@@ -15,16 +15,13 @@ Each stream has its own rate (40-100 Hz) with jitter; a message's header timesta
 instant of its measurement (seconds since 1970) on that device's clock, and the clock of one
 stream may be ``offset_s`` late, the offset :mod:`arreg.calib.clock_offset` recovers.
 
-The server accepts any number of clients and sends every client every message (as PlusServer
-does); the message bytes are :mod:`pyigtl`'s. ``pyigtl.OpenIGTLinkServer`` itself serves one
-client at a time from one shared queue, which would starve a second device connection.
+The server (:class:`~arreg.tracking.igtl.server.IgtlServer`) accepts any number of clients and
+sends every client every message (as PlusServer does); the message bytes are :mod:`pyigtl`'s
+(an independent packer, so arreg's reader is not tested against arreg's own packing).
 It listens on 127.0.0.1 only (OpenIGTLink has no authentication).
 """
 from __future__ import annotations
 
-import queue
-import select
-import socketserver
 import threading
 import time
 from dataclasses import dataclass, field
@@ -33,6 +30,7 @@ import numpy as np
 
 from arreg.calib import rotations as rot
 from arreg.calib.transforms import Pose, invert_transform, transform_from_pq
+from arreg.tracking.igtl.server import IgtlServer
 from arreg.tracking.sim.freehand import FreehandPath
 
 EM_DEVICE = "EMSensorToTracker"
@@ -124,52 +122,6 @@ class LabStreams:
         return events
 
 
-class _Broadcast(socketserver.ThreadingTCPServer):
-    daemon_threads = True
-    allow_reuse_address = True
-
-    def __init__(self, address):
-        super().__init__(address, _Client)
-        self.clients: set[queue.Queue] = set()
-        self.lock = threading.Lock()
-        self.stopping = threading.Event()
-
-    def broadcast(self, data: bytes) -> None:
-        with self.lock:
-            clients = list(self.clients)
-        for q in clients:
-            try:
-                q.put_nowait(data)
-            except queue.Full:  # a stalled client loses its oldest message, not everyone's time
-                try:
-                    q.get_nowait()
-                    q.put_nowait(data)
-                except (queue.Empty, queue.Full):
-                    pass
-
-
-class _Client(socketserver.BaseRequestHandler):
-    def handle(self) -> None:
-        q: queue.Queue = queue.Queue(CLIENT_QUEUE)
-        with self.server.lock:
-            self.server.clients.add(q)
-        try:
-            while not self.server.stopping.is_set():
-                readable, _, _ = select.select([self.request], [], [], 0)
-                if readable and not self.request.recv(4096):  # the client hung up (requests are ignored)
-                    return
-                try:
-                    data = q.get(timeout=0.05)
-                except queue.Empty:
-                    continue
-                self.request.sendall(data)
-        except OSError:
-            return
-        finally:
-            with self.server.lock:
-                self.server.clients.discard(q)
-
-
 @dataclass
 class ServeSummary:
     messages: dict  # device -> messages sent
@@ -188,8 +140,9 @@ class PlusStandIn:
                  wait_for_client: bool = True):
         self.streams = LabStreams(lab, config)
         self.config = config
-        self._server = _Broadcast(("127.0.0.1", port))
-        self.port = int(self._server.server_address[1])
+        self._server = IgtlServer("127.0.0.1", port, queue_messages=CLIENT_QUEUE)
+        self.port = self._server.port
+        self._stop = threading.Event()
         self._wait = wait_for_client
         self._threads: list[threading.Thread] = []
         self.sent = {EM_DEVICE: 0, OPTICAL_DEVICE: 0}
@@ -199,21 +152,18 @@ class PlusStandIn:
         return f"igtl://127.0.0.1:{self.port}/{device}"
 
     def start(self) -> "PlusStandIn":
-        for target in (self._server.serve_forever, self._stream):
-            thread = threading.Thread(target=target, daemon=True)
-            thread.start()
-            self._threads.append(thread)
+        thread = threading.Thread(target=self._stream, name="plus stand-in", daemon=True)
+        thread.start()
+        self._threads.append(thread)
         return self
 
     def _stream(self) -> None:
         import pyigtl  # the message bytes
 
-        stop = self._server.stopping
+        stop = self._stop
         while self._wait and not stop.is_set():
-            with self._server.lock:
-                if self._server.clients:
-                    break
-            stop.wait(0.01)
+            if self._server.wait_for_clients(1, timeout_s=0.05):
+                break
         t0_unix, t0_mono = time.time(), time.monotonic()
         self.started_unix_s = t0_unix
         ahead = 0.0
@@ -226,16 +176,13 @@ class PlusStandIn:
                 mm = matrix.copy()
                 mm[:3, 3] *= 1000.0
                 stamp = t0_unix + t + (self.config.offset_s if device == self.config.offset_device else 0.0)
-                self._server.broadcast(pyigtl.TransformMessage(mm, timestamp=stamp, device_name=device).pack())
+                self._server.send(pyigtl.TransformMessage(mm, timestamp=stamp, device_name=device).pack())
                 self.sent[device] += 1
 
     def stop(self) -> ServeSummary:
         """Stop serving (idempotent) and say what was sent."""
-        if not self._server.stopping.is_set():
-            self._server.stopping.set()
-            if self._threads:
-                self._server.shutdown()
-            self._server.server_close()
+        self._stop.set()
+        self._server.close()
         for thread in self._threads:
             thread.join(timeout=2.0)
         elapsed = 0.0 if self.started_unix_s is None else time.time() - self.started_unix_s
