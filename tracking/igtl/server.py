@@ -8,19 +8,24 @@ says when the caller asked for more (the caller warns).
 
 Why not ``pyigtl.OpenIGTLinkServer`` (0.3.4): it serves one client from one shared queue.
 
-Design: one selector thread does everything on the sockets (accept, read, write), all of
-them non-blocking; ``send()`` only appends the bytes to each client's bounded deque and, when
-the thread is not already due to wake, writes one byte to a socketpair that wakes it. So
-``send()`` costs a few microseconds whatever the clients do, and the thread count is one,
-whatever the clients (a thread per client would be created and joined on every connect and
-disconnect). Each client's deque holds at most ``queue_messages``; when it is full its
-oldest message is dropped and counted for that client. A client that never reads fills its
-kernel socket buffer (``send_buffer_bytes``, bounded so that a stalled client is not handed
-minutes of stale poses when it resumes); its writes then wait for the socket to be writable (the selector says
-when) while its deque fills and drops, and nobody else waits. A message is written whole or
-its remainder is kept for the next write, so a client's stream never has a cut message in
-it. Client sockets have TCP_NODELAY (one small message per reading must not wait for the
-next). Figures (send -> bytes at a client in another process): ``benchmarks/RESULTS.md``.
+Design: ``send()`` writes each client at once, from the caller's thread, with a non-blocking
+``send`` (a TRANSFORM is ~106 bytes: the kernel takes it whole unless the client stopped
+reading); one selector thread does the rest (accept, read, and the writes that could not be
+done at once). A client whose socket buffer is full, or that already has bytes waiting, gets
+the message appended to its bounded deque instead, and the thread writes it when the
+selector says the socket is writable. So ``send()`` never blocks and costs one syscall per
+client, and the message is written when ``send()`` returns, without the wake-up of another
+thread (which, under the GIL, measured slower: p50 0.48 ms send -> client against 0.26 ms,
+``benchmarks/RESULTS.md``). The thread count is one whatever the clients (a thread per client
+would be created and joined on every connect and disconnect). Each client's deque holds at
+most ``queue_messages``; when it is full its oldest message is dropped and counted for that
+client. A client that never reads fills its kernel socket buffer (``send_buffer_bytes``,
+bounded so that a stalled client is not handed minutes of stale poses when it resumes), then
+its deque fills and drops, and nobody else waits. A message is written whole or its
+remainder is kept for the next write, so a client's stream never has a cut message in it;
+``send()`` writes a client itself only when nothing of it is pending or queued, so the order
+holds. Client sockets have TCP_NODELAY (one small message per reading must not wait for the
+next).
 
 What clients send (Slicer sends ``GET_``/``STT_``/``STATUS`` messages, a stray program
 anything) is read and discarded: framed by :class:`~arreg.tracking.igtl.wire.MessageReader`,
@@ -108,7 +113,7 @@ def _is_loopback(bound_host: str) -> bool:
 
 
 class _Client:
-    __slots__ = ("sock", "queue", "pending", "pending_count", "waiting_write", "reader", "dropped")
+    __slots__ = ("sock", "queue", "pending", "pending_count", "waiting_write", "failed", "reader", "dropped")
 
     def __init__(self, sock: socket.socket):
         self.sock = sock
@@ -116,6 +121,7 @@ class _Client:
         self.pending: memoryview | None = None  # the unwritten rest of the current write
         self.pending_count = 0  # the messages in it
         self.waiting_write = False  # the socket buffer is full: wait for the selector
+        self.failed = False  # a write failed: the server thread drops it
         self.reader = MessageReader(max_body_bytes=RESYNC_MAX_BODY_BYTES)  # requests are small
         self.dropped = 0
 
@@ -154,7 +160,7 @@ class IgtlServer:
         self._wake_r, self._wake_w = socket.socketpair()
         self._wake_r.setblocking(False)
         self._wake_w.setblocking(False)
-        self._counts = dict(connections=0, disconnections=0, sent=0, ignored_messages=0)
+        self._counts = dict(connections=0, disconnections=0, sent=0, deferred=0, ignored_messages=0)
         self._gone = dict(dropped=0, ignored_bytes=0)  # what clients that left had counted
         self._thread = threading.Thread(target=self._run, name=f"igtl server {self.address}", daemon=True)
         self._thread.start()
@@ -163,24 +169,48 @@ class IgtlServer:
 
     def send(self, data: bytes) -> None:
         """``data`` (one packed message) to every connected client; never blocks. After
-        :meth:`close` it does nothing."""
+        :meth:`close` it does nothing.
+
+        A client with nothing queued is written here, at once (a non-blocking send); one whose
+        socket buffer is full, or that already has messages waiting, gets ``data`` queued for
+        the server thread (its oldest dropped when the queue is full)."""
         with self._lock:
             if self._closed or not self._clients:
                 return
-            limit = self.queue_messages
+            wake = False
             for client in self._clients:
+                if client.failed:
+                    continue
+                if client.pending is None and not client.queue:
+                    try:
+                        written = client.sock.send(data)
+                    except BlockingIOError:
+                        written = 0
+                    except OSError:  # it went away: the server thread drops it
+                        client.failed = wake = True
+                        continue
+                    if written == len(data):
+                        self._counts["sent"] += 1
+                        continue
+                    client.pending, client.pending_count = memoryview(data)[written:], 1
+                    self._counts["deferred"] += 1
+                    wake = True
+                    continue
                 q = client.queue
-                if len(q) >= limit:
+                if len(q) >= self.queue_messages:
                     q.popleft()
                     client.dropped += 1
                 q.append(data)
-            if not self._wake_due:
+                self._counts["deferred"] += 1
+                wake = wake or not client.waiting_write
+            if wake and not self._wake_due:
                 self._wake_due = True
                 self._wake()
 
     def stats(self) -> dict:
-        """Clients now, connections and disconnections ever, messages written, dropped (all
-        clients), what clients sent: well-formed messages and garbage bytes."""
+        """Clients now, connections and disconnections ever, messages written (``sent``, one per
+        client), ``deferred`` (queued for the server thread instead of written in ``send()``),
+        dropped (all clients), what clients sent: well-formed messages and garbage bytes."""
         with self._lock:
             return {"clients": len(self._clients), **self._counts,
                     "dropped": self._gone["dropped"] + sum(c.dropped for c in self._clients),
@@ -233,12 +263,15 @@ class IgtlServer:
                         if events & selectors.EVENT_READ and not self._read(sel, data):
                             continue
                         if events & selectors.EVENT_WRITE:
-                            data.waiting_write = False
+                            with self._lock:
+                                data.waiting_write = False
                             sel.modify(data.sock, selectors.EVENT_READ, data)
                 if self._closed:
                     break
                 for client in list(self._clients):
-                    if client.queue and not client.waiting_write:
+                    if client.failed:
+                        self._drop(sel, client)
+                    elif (client.queue or client.pending is not None) and not client.waiting_write:
                         self._flush(sel, client)
         except Exception:  # never expected; say so rather than die silently
             log.exception("OpenIGTLink server %s failed", self.address)
@@ -300,39 +333,42 @@ class IgtlServer:
         return True
 
     def _flush(self, sel: selectors.BaseSelector, client: _Client) -> None:
-        """Write the client's queue until it is empty or its socket buffer is full."""
+        """Write the client's queue until it is empty or its socket buffer is full. ``pending``
+        is set and cleared under the lock: ``send()`` writes a client itself only when nothing
+        is pending or queued, so the stream's order holds."""
         while True:
-            if client.pending is None:
-                with self._lock:
+            with self._lock:
+                if client.pending is None:
                     n = min(len(client.queue), WRITE_BATCH)
                     if n == 0:
                         return
                     chunk = [client.queue.popleft() for _ in range(n)]
-                client.pending = memoryview(chunk[0] if n == 1 else b"".join(chunk))
-                client.pending_count = n
+                    client.pending = memoryview(chunk[0] if n == 1 else b"".join(chunk))
+                    client.pending_count = n
+                pending = client.pending
             try:
-                written = client.sock.send(client.pending)
+                written = client.sock.send(pending)
             except BlockingIOError:
                 written = 0
             except OSError:  # the client went away; its read side says so too
                 self._drop(sel, client)
                 return
-            if written == len(client.pending):
-                client.pending = None
-                with self._lock:
+            with self._lock:
+                if written == len(pending):
+                    client.pending = None
                     self._counts["sent"] += client.pending_count
-                continue
-            client.pending = client.pending[written:]
-            client.waiting_write = True
+                    continue
+                client.pending = pending[written:]
+                client.waiting_write = True
             sel.modify(client.sock, selectors.EVENT_READ | selectors.EVENT_WRITE, client)
             return
 
     def _drop(self, sel: selectors.BaseSelector, client: _Client) -> None:
         sel.unregister(client.sock)
-        client.sock.close()
-        with self._lock:
+        with self._lock:  # then send() no longer sees it
             self._clients.remove(client)
             self._counts["disconnections"] += 1
             self._gone["dropped"] += client.dropped
             self._gone["ignored_bytes"] += client.reader.garbage_bytes
             self._changed.notify_all()
+        client.sock.close()
