@@ -217,6 +217,29 @@ def test_a_client_that_never_reads_stalls_neither_send_nor_the_others():
         steady.close()
 
 
+def test_a_client_that_stalls_then_reads_gets_whole_messages_in_order_less_the_dropped():
+    n = 4000
+    with IgtlServer("127.0.0.1", 0, queue_messages=32) as server:
+        slow = _connect(server.port, rcvbuf=4096)
+        assert server.wait_for_clients(1, timeout_s=5)
+        for i in range(n):
+            server.send(transform_message("Probe", _matrix_mm(i), None))
+            if i % 200 == 0:
+                time.sleep(0.001)  # let the server thread take its turn with the backlog
+        stats = server.stats()
+        assert stats["dropped"] > 0 and stats["deferred"] > 0
+        reader, got = MessageReader(), []
+        deadline = time.monotonic() + 10.0
+        while len(got) < n - server.stats()["dropped"] or server.stats()["sent"] + server.stats()["dropped"] < n:
+            slow.settimeout(max(deadline - time.monotonic(), 0.001))
+            got += reader.feed(slow.recv(1 << 16))
+        indices = [_index(m) for m in got]
+        assert reader.garbage_bytes == 0 and not any(reader.dropped.values())  # no message was cut
+        assert indices == sorted(set(indices)) and indices[0] == 0 and indices[-1] == n - 1
+        assert len(indices) == n - server.stats()["dropped"]  # every gap is a counted drop
+        slow.close()
+
+
 def test_garbage_and_requests_from_a_client_are_ignored_counted_and_it_keeps_its_stream(server):
     client = _connect(server.port)
     assert server.wait_for_clients(1, timeout_s=5)
