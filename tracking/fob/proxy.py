@@ -28,9 +28,11 @@ reads (EXAMINE 6/7) is the real device's; a rate the host sets is stored and rep
 records follow the real readings (the proxy cannot measure faster than the device). SLEEP stops
 the proxy's output, never the real device.
 
-Before the first corrected pose of a bird, POINT for it gets no record and sets error code 17
-("No FBB Data"), and a stream sends nothing: a host never reads a pose that was not measured.
-After that, POINT answers the latest corrected pose.
+Before the first corrected pose of a bird, POINT for it gets no record and a stream sends
+nothing (a host never reads a pose that was not measured), without an error code: a host's
+start-up sequence (which sends POINT to stop a stream, then checks the error code) still
+succeeds, and its stream starts when the readings do. BORESIGHT then sets error 17 ("No FBB
+Data"): there is no orientation to zero. After the first pose, POINT answers the latest one.
 
 Streaming: one record per published reading
 --------------------------------------------
@@ -39,12 +41,15 @@ been published for every streamed bird, each reading exactly once, instead of on
 emulator's own measurement grid. The grid would resample the latest pose at a clock that
 drifts against the real device's, adding up to one measurement period of delay (uniform,
 ~5 ms on average at 103 Hz) and repeating or skipping readings where the clocks slip; driven
-by :meth:`FobProxy.publish` the added delay is the wake-up of the serving thread. Measured on
-2 shared cores, publishing at 100 Hz (publish -> record written):
+by :meth:`FobProxy.publish` the added delay is the wake-up of the serving thread and the
+encoding (~0.1-0.2 ms per record). Measured on 2 shared cores, one bird published at 100 Hz for
+10 s, a raw host in another process (publish -> host read; in brackets publish -> record
+written, what :meth:`FobProxy.stats` reports):
 
-* publish-driven (this module): p50 0.16 ms, p99 0.40 ms;
-* on the grid (``FobEmulator`` + :class:`~arreg.tracking.fob.pose_sources.LatestPoseSource`):
-  p50 4.9 ms, p99 9.7 ms.
+* publish-driven (this module): p50 0.70 ms, p99 1.6-1.8 ms (p50 0.44 ms, p99 0.9-1.3 ms);
+  1000 records for 1000 readings, none repeated or skipped;
+* on the grid (``FobEmulator`` + :class:`~arreg.tracking.fob.pose_sources.LatestPoseSource`,
+  103.3 Hz): p50 5.4 ms, p99 10 ms; 1240 records, 243 repeats and 4-5 readings skipped.
 
 If a bird of a group stays silent (its readings dropped by the real link) the others still go
 out one measurement period after their reading, with that bird's latest pose. REPORT RATE
@@ -239,8 +244,7 @@ class ProxyEmulator(FobEmulator):
         birds = self._output_birds(target)
         measuring = bool(birds) and all(b in self.units and self.units[b].has_sensor and self.running(b) for b in birds)
         if measuring and not self.source.has(birds):
-            self.error_code = NO_FBB_DATA
-            return b""
+            return b""  # no reading yet: silent (see the module doc)
         out = super()._records(target, t_meas, tick)
         if out:
             with self.lock:
@@ -358,7 +362,10 @@ class FobProxy:
 
     def publish(self, bird: int, position_m, quat_wxyz, t_s: float) -> None:
         """The latest CORRECTED ``receiver2transmitter`` pose of ``bird`` (metres, scalar-first) at
-        host time ``t_s``. Never blocks: stores the pose and wakes the serving thread."""
+        host time ``t_s``. Never blocks: stores the pose and wakes the serving thread. Ignored
+        after :meth:`close`."""
+        if self._closed:
+            return
         self.source.publish(bird, position_m, quat_wxyz, t_s)
         self.emulator.published.append((int(bird), time.monotonic()))
         self.published += 1
@@ -372,7 +379,7 @@ class FobProxy:
 
     def start(self) -> "FobProxy":
         """Serve the pty on a daemon thread (again: no effect)."""
-        if not self._thread.is_alive() and not self._closed and self._thread.ident is None:
+        if self._thread.ident is None and not self._closed:
             self._thread.start()
         return self
 
