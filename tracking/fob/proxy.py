@@ -46,14 +46,16 @@ encoding (~0.1-0.2 ms per record). Measured on 2 shared cores, one bird publishe
 10 s, a raw host in another process (publish -> host read; in brackets publish -> record
 written, what :meth:`FobProxy.stats` reports):
 
-* publish-driven (this module): p50 0.70 ms, p99 1.6-1.8 ms (p50 0.44 ms, p99 0.9-1.3 ms);
-  1000 records for 1000 readings, none repeated or skipped;
+* publish-driven (this module): p50 0.7-0.9 ms, p99 1.6-2.4 ms (p50 0.44-0.51 ms, p99
+  0.9-1.8 ms; four runs); 1000 records for 1000 readings, none repeated or skipped;
 * on the grid (``FobEmulator`` + :class:`~arreg.tracking.fob.pose_sources.LatestPoseSource`,
   103.3 Hz): p50 5.4 ms, p99 10 ms; 1240 records, 243 repeats and 4-5 readings skipped.
 
-If a bird of a group stays silent (its readings dropped by the real link) the others still go
-out one measurement period after their reading, with that bird's latest pose. REPORT RATE
-keeps every n-th reading.
+Each record carries its own reading's pose, also when the serving thread is woken late and
+finds several readings (readings are queued with their poses, not just the latest). If a bird
+of a group stays silent (its reading dropped by the real link) the others still go out, one
+measurement period after their reading or when their next reading arrives, with that bird's
+latest pose. REPORT RATE keeps every n-th reading.
 
 Link path: the pseudo-terminal and the symlink are made at once. A path that exists and is not
 a stale link of a dead proxy or emulator (a regular file, a directory, a link to something
@@ -199,19 +201,22 @@ class _OpenWatch:
 class ProxyEmulator(FobEmulator):
     """The emulator with its stream driven by published readings instead of its clock grid.
 
-    Published readings arrive as ``(bird, host monotonic time of publish)`` in :attr:`published`
-    (appended by any thread); the serving thread drains them in :meth:`advance`.
+    Published readings arrive as ``(bird, position_m, quat_wxyz, host monotonic time of publish)``
+    in :attr:`published` (appended by any thread); the serving thread drains them in
+    :meth:`advance`, and each stream record carries its own reading's pose (even when the serving
+    thread drains several readings at once, late).
     """
 
     def __init__(self, source: LatestPoseSource, config: EmulatorConfig):
-        self.published: deque[tuple[int, float]] = deque(maxlen=1024)
+        self.published: deque[tuple[int, np.ndarray, np.ndarray, float]] = deque(maxlen=1024)
         self.records_out = 0
         self.commands: Counter[str] = Counter()
         self.invalid_bytes = 0
         self.latencies_s: deque[float] = deque(maxlen=LATENCY_WINDOW)
         self.lock = threading.Lock()  # counters and latencies, read by stats() on another thread
         self._stamps: list[float] = []  # publish times of stream records queued, not yet written
-        self._fresh: dict[int, float] = {}  # streamed birds with a reading not sent yet: publish time
+        self._fresh: dict[int, tuple] = {}  # streamed birds with a reading not sent yet: (p, q, publish time)
+        self._emitting: dict[int, tuple] | None = None  # the poses of the record set being encoded
         self._fresh_since = 0.0  # device time the first of them arrived
         self._measurements = 0
         super().__init__(source, config)
@@ -263,12 +268,14 @@ class ProxyEmulator(FobEmulator):
             return
         target = None if self.streaming == self.master else self.streaming
         birds = self._output_birds(target)
-        for bird, t_pub in events:
+        for bird, p, q, t_pub in events:
             if bird not in birds:
                 continue
+            if bird in self._fresh:  # its next reading came first: send what this set has
+                self._emit(target, t_s)
             if not self._fresh:
                 self._fresh_since = t_s
-            self._fresh[bird] = t_pub
+            self._fresh[bird] = (p, q, t_pub)
             if len(self._fresh) == len(birds):
                 self._emit(target, t_s)
         if self._fresh and t_s >= self._fresh_since + self._period_s:
@@ -281,15 +288,26 @@ class ProxyEmulator(FobEmulator):
         return 1.0 / self.source.measurement_rate_hz
 
     def _emit(self, target: int | None, t_s: float) -> None:
-        stamp = max(self._fresh.values())
-        self._fresh.clear()
+        fresh, self._fresh = self._fresh, {}
         self._measurements += 1
         if self._measurements % self.report_every:
             return
-        data = self._records(target, t_s)
+        stamp = max(t for _, _, t in fresh.values())
+        self._emitting = {b: (p, q) for b, (p, q, _) in fresh.items()}
+        try:
+            data = self._records(target, t_s)
+        finally:
+            self._emitting = None
         if data and not self.xoff:
             self._send(data, t_s)
             self._stamps.append(stamp)
+
+    def _poses(self, t_meas: float, birds: list[int], tick: int | None):
+        """A stream record set's own readings; a silent bird's (and POINT's) latest pose."""
+        if self._emitting is None:
+            return super()._poses(t_meas, birds, tick)
+        return [self._emitting[b] if b in self._emitting else self.source.poses_at(t_meas, [b])[0]
+                for b in birds]
 
     def next_output_time(self) -> float | None:
         times = [self._out[0][0]] if self._out else []
@@ -352,6 +370,7 @@ class FobProxy:
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._serve, name=f"fob-proxy {self.link_path}", daemon=True)
         self.published = 0
+        self.rejected = 0  # publications with a non-finite pose
         self.error: str | None = None  # why serving stopped, if it failed
         self._closed = False
 
@@ -363,11 +382,15 @@ class FobProxy:
     def publish(self, bird: int, position_m, quat_wxyz, t_s: float) -> None:
         """The latest CORRECTED ``receiver2transmitter`` pose of ``bird`` (metres, scalar-first) at
         host time ``t_s``. Never blocks: stores the pose and wakes the serving thread. Ignored
-        after :meth:`close`."""
+        after :meth:`close`; a pose with a NaN or infinity is not sent (counted in ``rejected``)."""
         if self._closed:
             return
+        if not (np.isfinite(position_m).all() and np.isfinite(quat_wxyz).all()):
+            self.rejected += 1  # 14-bit words cannot say "no value": the reading is left out
+            return
         self.source.publish(bird, position_m, quat_wxyz, t_s)
-        self.emulator.published.append((int(bird), time.monotonic()))
+        p, q, _ = self.source.latest(int(bird))  # the copies stored (only this thread writes them)
+        self.emulator.published.append((int(bird), p, q, time.monotonic()))
         self.published += 1
         self._wake()
 
@@ -406,7 +429,7 @@ class FobProxy:
         return {"bytes_in": self.link.bytes_in, "bytes_out": self.link.bytes_out,
                 "bytes_dropped": self.link.bytes_dropped, "records_out": records_out, "commands": commands,
                 "invalid_bytes": invalid, "host_connected": bool(hosts), "hosts": hosts,
-                "replaced_stale": self.replaced_stale, "published": self.published,
+                "replaced_stale": self.replaced_stale, "published": self.published, "rejected": self.rejected,
                 "streaming": emu.streaming is not None, "latency_ms": latency,
                 "serving": self._thread.is_alive(), "error": self.error}
 

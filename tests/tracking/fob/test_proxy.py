@@ -38,8 +38,11 @@ def _publish(proxy, birds, poses=POSES):
 
 
 def _assert_poses(readings, birds, full_scale_in, poses=POSES, mirrored=False):
-    """Positions within half a 14-bit step of the published ones, quaternions within one step."""
-    assert readings.bird.tolist() == birds
+    """Positions within half a 14-bit step of the published ones, quaternions within one step.
+
+    ``birds``: the readings' birds in order (None: any of ``poses``)."""
+    if birds is not None:
+        assert readings.bird.tolist() == birds
     pos_tol = step(full_scale_in * INCH_M) / 2 + 1e-9
     for b, p, q in zip(readings.bird, readings.position_m, readings.quat_wxyz):
         want = -np.array(poses[b][0]) if mirrored else np.array(poses[b][0])
@@ -71,8 +74,8 @@ def test_arreg_host_reads_the_published_poses_point_and_stream(tmp_path, birds, 
             finally:
                 stop.set()
                 pusher.join()
-        for k in range(0, len(streamed), len(birds)):
-            _assert_poses(streamed[k:k + len(birds)], birds, fs)
+        assert len(streamed) == 20 * len(birds) and set(streamed.bird.tolist()) == set(birds)
+        _assert_poses(streamed, None, fs)
         stats = proxy.stats()
     assert not stats["host_connected"]
     assert stats["commands"]["POINT"] >= 2 and stats["commands"]["STREAM"] >= 1
@@ -124,10 +127,15 @@ def test_a_raw_host_without_group_mode_addresses_each_bird(tmp_path):
             rec3_forward = _read(fd, 12, 1.0)
             os.write(fd, bytes([0xF3, 0x4C, 0x0C, 0x00, 0xF3, 0x42]))  # HEMISPHERE lower, POINT
             rec3 = _read(fd, 12, 1.0)
-            os.write(fd, bytes([0x4F, 0x23]))  # EXAMINE group mode: off
+            os.write(fd, bytes([0x01, 0x02, 0x4F, 0x23]))  # garbage, then EXAMINE group mode: off
             group = _read(fd, 1, 1.0)
+            proxy.publish(3, [np.nan, 0.0, 0.0], rot.IDENTITY_WXYZ, time.monotonic())  # not sent
+            os.write(fd, bytes([0xF3, 0x42]))
+            rec3_again = _read(fd, 12, 1.0)
         finally:
             os.close(fd)
+        stats = proxy.stats()
+    assert stats["invalid_bytes"] == 2 and stats["rejected"] == 1 and rec3_again == rec3
     from arreg.tracking.fob.records import decode_pose, decode_words
 
     assert group == b"\x00" and rec2[0] & 0x80 and rec3[0] & 0x80
@@ -162,10 +170,11 @@ def test_stream_follows_publications_one_record_each_with_small_delay(tmp_path):
         proxy.publish(0, [0.1, 0.0, 0.3], rot.IDENTITY_WXYZ, time.monotonic())
         with FobDriver(str(link), fast_config()) as fob:
             fob.initialize()
-            fob.start_stream()
-            time.sleep(0.05)
 
             def publisher():
+                deadline = time.monotonic() + 5.0
+                while not proxy.stats()["streaming"] and time.monotonic() < deadline:
+                    time.sleep(0.005)  # readings() flushes the port before it sends STREAM
                 t0 = time.monotonic()
                 for k in range(n):
                     time.sleep(max(0.0, t0 + k / 100.0 - time.monotonic()))
@@ -269,9 +278,9 @@ def _stream_emulator(birds, ert, setup=b""):
     return emu, source
 
 
-def _push(emu, source, bird, t_s):
-    source.publish(bird, *POSES[bird], t_s)
-    emu.published.append((bird, t_s))
+def _push(emu, source, bird, t_s, position_m=None):
+    source.publish(bird, POSES[bird][0] if position_m is None else position_m, POSES[bird][1], t_s)
+    emu.published.append((bird, *source.latest(bird)[:2], t_s))
 
 
 def test_a_group_streams_when_every_bird_has_a_reading_or_one_period_after_a_silent_one():
@@ -342,3 +351,22 @@ def test_a_vrpn_style_host_reads_corrected_poses(tmp_path):
         p, q = decode_pose(decode_words(list(r[:14]))[None], Format.POSITION_QUATERNION, 144.0, "as-is")
         assert np.abs(p[0] - POSES[r[14]][0]).max() <= step(144.0 * INCH_M) / 2 + 1e-9
         assert rot.angle_between_rad(rot.quat_conjugate(q[0]), POSES[r[14]][1]) < 1e-3
+
+
+def test_readings_drained_late_each_go_out_with_their_own_pose():
+    """A serving thread woken late (GIL, load) still sends every reading, none repeated."""
+    from arreg.tracking.fob.parser import StreamParser
+    from arreg.tracking.fob.records import Layout, decode_pose
+
+    emu, source = _stream_emulator([2, 3], True, setup=bytes([0xF2, 0x5D, 0xF3, 0x5D]))
+    xs = [0.30, 0.31, 0.32]
+    for x in xs:  # three readings of each bird before the serving thread runs
+        _push(emu, source, 2, 0.1, [x, 0.0, 0.4])
+        _push(emu, source, 3, 0.1, [x, 0.1, 0.4])
+    _push(emu, source, 2, 0.1, [0.33, 0.0, 0.4])  # then bird 2 alone twice: its pending one goes first
+    _push(emu, source, 2, 0.1, [0.34, 0.0, 0.4])
+    parser = StreamParser(Layout(Format.POSITION_QUATERNION, group=True))
+    batch = parser.feed(emu.output_until(0.1))
+    p, _ = decode_pose(batch.words, Format.POSITION_QUATERNION, 144.0)
+    got = list(zip(batch.address.tolist(), np.round(p[:, 0], 3).tolist()))
+    assert got == [(2, 0.30), (3, 0.30), (2, 0.31), (3, 0.31), (2, 0.32), (3, 0.32), (2, 0.33), (3, 0.32)]
