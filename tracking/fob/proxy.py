@@ -367,6 +367,7 @@ class FobProxy:
             log.info("replaced the stale link %s", self.link_path)
         self.link.wake_fd = self._wake_r
         self._watch = _OpenWatch(self.link.slave_name)
+        self._watch_lock = threading.Lock()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._serve, name=f"fob-proxy {self.link_path}", daemon=True)
         self.published = 0
@@ -414,14 +415,17 @@ class FobProxy:
             log.error("FOB proxy on %s stopped: %s", self.link_path, self.error)
 
     def stats(self) -> dict:
-        """Counters since start; ``latency_ms``: publish -> record written, over the last records."""
+        """Counters since start; ``latency_ms``: publish -> stream record written (milliseconds, over
+        the last :data:`LATENCY_WINDOW` records); ``hosts``: programs holding the link open (None
+        where inotify is missing, then ``host_connected`` is False)."""
         emu = self.emulator
         with emu.lock:
             commands = dict(emu.commands)
             records_out = emu.records_out
             invalid = emu.invalid_bytes
             latencies = np.array(emu.latencies_s)
-        hosts = self._watch.count()
+        with self._watch_lock:  # stats() may be called from several threads
+            hosts = self._watch.count()
         latency = {"n": int(latencies.size)}
         if latencies.size:
             p50, p99 = np.percentile(latencies, [50, 99]) * 1e3
@@ -443,7 +447,8 @@ class FobProxy:
         if self._thread.ident is not None:
             self._thread.join(timeout=2.0)
         self.link.close()
-        self._watch.close()
+        with self._watch_lock:
+            self._watch.close()
         self._close_pipe()
 
     def _close_pipe(self) -> None:
