@@ -22,7 +22,10 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing
+import signal
 import socket
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -104,19 +107,45 @@ def _fob_host_process(link: str, go, stop, conn) -> None:
     conn.send({"readings": n, "events": events})
 
 
-def run_once(model: Path, birds: int, seconds: float, work: Path) -> dict:
+def _device_on_pty(link: Path, birds: int) -> subprocess.Popen:
+    """``arreg emulate fob`` in its own process on a pty at ``link``: the service then reads it through
+    pyserial, the real device's path (the in-process sim:// port runs the emulator inside the reads
+    the latency is measured over)."""
+    proc = subprocess.Popen([sys.executable, "-m", "arreg.app.cli", "emulate", "fob", "--link", str(link), "--lab",
+                             "unc-lab", "--birds", str(birds), *([] if birds > 1 else ["--no-ert"])],
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    proc.stdout.readline()  # "LINK -> /dev/pts/N": the pty is there
+    return proc
+
+
+def _plus_stand_in(port: int) -> subprocess.Popen:
+    """``arreg emulate plus`` in its own process: EMSensorToTracker at the FOB's 103.3 Hz, no jitter."""
+    proc = subprocess.Popen([sys.executable, "-m", "arreg.app.cli", "emulate", "plus", "--port", str(port),
+                             "--lab", "unc-lab", "--em-rate", "103.3", "--jitter", "0"],
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    proc.stdout.readline()  # the two igtl:// URLs: it listens
+    return proc
+
+
+def run_once(model: Path, birds: int, seconds: float, work: Path, source: str = "sim") -> dict:
     from arreg.app.serve.service import ServeOptions, Service
 
     port = _free_port()
     link = str(work / f"fob-{birds}")
+    device, tracker_port = None, f"sim://unc-lab?birds={birds}"
+    if source == "pty":
+        device, tracker_port = _device_on_pty(work / f"device-{birds}", birds), str(work / f"device-{birds}")
+    elif source == "igtl":
+        plus_port = _free_port()
+        device, tracker_port = _plus_stand_in(plus_port), f"igtl://127.0.0.1:{plus_port}/EMSensorToTracker"
     names = ["ReceiverToTracker", "ReceiverToTrackerRaw"] if birds == 1 else \
         [f"Bird{b}ToTracker{s}" for b in range(1, birds + 1) for s in ("", "Raw")]
     ctx = multiprocessing.get_context("spawn")
     stop, go, host_stop = ctx.Event(), ctx.Event(), ctx.Event()
     clients_rx, clients_tx = ctx.Pipe(duplex=False)
     host_rx, host_tx = ctx.Pipe(duplex=False)
-    service = Service(ServeOptions(port=f"sim://unc-lab?birds={birds}", model=str(model), igtl_port=port,
-                                   fob_link=link, duration_s=seconds))
+    service = Service(ServeOptions(port=tracker_port, model=str(model), igtl_port=port, fob_link=link,
+                                   duration_s=seconds))
     children = [ctx.Process(target=_clients_process, args=(port, names, stop, clients_tx), daemon=True),
                 ctx.Process(target=_fob_host_process, args=(link, go, host_stop, host_tx), daemon=True)]
     statuses = []
@@ -139,6 +168,9 @@ def run_once(model: Path, birds: int, seconds: float, work: Path) -> dict:
 
         summary = service.run(on_status=stop_clients_first)
     stop.set()
+    if device is not None:
+        device.send_signal(signal.SIGTERM)
+        device.wait(10)
     counts = clients_rx.recv() if clients_rx.poll(10) else None
     host = host_rx.recv() if host_rx.poll(10) else None
     for child in children:
@@ -146,7 +178,7 @@ def run_once(model: Path, birds: int, seconds: float, work: Path) -> dict:
     rates = [s.readings_per_s for s in statuses if s.t_s > WARMUP_S]
     per_bird = summary.rate_hz / birds
     return {
-        "birds": birds, "seconds": summary.duration_s, "readings": summary.readings,
+        "source": source, "birds": birds, "seconds": summary.duration_s, "readings": summary.readings,
         "outside": summary.outside, "rate_hz": summary.rate_hz, "rate_hz_per_bird": round(per_bird, 2),
         "min_1s_rate_hz": min(rates) if rates else None,
         "latency_ms": summary.latency_ms, "in_service_latency_ms": summary.in_service_latency_ms,
@@ -165,7 +197,7 @@ def run_once(model: Path, birds: int, seconds: float, work: Path) -> dict:
 def _print(r: dict) -> None:
     lat, ins = r["latency_ms"], r["in_service_latency_ms"]
     got = r["clients_received"]
-    print(f"{r['birds']} bird(s), {r['seconds']:.0f} s: {r['readings']} readings ({r['outside']} outside the model), "
+    print(f"{r['source']}: {r['birds']} bird(s), {r['seconds']:.0f} s: {r['readings']} readings ({r['outside']} outside the model), "
           f"{r['rate_hz']:.1f}/s "
           f"({r['rate_hz_per_bird']:.1f} per bird; lowest 1 s {r['min_1s_rate_hz']}); added latency p50 "
           f"{lat['p50_ms']:.2f} ms p99 {lat['p99_ms']:.2f} ms max {lat['max_ms']:.2f} ms (after the driver: "
@@ -180,15 +212,20 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--minutes", type=float, default=DEFAULT_MINUTES,
                         help=f"length of each run (default {DEFAULT_MINUTES}, what make bench runs)")
     parser.add_argument("--birds", type=int, nargs="+", default=[1, 2], help="bird counts to run (default 1 2)")
+    parser.add_argument("--source", choices=("sim", "pty", "igtl", "all"), default="all",
+                        help="the device: sim (the in-process sim:// port), pty (arreg emulate fob in its own "
+                             "process, read through pyserial as a real Flock), igtl (arreg emulate plus in its own "
+                             "process: one device over OpenIGTLink, one bird), all (default)")
     args = parser.parse_args([] if argv is None else argv)
     results = {"minutes": args.minutes, "targets": TARGETS, "runs": []}
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         model = _model(work)
-        for birds in args.birds:
-            r = run_once(model, birds, args.minutes * 60.0, work)
-            _print(r)
-            results["runs"].append(r)
+        for source in (("sim", "pty", "igtl") if args.source == "all" else (args.source,)):
+            for birds in (args.birds if source != "igtl" else [1]):
+                r = run_once(model, birds, args.minutes * 60.0, work, source)
+                _print(r)
+                results["runs"].append(r)
     return results
 
 

@@ -174,8 +174,9 @@ def euler_zyx_from_quat(q_wxyz: ArrayLike) -> np.ndarray:
 
 def normalize(q_wxyz: ArrayLike) -> np.ndarray:
     q = _as_quat(q_wxyz)
-    n = np.linalg.norm(q, axis=-1, keepdims=True)
-    if np.any(n == 0):
+    # what np.linalg.norm(q, axis=-1) computes, without its per-call checks (a reading at a time)
+    n = np.sqrt(np.add.reduce(q * q, axis=-1, keepdims=True))
+    if (n == 0).any():
         raise ValueError("zero-length quaternion")
     return q / n
 

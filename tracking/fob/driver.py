@@ -361,17 +361,22 @@ class FobDriver:
     def _to_readings(self, batch: RecordBatch, t: float, streaming: bool = False) -> TrackerReadings:
         """The plausible records of ``batch`` as readings, all received at ``t``."""
         keep = self._plausible(batch)
-        self.implausible += int(np.count_nonzero(~keep))
-        if streaming and self.config.distrust_after_discard and batch.after_discard is not None:
+        n_in = len(keep)
+        n = int(keep.sum())
+        self.implausible += n_in - n
+        if streaming and self.config.distrust_after_discard and batch.after_discard is not None \
+                and batch.after_discard.any():
             # garbage inserted inside a record can end in a phasing byte that frames the
             # record's genuine tail: such a record always follows discarded bytes
-            self.distrusted += int(np.count_nonzero(keep & batch.after_discard))
+            self.distrusted += int((keep & batch.after_discard).sum())
             keep &= ~batch.after_discard
-        pos, quat = decode_pose(batch.words[keep], self.config.format, self.config.full_scale_in,
+            n = int(keep.sum())
+        # every record kept (the usual case): no masked copies, which cost more than the decode
+        pick = slice(None) if n == n_in else keep
+        pos, quat = decode_pose(batch.words[pick], self.config.format, self.config.full_scale_in,
                                 self.config.quaternion)
-        n = int(np.count_nonzero(keep))
-        bird = np.zeros(n, dtype=int) if batch.address is None else batch.address[keep].astype(int)
-        button = None if batch.button is None else batch.button[keep].astype(int)
+        bird = np.zeros(n, dtype=int) if batch.address is None else batch.address[pick].astype(int)
+        button = None if batch.button is None else batch.button[pick].astype(int)
         return TrackerReadings(np.full(n, t), bird, pos, quat, button)
 
     def _plausible(self, batch) -> np.ndarray:
@@ -385,12 +390,12 @@ class FobDriver:
         keep = np.ones(len(batch), dtype=bool)
         if not len(batch):
             return keep
-        if batch.address is not None:
-            keep &= np.isin(batch.address, self.config.addresses)
+        if batch.address is not None:  # (np.isin costs 10x this on a few records)
+            keep &= (batch.address[:, None] == np.asarray(self.config.addresses)[None, :]).any(axis=1)
         fmt = self.config.format
         if fmt in (Format.QUATERNION, Format.POSITION_QUATERNION):
             q = from_word(batch.words[:, -4:], UNIT_FULL_SCALE)
-            keep &= np.abs(np.linalg.norm(q, axis=1) - 1.0) < PLAUSIBLE_TOL
+            keep &= np.abs(np.sqrt((q * q).sum(axis=1)) - 1.0) < PLAUSIBLE_TOL
         elif fmt in (Format.MATRIX, Format.POSITION_MATRIX):
             m = from_word(batch.words[:, -9:], UNIT_FULL_SCALE).reshape(-1, 3, 3)
             keep &= np.abs(m @ m.transpose(0, 2, 1) - np.eye(3)).max(axis=(1, 2)) < PLAUSIBLE_TOL
