@@ -10,7 +10,7 @@ reading with a LUT built from a simulated collection around the trajectory, and 
   ``vrpn_Tracker_Flock`` would be) streaming from the proxy pty.
 
 Figures: sustained rate (readings served / s, and the lowest one-second rate after the first
-2 s), the added latency (the reading's bytes read -> its messages written and published;
+2 s), the added latency after the first 2 s (the start-up's backlog left out) (the reading's bytes read -> its messages written and published;
 p50/p99 over the whole run, from 10 us bins; the part after the driver handed the batch over
 beside it), drops (client queues, the source's own, the pty's), what the clients and the FOB
 host received. Targets (issue 14): >= 100 Hz per bird, p50 <= 0.5 ms, p99 <= 2 ms.
@@ -158,6 +158,9 @@ def run_once(model: Path, birds: int, seconds: float, work: Path, source: str = 
         def on_status(status):
             go.set()
             statuses.append(status)
+            if len(statuses) == int(WARMUP_S):  # sustained figures: without the start-up's backlog
+                service.latency.restart()
+                service.in_service.restart()
             if len(statuses) % 60 == 0:
                 print(f"  {status.line()}", flush=True)
 

@@ -38,6 +38,12 @@ class LatencyRecord:
             if latency_s > self.max_s:
                 self.max_s = latency_s
 
+    def restart(self) -> None:
+        """Forget the whole-run figures (the window keeps going): a benchmark's warm-up ends."""
+        with self._lock:
+            self._histogram[:] = 0
+            self.count, self.max_s = 0, 0.0
+
     def recent(self, now_s: float) -> dict:
         """p50/p99 (ms) of the samples of the last ``window_s`` seconds before ``now_s``
         (None without samples), and how many there were."""

@@ -25,3 +25,15 @@ def test_overall_percentiles_are_within_one_bin(rng):
         exact = np.percentile(values, q) * 1e3
         assert exact <= overall[key] + 1e-9 <= exact + 0.0101
     assert overall["max_ms"] == pytest.approx(values.max() * 1e3, abs=1e-3) and overall["n"] == 5000
+
+
+def test_restart_forgets_the_whole_run_figures_but_not_the_window():
+    from arreg.app.serve.latency import LatencyRecord
+
+    record = LatencyRecord(window_s=10.0)
+    record.add(1.0, 0.050)  # a start-up backlog
+    record.add(2.0, 0.0004)
+    record.restart()
+    record.add(3.0, 0.0005)
+    assert record.overall()["n"] == 1 and record.overall()["max_ms"] == 0.5
+    assert record.recent(3.0)["n"] == 3
