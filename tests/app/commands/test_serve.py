@@ -34,11 +34,12 @@ def test_a_model_of_another_receiver_is_refused_naming_both(models, capsys):
 
 @pytest.mark.timeout(30)
 def test_force_serves_another_receivers_model_and_says_so(models, capsys):
-    assert main(["serve", "--port", SIM_B, "--model", str(models["lut"]), "--igtl", "0", "--duration", "1.2",
+    # 2.5 s: at least one status line a second even when a loaded machine is slow to start
+    assert main(["serve", "--port", SIM_B, "--model", str(models["lut"]), "--igtl", "0", "--duration", "2.5",
                  "--force", "--json"]) == 0
     captured = capsys.readouterr()
     summary = json.loads(captured.out)
-    assert summary["readings"] > 80 and summary["stopped_by"] == "duration"
+    assert summary["readings"] > 160 and summary["stopped_by"] == "duration"
     assert summary["receiver_serial"] == {"model": "UNC-RX-0417", "source": "UNC-RX-0522",
                                           "note": summary["notes"][0]}
     notes = [json.loads(line) for line in captured.err.splitlines() if line.startswith('{"note"')]
