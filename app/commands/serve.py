@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import signal
 import sys
+
+from arreg.app.commands.tracker import positive_seconds
 
 DEFAULT_IGTL = "127.0.0.1:18944"
 
@@ -28,16 +29,6 @@ def igtl_address(text: str) -> tuple[str, int]:
     if not 0 <= number <= 65535 or (sep and not host):
         raise argparse.ArgumentTypeError(f"expected [HOST:]PORT (e.g. 18944 or 0.0.0.0:18944), not {text!r}")
     return host, number
-
-
-def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive number of seconds, not {text!r}")
-    return value
 
 
 def run(args) -> int:
@@ -98,9 +89,9 @@ def configure(p) -> None:
     p.add_argument("--outside", choices=("raw", "correct"), default="raw",
                    help="a reading outside the model's support: serve it as read under NAME too (raw, the default; "
                         "counted in the status) or the model's extrapolation (correct)")
-    p.add_argument("--timeout", type=_seconds, default=None,
+    p.add_argument("--timeout", type=positive_seconds, default=None,
                    help="igtl:// source: seconds for the connection and the first reading (default 5)")
-    p.add_argument("--duration", type=_seconds, default=None, metavar="S",
+    p.add_argument("--duration", type=positive_seconds, default=None, metavar="S",
                    help="stop after S seconds (default: until Ctrl-C or SIGTERM)")
     p.add_argument("--json", action="store_true",
                    help="status as JSON lines on stderr, the summary as one JSON object on stdout")

@@ -108,7 +108,8 @@ def record_readings(open_tracker, args) -> int:
     return print_recording(summary, args.output, args.json)
 
 
-def _positive(text: str) -> float:
+def positive_seconds(text: str) -> float:
+    """An argparse type: a positive, finite number of seconds."""
     import argparse
 
     try:
@@ -136,7 +137,7 @@ def _common(p) -> None:
     p.add_argument("--port", required=True,
                    help="igtl://HOST:PORT/DEVICE[?units=m] (OpenIGTLink, e.g. PlusServer), or a Flock of Birds: "
                         "serial device, pty link, pyserial URL or sim://LAB?birds=N&ert=1")
-    p.add_argument("--timeout", type=_positive, default=None,
+    p.add_argument("--timeout", type=positive_seconds, default=None,
                    help="OpenIGTLink: seconds for the connection and the device's first message "
                         "(default: the URL's timeout=, else 5)")
     p.add_argument("--count", type=_count, default=None, help="stop after K readings (default: until Ctrl-C)")
