@@ -30,11 +30,9 @@ import cv2
 
 from arreg.app.pipeline.frame_times import write_frame_times
 from arreg.app.pipeline.recording import VideoWriter
-from arreg.calib.atomic_write import atomic_write
 from arreg.calib.errors import InputError
 from arreg.tracking.camera.live_capture import open_capture
-from arreg.tracking.fob.log import LogWriter
-from arreg.tracking.readings import TrackerReadings
+from arreg.tracking.fob.log import write_log
 from arreg.tracking.tracker_history import TrackerHistory
 from arreg.tracking.tracker_port import open_tracker
 
@@ -125,7 +123,7 @@ def capture_session(camera_index: int, port: str, folder: str | os.PathLike, n_f
         video.close(keep=True)
         video = None
         write_frame_times(out / "frame_times.csv", times)
-        _write_log(out / "tracker_log.csv", readings, {**tracker.meta(), "port": port,
+        write_log(out / "tracker_log.csv", readings, {**tracker.meta(), "port": port,
                                                        "video_t0_s": repr(times[0]), "video_fps": repr(float(fps))})
         health = tracker.health()
     except BaseException:
@@ -147,10 +145,3 @@ def capture_session(camera_index: int, port: str, folder: str | os.PathLike, n_f
                           port, int(camera_index), ended_by,
                           {k: health[k] for k in ("events", "dropped") if k in health})
 
-
-def _write_log(path: Path, readings: TrackerReadings, meta: dict) -> None:
-    with atomic_write(path, "w", encoding="utf-8") as handle:
-        writer = LogWriter(handle, {k: str(v) for k, v in meta.items()},
-                              sender_stamps=readings.t_sender_s is not None)
-        if len(readings):
-            writer.write(readings)

@@ -19,12 +19,11 @@ import numpy as np
 
 from arreg.app.pipeline.frame_times import write_frame_times
 from arreg.app.pipeline.recording import VideoWriter
-from arreg.calib.atomic_write import atomic_write
 from arreg.calib.correction import save_model
 from arreg.calib.json_output import write_json
 from arreg.calib.pose_json import pose_to_json
 from arreg.tracking.camera.model import save_camera
-from arreg.tracking.fob.log import LogWriter
+from arreg.tracking.fob.log import write_log
 from arreg.tracking.readings import TrackerReadings
 
 
@@ -43,10 +42,8 @@ def write_calib(calib_dir: Path, camera, cam2receiver: np.ndarray, board2world: 
 
 def write_tracker_log(path: Path, t_s: np.ndarray, position_m: np.ndarray, quat_wxyz: np.ndarray,
                       meta: dict, t_sender_s: np.ndarray | None = None) -> None:
-    with atomic_write(path) as f:
-        w = LogWriter(f, {k: str(v) for k, v in meta.items()}, sender_stamps=t_sender_s is not None)
-        w.write(TrackerReadings(np.asarray(t_s, float), np.zeros(len(t_s), dtype=int), position_m, quat_wxyz,
-                                t_sender_s=t_sender_s))
+    write_log(path, TrackerReadings(np.asarray(t_s, float), np.zeros(len(t_s), dtype=int), position_m, quat_wxyz,
+                                    t_sender_s=t_sender_s), meta)
 
 
 class SourceExporter:

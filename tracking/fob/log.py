@@ -102,6 +102,15 @@ class LogWriter:
         self.rows += len(readings)
 
 
+def write_log(path: str | os.PathLike, readings: TrackerReadings, meta: dict) -> None:
+    """One batch of readings as a whole tracker log at ``path``, atomically; ``meta`` values
+    become strings in the header, and the ``t_sender_s`` column is there when the readings carry it."""
+    with atomic_write(path, "w", encoding="utf-8") as handle:
+        writer = LogWriter(handle, {k: str(v) for k, v in meta.items()}, sender_stamps=readings.t_sender_s is not None)
+        if len(readings):
+            writer.write(readings)
+
+
 @dataclass(frozen=True)
 class RecordingSummary:
     """What :func:`record_log` wrote, and how the link behaved meanwhile."""
