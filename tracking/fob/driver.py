@@ -33,6 +33,19 @@ Re-initialisation retries with backoff (0.1 s doubling to 1 s) for at most
 runs in ``tail="hold"`` mode: a record is accepted once the next phasing byte confirms
 its length, or when the line has been idle for ``idle_bytes`` byte times after it.
 
+That wait (0.26 ms at 115200 baud, ~0.3 ms as the sleep lands) is most of what the driver adds
+to a reading's latency. With ``accept_in_sync`` (``arreg serve`` turns it on) a complete record
+is accepted at once while the stream is in sync (:data:`IN_SYNC_RECORDS` clean records in a
+row) and the format carries redundancy the plausibility check tests (a quaternion's unit norm,
+a matrix's orthonormality). What the wait alone catches is a byte inserted inside a record,
+whose first ``n`` bytes then look complete: of such events, 1.7 % (standalone
+POSITION/QUATERNION), 0.1 % (group mode: the address byte must match too) and 0.04 %
+(POSITION/MATRIX) pass the plausibility check and are emitted damaged, the rest are dropped
+(``tests/tracking/fob/test_driver_in_sync.py`` measures it) — the order of what an undetected
+bit flip already does (the protocol has no checksum). The non-phasing byte left over then
+counts an overrun and ends the in-sync run, so the next records wait for the idle line again.
+Collection keeps the wait (off by default): a reading there is worth more than 0.3 ms.
+
 Ports: a path, a pyserial URL, a ``sim://`` URL
 (:mod:`arreg.tracking.fob.transport`), or an already open serial-like object. When the port
 object has ``monotonic()`` and ``sleep()`` (the in-process transport) the driver uses
@@ -42,6 +55,7 @@ from __future__ import annotations
 
 import errno
 import logging
+import math
 import time
 from dataclasses import asdict, dataclass
 from typing import Iterator
@@ -53,7 +67,7 @@ from arreg.calib.errors import InputError
 from arreg.tracking.fob import commands as cmd
 from arreg.tracking.fob import examine as ex
 from arreg.tracking.fob.parser import RecordBatch, StreamParser
-from arreg.tracking.fob.records import Format, Layout, decode_pose
+from arreg.tracking.fob.records import SCALAR_FORMATS, Format, Layout, decode_pose, decode_pose_one
 from arreg.tracking.fob.scaling import POSITION_FULL_SCALE_IN, UNIT_FULL_SCALE, from_word
 from arreg.tracking.readings import TrackerReadings
 from arreg.tracking.tracker_error import TrackerError
@@ -64,6 +78,10 @@ log = logging.getLogger(__name__)
 #: components are within 1.2e-4 of the truth, so genuine records are far inside it
 PLAUSIBLE_TOL = 0.01
 AUTOCONFIG_MIN_S = 0.6  # the manual: wait at least 600 ms after AUTO-CONFIG
+IN_SYNC_RECORDS = 8  # clean records in a row before ``accept_in_sync`` skips the idle wait
+#: formats whose records carry redundancy the plausibility check tests (unit norm, orthonormality)
+REDUNDANT_FORMATS = frozenset({Format.QUATERNION, Format.POSITION_QUATERNION, Format.MATRIX, Format.POSITION_MATRIX})
+SMALL_BATCH = 4  # records decoded one by one in plain Python up to this many (a read of one group)
 
 
 class FobError(TrackerError):
@@ -141,6 +159,9 @@ class FobConfig:
     resync_window_s: float = 1.0  # one ``resync`` event per window
     recover_timeout_s: float = 30.0  # give up re-initialising / reopening after this long
     idle_bytes: float = 3.0  # line idle this many byte times after a record: accept it
+    # in sync (IN_SYNC_RECORDS clean records in a row) accept a complete, plausible record at
+    # once instead of waiting for the idle line: for live serving (see the module doc)
+    accept_in_sync: bool = False
     distrust_after_discard: bool = True  # drop a streamed record that follows discarded bytes
 
     def __post_init__(self) -> None:
@@ -217,6 +238,9 @@ class FobDriver:
         self._sleep = getattr(self.port, "sleep", time.sleep)
         self.clock = self._now  # the Tracker contract's clock of t_host_s
         self.parser = StreamParser(config.layout, tail="hold")
+        self._addresses = frozenset(config.addresses)
+        self._sync_mark = (-1, -1, 0)  # (discarded bytes, overruns, records) when the last clean run began
+        self.accepted_in_sync = 0  # records accepted without the idle-line wait
         self.reinitialisations = 0
         self.reopenings = 0
         self.implausible = 0  # well-framed records dropped by the content check
@@ -360,6 +384,8 @@ class FobDriver:
 
     def _to_readings(self, batch: RecordBatch, t: float, streaming: bool = False) -> TrackerReadings:
         """The plausible records of ``batch`` as readings, all received at ``t``."""
+        if len(batch) <= SMALL_BATCH and self.config.format in SCALAR_FORMATS:
+            return self._few_to_readings(batch, t, streaming)
         keep = self._plausible(batch)
         n_in = len(keep)
         n = int(keep.sum())
@@ -378,6 +404,44 @@ class FobDriver:
         bird = np.zeros(n, dtype=int) if batch.address is None else batch.address[pick].astype(int)
         button = None if batch.button is None else batch.button[pick].astype(int)
         return TrackerReadings(np.full(n, t), bird, pos, quat, button)
+
+    def _few_to_readings(self, batch: RecordBatch, t: float, streaming: bool) -> TrackerReadings:
+        """:meth:`_to_readings` for a read of one record group, record by record in plain Python
+        (numpy's per-call cost is most of a few records' decode): the same checks, counts and bits."""
+        c = self.config
+        fmt = c.format
+        address = None if batch.address is None else batch.address.tolist()
+        button = None if batch.button is None else batch.button.tolist()
+        distrust = streaming and c.distrust_after_discard and batch.after_discard is not None
+        after = batch.after_discard.tolist() if distrust else None
+        birds, positions, quats, buttons = [], [], [], []
+        for i, words in enumerate(batch.words.tolist()):
+            if not self._plausible_one(words, None if address is None else address[i]):
+                self.implausible += 1
+                continue
+            if after is not None and after[i]:
+                self.distrusted += 1
+                continue
+            position, quat = decode_pose_one(words, fmt, c.full_scale_in, c.quaternion)
+            birds.append(0 if address is None else address[i])
+            positions.append(position)
+            quats.append(quat)
+            if button is not None:
+                buttons.append(button[i])
+        n = len(birds)
+        return TrackerReadings(np.full(n, t), np.array(birds, dtype=int),
+                               np.array(positions, dtype=float).reshape(n, 3) if fmt.has_position else None,
+                               np.array(quats, dtype=float).reshape(n, 4) if fmt.has_orientation else None,
+                               None if button is None else np.array(buttons, dtype=int))
+
+    def _plausible_one(self, words: list[int], address: int | None) -> bool:
+        """:meth:`_plausible` of one record (a format of :data:`SCALAR_FORMATS`)."""
+        if address is not None and address not in self._addresses:
+            return False
+        if self.config.format is Format.POSITION:
+            return True
+        q = [w / 32768.0 * UNIT_FULL_SCALE for w in words[-4:]]
+        return abs(math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]) - 1.0) < PLAUSIBLE_TOL
 
     def _plausible(self, batch) -> np.ndarray:
         """(M,) bool: records that can be what the device sent.
@@ -451,9 +515,13 @@ class FobDriver:
                 t = self._now()  # receive time, also of a record confirmed by the idle line below
                 batch = self.parser.feed(data)
                 if self.parser.holding and not self._waiting():
-                    self._sleep(idle_s)  # a record at the end of what arrived: is the line idle?
-                    if not self._waiting():
+                    if self._in_sync():
                         batch = _join(batch, self.parser.flush())
+                        self.accepted_in_sync += 1
+                    else:
+                        self._sleep(idle_s)  # a record at the end of what arrived: is the line idle?
+                        if not self._waiting():
+                            batch = _join(batch, self.parser.flush())
             except (OSError, serial.SerialException) as exc:
                 self._recover("port-lost", f"port error: {_one_line(exc)}", last_record, open_events, lost=True)
                 discarded_at_record = self.parser.discarded_bytes
@@ -487,6 +555,18 @@ class FobDriver:
             else:
                 continue
             discarded_at_record = self.parser.discarded_bytes
+
+    def _in_sync(self) -> bool:
+        """Whether a held record may be accepted without the idle-line wait: ``accept_in_sync``
+        is on, the format has content the plausibility check can test (a quaternion or a
+        matrix) and the last :data:`IN_SYNC_RECORDS` records came with no byte discarded and no
+        overrun (an overrun, non-phasing bytes after an accepted record, ends it)."""
+        c, p = self.config, self.parser
+        if not c.accept_in_sync or c.format not in REDUNDANT_FORMATS:
+            return False
+        if (p.discarded_bytes, p.overruns) != self._sync_mark[:2]:
+            self._sync_mark = (p.discarded_bytes, p.overruns, p.records)
+        return p.records - self._sync_mark[2] >= IN_SYNC_RECORDS
 
     def _waiting(self) -> int:
         return getattr(self.port, "in_waiting", 0) or 0
@@ -542,6 +622,7 @@ class FobDriver:
         """Counters and the recovery events so far (JSON-ready)."""
         p = self.parser
         return {"records": p.records, "resyncs": p.resyncs, "discarded_bytes": p.discarded_bytes,
+                "overruns": p.overruns, "accepted_in_sync": self.accepted_in_sync,
                 "implausible": self.implausible, "distrusted": self.distrusted,
                 "reinitialisations": self.reinitialisations, "reopenings": self.reopenings,
                 "dropped": {"implausible": self.implausible, "distrusted": self.distrusted},

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from arreg.tracking.fob.records import PHASING_BIT, Layout, decode_words
+from arreg.tracking.fob.records import PHASING_BIT, Layout, decode_words, decode_words_one
 
 TAIL_POLICIES = ("accept", "hold")
 
@@ -119,15 +119,26 @@ class StreamParser:
         return self._take_whole_buffer()
 
     def _take_whole_buffer(self) -> RecordBatch:
-        rec = np.frombuffer(bytes(self._buf), dtype=np.uint8)[None]
-        offset = np.array([self._offset])
-        after = np.array([self._discarding])
+        batch = self._split_records(self._buf, 1, self._offset, self._discarding)
         self._offset += len(self._buf)
         self._buf.clear()
         self._tail_emitted = True
         self._discarding = False
         self.records += 1
-        return self._split(rec, offset, after)
+        return batch
+
+    def _aligned_records(self) -> int:
+        """k when the buffer is exactly k >= 1 clean records back to back, else 0: the
+        stream in sync, a read of one record group (checked byte by byte: numpy's calls
+        cost more than a few dozen bytes)."""
+        buf, n = self._buf, self.layout.n_bytes
+        k, rest = divmod(len(buf), n)
+        if not k or rest:
+            return 0
+        for i, b in enumerate(buf):
+            if bool(b & PHASING_BIT) != (i % n == 0):
+                return 0
+        return k
 
     def feed(self, data: bytes) -> RecordBatch:
         if not data:
@@ -137,6 +148,19 @@ class StreamParser:
         if self.tail == "accept" and len(self._buf) == n_rec and self._is_record(self._buf):
             # exactly one clean record (POINT, or a stream read record by record): skip the scan
             return self._take_whole_buffer()
+        if self.tail == "hold" and (k := self._aligned_records()):
+            # a stream in sync read a record group at a time: all but the last record are
+            # confirmed by the next one's phasing byte, the last is held; what the scan below
+            # gives for these bytes, without it
+            self._tail_emitted = False
+            if k == 1:
+                return self._empty()
+            confirmed = (k - 1) * n_rec
+            batch = self._split_records(self._buf[:confirmed], k - 1, self._offset, self._discarding)
+            self._discarding = False
+            self.records += k - 1
+            self._consume(confirmed)
+            return batch
         arr = np.frombuffer(bytes(self._buf), dtype=np.uint8)
         n = arr.size
         starts = np.flatnonzero(arr >= PHASING_BIT)
@@ -202,6 +226,21 @@ class StreamParser:
         metal = rec[:, nb + int(self.layout.button)] if self.layout.metal else None
         address = rec[:, -1] if self.layout.group else None
         return RecordBatch(words, address, button, metal, offset, after)
+
+    def _split_records(self, data: bytearray, k: int, offset: int, after_first: bool) -> RecordBatch:
+        """:meth:`_split` of ``k`` clean records at the start of ``data`` (stream offset
+        ``offset``), decoded in plain Python: the serving path reads one group at a time."""
+        lay, n = self.layout, self.layout.n_bytes
+        nw, nb = lay.format.n_words, 2 * lay.format.n_words
+        starts = range(0, k * n, n)
+        words = np.array([decode_words_one(data[s:s + nb], nw) for s in starts], dtype=np.int32)
+        button = np.array([data[s + nb] for s in starts], dtype=np.uint8) if lay.button else None
+        metal = np.array([data[s + nb + int(lay.button)] for s in starts], dtype=np.uint8) if lay.metal else None
+        address = np.array([data[s + n - 1] for s in starts], dtype=np.uint8) if lay.group else None
+        offsets = np.array([offset + s for s in starts], dtype=np.int64)
+        after = np.zeros(k, dtype=bool)
+        after[0] = after_first
+        return RecordBatch(words, address, button, metal, offsets, after)
 
     def _empty(self) -> RecordBatch:
         nw = self.layout.format.n_words

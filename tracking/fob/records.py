@@ -27,6 +27,7 @@ transmitter frame.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -108,6 +109,18 @@ def decode_words(data: ArrayLike) -> np.ndarray:
     return np.where(w >= 0x8000, w - 0x10000, w)
 
 
+def decode_words_one(record: bytes | bytearray, n_words: int) -> list[int]:
+    """:func:`decode_words` of one record, in plain Python: the same signed words as ints.
+
+    A stream reading at a time is a few bytes; numpy's per-call overhead would be most of
+    the cost (the serving path, :mod:`arreg.tracking.fob.driver`)."""
+    out = []
+    for i in range(0, 2 * n_words, 2):
+        w = ((record[i + 1] & 0x7F) << 9) | ((record[i] & 0x7F) << 2)
+        out.append(w - 0x10000 if w >= 0x8000 else w)
+    return out
+
+
 # --- poses <-> words ------------------------------------------------------------------------
 
 def encode_pose(position_m: ArrayLike, quat_r2t: ArrayLike, fmt: Format,
@@ -183,3 +196,36 @@ def encode_record(words: ArrayLike, layout: Layout, address: int | None = None,
             raise ValueError(f"group mode needs an address byte 0..127, got {address!r}")
         out.append(address)
     return bytes(out)
+
+
+#: formats :func:`decode_pose_one` decodes (the others go through :func:`decode_pose`)
+SCALAR_FORMATS = frozenset({Format.POSITION, Format.QUATERNION, Format.POSITION_QUATERNION})
+
+
+def decode_pose_one(words: list[int], fmt: Format, position_full_scale_in: float,
+                    quaternion: str = "conjugate") -> tuple[list[float] | None, list[float] | None]:
+    """:func:`decode_pose` of one record's words for :data:`SCALAR_FORMATS`, in plain Python.
+
+    The same operations in the same order as the numpy path, so the same bits (pinned by
+    ``tests/tracking/fob/test_records.py``); a zero quaternion raises ValueError like it.
+    """
+    position = quat = None
+    rest = words
+    if fmt.has_position:
+        fs = position_full_scale_in
+        position = [w / 32768.0 * fs * scaling.INCH_M for w in words[:3]]
+        rest = words[3:]
+    if fmt is not Format.POSITION:
+        q = [w / 32768.0 * scaling.UNIT_FULL_SCALE for w in rest]
+        n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+        if n == 0:
+            raise ValueError("zero-length quaternion")
+        q = [c / n for c in q]
+        if quaternion == "conjugate":
+            q = [q[0], -q[1], -q[2], -q[3]]
+        elif quaternion not in QUATERNION_CONVENTIONS:
+            raise ValueError(f"quaternion convention must be one of {QUATERNION_CONVENTIONS}, got {quaternion!r}")
+        if q[0] < 0:
+            q = [-c for c in q]
+        quat = [c + 0.0 for c in q]
+    return position, quat
