@@ -43,7 +43,8 @@ def run(args) -> int:
     options = ServeOptions(port=args.port, model=args.model, igtl_host=host, igtl_port=port,
                            fob_link=args.fob_link, name=args.name, force=args.force,
                            receiver_serial=args.receiver_serial, duration_s=args.duration,
-                           outside=args.outside, timeout_s=args.timeout)
+                           outside=args.outside, timeout_s=args.timeout,
+                           wait_idle=args.wait_idle)
 
     def on_status(status) -> None:
         print(status_json_line(status) if args.json else status.line(), file=sys.stderr, flush=True)
@@ -93,6 +94,10 @@ def configure(p) -> None:
                    help="igtl:// source: seconds for the connection and the first reading (default 5)")
     p.add_argument("--duration", type=positive_seconds, default=None, metavar="S",
                    help="stop after S seconds (default: until Ctrl-C or SIGTERM)")
+    p.add_argument("--wait-idle", action="store_true",
+                   help="a Flock of Birds source: confirm every record by the idle line after it (+0.3 ms a "
+                        "reading) instead of accepting a complete, plausible record at once while the stream is "
+                        "in sync (default; a byte inserted inside a record then passes in 0.1-2 %% of cases)")
     p.add_argument("--json", action="store_true",
                    help="status as JSON lines on stderr, the summary as one JSON object on stdout")
     p.set_defaults(func=run)

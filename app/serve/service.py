@@ -12,7 +12,7 @@ reading** as soon as its batch is read (one ``correct_one`` per reading: no batc
 2. sends ``NAME`` (corrected) then ``NAMERaw`` (as read), TRANSFORMs in millimetres stamped
    with the reading's acquisition time (:mod:`.stamps`), to every OpenIGTLink client
    (:class:`~arreg.tracking.igtl.server.IgtlServer`: never blocks, a slow client's queue
-   drops and counts);
+   drops and counts); the readings of one read (a flock's birds) go in one write per client;
 3. publishes the corrected pose to the proxy (``fob_link``), which answers the FOB host;
 4. records the added latency: the reading's bytes read -> the last of those returned
    (:mod:`.latency`; :mod:`.source` for a ``sim://`` source, paced to real time).
@@ -66,6 +66,7 @@ class ServeOptions:
     status_period_s: float = 1.0
     latency_window_s: float = 10.0
     igtl_queue_messages: int = 256
+    wait_idle: bool = False  # a Flock's records confirmed by the idle line (not accepted in sync)
 
 
 @dataclass
@@ -126,7 +127,7 @@ class Service:
         self._closing = contextlib.ExitStack()
         self.proxy = None
         try:
-            self.source = open_source(options.port, options.timeout_s)
+            self.source = open_source(options.port, options.timeout_s, accept_in_sync=not options.wait_idle)
             self._closing.callback(self.source.close)
             self.names = device_names(options.name, self.source.birds)
             self.server = IgtlServer(host=options.igtl_host, port=options.igtl_port,
@@ -176,11 +177,15 @@ class Service:
             self._done.set()
 
     def _serve_batch(self, batch) -> None:
+        """Correct each reading of one read of the source and serve them: every message of the
+        read in one write per client (one system call and one wake-up of each client per read,
+        not per message), then each corrected pose to the FOB proxy."""
         t_batch = time.monotonic()  # the driver handed the batch over: what follows is the service's
-        model, names, server, proxy, source = self.model, self.names, self.server, self.proxy, self.source
+        model, names, source = self.model, self.names, self.source
         correct_outside = self.options.outside == "correct"
         t_host = batch.t_host_s.tolist()
         t_sender = batch.t_sender_s.tolist() if batch.t_sender_s is not None else [None] * len(t_host)
+        messages, corrected = [], []
         for i, bird in enumerate(batch.bird.tolist()):
             p, q = batch.position_m[i], batch.quat_wxyz[i]
             if model.inside_one(p):
@@ -190,19 +195,17 @@ class Service:
                 pc, qc = model.correct_one(p, q) if correct_outside else (p, q)
             device = names[bird]
             stamp = self.clock.stamp(t_host[i], t_sender[i])
-            # both messages packed before the first send: a send wakes the server's thread, which
-            # takes the GIL; packing after it would wait for the GIL to come back
-            corrected = pose_message(device.corrected, pc, qc, stamp)
-            raw = pose_message(device.raw, p, q, stamp)
-            server.send(corrected)
-            server.send(raw)
-            t_read = source.read_time_s(t_host[i])
-            if proxy is not None:
-                proxy.publish(bird, pc, qc, t_read)
-            done = time.monotonic()
+            messages += (pose_message(device.corrected, pc, qc, stamp), pose_message(device.raw, p, q, stamp))
+            corrected.append((bird, pc, qc, source.read_time_s(t_host[i])))
+        self.server.send_all(messages)
+        if self.proxy is not None:
+            for bird, pc, qc, t_read in corrected:
+                self.proxy.publish(bird, pc, qc, t_read)
+        done = time.monotonic()
+        for *_, t_read in corrected:
             self.latency.add(done, done - t_read)
             self.in_service.add(done, done - t_batch)
-            self.served += 1
+        self.served += len(corrected)
 
     # --- status and the end --------------------------------------------------------------
 

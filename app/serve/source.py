@@ -84,11 +84,16 @@ class ServedSource:
         self.tracker.close()
 
 
-def open_source(port: str, timeout_s: float | None = None) -> ServedSource:
-    """The tracker ``port`` names (:func:`arreg.tracking.tracker_port.open_tracker`), ready to serve."""
+def open_source(port: str, timeout_s: float | None = None, accept_in_sync: bool = True) -> ServedSource:
+    """The tracker ``port`` names (:func:`arreg.tracking.tracker_port.open_tracker`), ready to serve.
+
+    A Flock of Birds accepts a complete record at once while its stream is in sync
+    (``accept_in_sync``, :class:`~arreg.tracking.fob.driver.FobConfig`), not after the idle
+    line: 0.3 ms less latency per reading."""
     from arreg.tracking.igtl.url import is_igtl_url
 
-    tracker = open_tracker(port, timeout_s=timeout_s)
+    fob = {} if is_igtl_url(port) else {"accept_in_sync": accept_in_sync}
+    tracker = open_tracker(port, timeout_s=timeout_s, **fob)
     try:
         birds = [int(b) for b in tracker.meta().get("birds", "0").split(",") if b != ""] or [0]
         if is_igtl_url(port):

@@ -19,6 +19,7 @@ A lab is anything with ``measure(true_pos (N,3), true_quat (N,4), rng, quantize=
 """
 from __future__ import annotations
 
+import math
 from typing import Protocol, Sequence
 
 import numpy as np
@@ -142,8 +143,11 @@ class LatestPoseSource:
 
         Copied, so the caller may reuse its buffers."""
         p = np.array(position_m, dtype=float).reshape(3)
-        q = rot.normalize(np.array(quat_wxyz, dtype=float).reshape(4))
-        self._latest[int(bird)] = (p, q, float(t_s))
+        w, x, y, z = quat_wxyz.tolist() if isinstance(quat_wxyz, np.ndarray) else map(float, quat_wxyz)
+        n = math.sqrt(w * w + x * x + y * y + z * z)  # rot.normalize's bits, without numpy's per-call cost
+        if n == 0:
+            raise ValueError("zero-length quaternion")
+        self._latest[int(bird)] = (p, np.array((w / n, x / n, y / n, z / n)), float(t_s))
 
     def has(self, birds: Sequence[int]) -> bool:
         """Whether every bird of ``birds`` has been published at least once."""

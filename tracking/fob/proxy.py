@@ -68,6 +68,7 @@ from __future__ import annotations
 
 import ctypes
 import logging
+import math
 import os
 import stat
 import struct
@@ -386,7 +387,8 @@ class FobProxy:
         after :meth:`close`; a pose with a NaN or infinity is not sent (counted in ``rejected``)."""
         if self._closed:
             return
-        if not (np.isfinite(position_m).all() and np.isfinite(quat_wxyz).all()):
+        position_m, quat_wxyz = _floats(position_m), _floats(quat_wxyz)  # one reading: plain Python
+        if not all(map(math.isfinite, position_m + quat_wxyz)):
             self.rejected += 1  # 14-bit words cannot say "no value": the reading is left out
             return
         self.source.publish(bird, position_m, quat_wxyz, t_s)
@@ -463,3 +465,7 @@ class FobProxy:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _floats(values) -> list[float]:
+    return values.tolist() if isinstance(values, np.ndarray) else [float(v) for v in values]

@@ -42,6 +42,7 @@ import math
 import selectors
 import socket
 import threading
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -169,14 +170,21 @@ class IgtlServer:
 
     def send(self, data: bytes) -> None:
         """``data`` (one packed message) to every connected client; never blocks. After
-        :meth:`close` it does nothing.
+        :meth:`close` it does nothing. See :meth:`send_all`."""
+        self.send_all((data,))
 
-        A client with nothing queued is written here, at once (a non-blocking send); one whose
-        socket buffer is full, or that already has messages waiting, gets ``data`` queued for
-        the server thread (its oldest dropped when the queue is full)."""
+    def send_all(self, messages: Sequence[bytes]) -> None:
+        """Each of ``messages`` (packed messages, in order) to every connected client; never
+        blocks. After :meth:`close` it does nothing.
+
+        A client with nothing queued is written here, at once, all messages in one non-blocking
+        send (one system call and one wake-up of the client per reading, not per message); one
+        whose socket buffer is full, or that already has messages waiting, gets them queued for
+        the server thread (its oldest dropped, one message at a time, when the queue is full)."""
         with self._lock:
             if self._closed or not self._clients:
                 return
+            data = messages[0] if len(messages) == 1 else b"".join(messages)
             wake = False
             for client in self._clients:
                 if client.failed:
@@ -190,18 +198,19 @@ class IgtlServer:
                         client.failed = wake = True
                         continue
                     if written == len(data):
-                        self._counts["sent"] += 1
+                        self._counts["sent"] += len(messages)
                         continue
-                    client.pending, client.pending_count = memoryview(data)[written:], 1
-                    self._counts["deferred"] += 1
+                    client.pending, client.pending_count = memoryview(data)[written:], len(messages)
+                    self._counts["deferred"] += len(messages)
                     wake = True
                     continue
                 q = client.queue
-                if len(q) >= self.queue_messages:
-                    q.popleft()
-                    client.dropped += 1
-                q.append(data)
-                self._counts["deferred"] += 1
+                for message in messages:
+                    if len(q) >= self.queue_messages:
+                        q.popleft()
+                        client.dropped += 1
+                    q.append(message)
+                self._counts["deferred"] += len(messages)
                 wake = wake or not client.waiting_write
             if wake and not self._wake_due:
                 self._wake_due = True

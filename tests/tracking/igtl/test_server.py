@@ -240,6 +240,41 @@ def test_a_client_that_stalls_then_reads_gets_whole_messages_in_order_less_the_d
         slow.close()
 
 
+def test_send_all_writes_the_messages_in_order_counts_each_and_drops_them_one_by_one():
+    """``send_all`` (the service's corrected + raw pair) is one write per client, counted per
+    message; a lagging client's queue still holds and drops single messages."""
+    with IgtlServer("127.0.0.1", 0, queue_messages=5) as server:
+        fast = _connect(server.port)
+        assert server.wait_for_clients(1, timeout_s=5)
+        server.send_all([transform_message("Probe", _matrix_mm(i), None) for i in (0, 1)])
+        assert [_index(m) for m in _receive(fast, 2)] == [0, 1]
+        assert server.stats()["sent"] == 2
+        slow = _connect(server.port, rcvbuf=4096)
+        _until(lambda: server.stats()["clients"] == 2)
+        n = 4000  # 420 kB: more than the slow client's socket buffers hold
+        fast_got: list = []
+        reader_thread = threading.Thread(target=lambda: fast_got.extend(_receive(fast, n, timeout_s=20)))
+        reader_thread.start()
+        for i in range(2, 2 + n, 2):
+            server.send_all([transform_message("Probe", _matrix_mm(k), None) for k in (i, i + 1)])
+            if i % 100 == 0:
+                time.sleep(0.001)  # let the reader and the server thread take their turns
+        reader_thread.join(timeout=25)
+        assert [_index(m) for m in fast_got] == list(range(2, 2 + n))
+        dropped = server.stats()["dropped"]
+        assert dropped > 0  # the slow client lagged: its oldest were dropped
+        reader, got = MessageReader(), []
+        while len(got) < n - dropped:
+            got += reader.feed(slow.recv(1 << 16))
+        indices = [_index(m) for m in got]
+        assert reader.garbage_bytes == 0 and not any(reader.dropped.values())  # whole messages only
+        assert indices == sorted(set(indices)) and indices[-1] == 1 + n
+        stats = server.stats()
+        assert stats["dropped"] == dropped and len(indices) == n - dropped  # every gap a counted drop
+        assert stats["sent"] == 2 + n + len(indices)
+        fast.close(), slow.close()
+
+
 def test_garbage_and_requests_from_a_client_are_ignored_counted_and_it_keeps_its_stream(server):
     client = _connect(server.port)
     assert server.wait_for_clients(1, timeout_s=5)
