@@ -19,6 +19,19 @@ def position_distortion_m(p: np.ndarray) -> np.ndarray:
                            axis=1) + 0.01 * p * np.linalg.norm(p, axis=1, keepdims=True)
 
 
+# localised distortions (a metal object's bumps, ~0.2 m wide) that a low-degree polynomial cannot
+# follow and a 5 cm table fed sparse samples smooths away: the set where an RBF wins (--method auto)
+BUMP_CENTRES_M = np.array([[0.3, 0.2, -0.1], [-0.35, 0.1, 0.3], [0.0, -0.4, 0.0], [0.1, 0.3, 0.45]])
+BUMP_AMPLITUDES_M = 3 * np.array([[0.03, -0.01, 0.02], [-0.02, 0.03, 0.01], [0.01, 0.02, -0.03], [-0.02, -0.02, 0.02]])
+BUMP_WIDTH_M = 0.2
+
+
+def bump_distortion_m(p: np.ndarray) -> np.ndarray:
+    """(N, 3) -> (N, 3): measured - true, four Gaussian bumps of up to ~11 cm."""
+    d2 = ((p[:, None, :] - BUMP_CENTRES_M[None]) ** 2).sum(axis=-1)
+    return np.exp(-d2 / (2 * BUMP_WIDTH_M ** 2)) @ BUMP_AMPLITUDES_M
+
+
 def rotation_distortion_rotvec(p: np.ndarray) -> np.ndarray:
     """(N, 3) -> (N, 3) rotation vectors (rad), a few degrees, smooth in position."""
     x, y, z = p[:, 0], p[:, 1], p[:, 2]
@@ -26,13 +39,14 @@ def rotation_distortion_rotvec(p: np.ndarray) -> np.ndarray:
 
 
 def make_samples(n: int, seed: int, frame: str = "world", noise_pos_m: float = 0.001,
-                 noise_deg: float = 0.1, radius_m: float = 0.8) -> SampleSet:
-    """``n`` samples scattered in a ball of ``radius_m``; orientation error on ``frame``'s side."""
+                 noise_deg: float = 0.1, radius_m: float = 0.8, position_distortion=position_distortion_m) -> SampleSet:
+    """``n`` samples scattered in a ball of ``radius_m``; orientation error on ``frame``'s side;
+    ``position_distortion`` maps true positions (N, 3) to measured - true (N, 3), m."""
     rng = np.random.default_rng(seed)
     true_p = rng.uniform(-1, 1, (4 * n, 3))
     true_p = true_p[np.linalg.norm(true_p, axis=1) <= 1][:n] * radius_m
     true_q = rot.canonical(rot.normalize(rng.normal(size=(n, 4))))  # uniform on SO(3)
-    meas_p = true_p + position_distortion_m(true_p) + rng.normal(0, noise_pos_m, (n, 3))
+    meas_p = true_p + position_distortion(true_p) + rng.normal(0, noise_pos_m, (n, 3))
     err = rot.quat_from_rotvec(rotation_distortion_rotvec(meas_p))
     noise = rot.quat_from_rotvec(rng.normal(0, np.radians(noise_deg), (n, 3)))
     # true = err * meas (world) or meas * err (local)  =>  meas = err^-1 * true or true * err^-1
