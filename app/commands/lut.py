@@ -24,7 +24,13 @@ def configure(lut) -> None:
                        description="Average each sample, reject noisy ones (paper §3.2) and fit the correction.")
     b.add_argument("samples", help="interchange CSV of calibration readings")
     b.add_argument("-o", "--output", required=True, help="model file to write (.npz)")
-    b.add_argument("--method", default="lut", choices=method_names(), help="correction method (default lut, the paper's table)")
+    b.add_argument("--method", default="lut", choices=[*method_names(), "auto"],
+                   help="correction method (default lut, the paper's table). 'auto' cross-validates every method "
+                        "and a few settings of each (5 spatially blocked folds of 0.2 m cubes), scoring each sample "
+                        "by position error mm + 1 mm per degree of orientation error, and keeps lut (with the table "
+                        "options given) unless another beats it by more than the best one's standard error; it "
+                        "prints every candidate's score and stores them in the model's metadata ('auto'). "
+                        "It fits 13 candidates 5 times: 2-4 minutes for 12801 samples on 2 cores")
     b.add_argument("--resolution", type=float, default=TABLE.resolution, help="lut grid spacing, m (default 0.05)")
     b.add_argument("--sigma", type=float, default=TABLE.sigma, help="lut Gaussian sigma, m (default 0.05)")
     b.add_argument("--cutoff", type=float, default=TABLE.cutoff, help="lut kernel cut-off radius, m (default 0.15)")
@@ -32,7 +38,7 @@ def configure(lut) -> None:
     b.add_argument("--min-weight", type=float, default=TABLE.min_weight, help="lut: total Gaussian weight needed (default 0.01)")
     b.add_argument("--corners", default=TABLE.corners, choices=CORNER_MODES,
                    help="lut: how corner rotations are combined (default slerp, the paper's)")
-    b.add_argument("--degree", type=int, default=None, help="polynomial degree (default: chosen by held-out error)")
+    b.add_argument("--degree", type=int, default=None, help="polynomial degree (default: chosen by held-out error; auto tries its own)")
     b.add_argument("--max-noise-pos", type=float, default=MAX_NOISE_POS_M, help="tracker position noise cut-off, m")
     b.add_argument("--max-noise-ori", type=float, default=MAX_NOISE_ORI, help="tracker orientation noise cut-off")
     b.add_argument("--truth-max-noise-pos", type=float, default=TRUTH_MAX_NOISE_POS_M, help="truth position noise cut-off, m")
@@ -41,6 +47,7 @@ def configure(lut) -> None:
                    help=f"side of the measured rotation the error is applied on (default {DEFAULT_ERROR_FRAME}, "
                         "which corrects better on held-out data)")
     b.add_argument("--json", action="store_true", help="print the model's metadata as JSON on stdout")
+    b.add_argument("--quiet", action="store_true", help="no progress bar (--method auto)")
     b.set_defaults(func=_build)
 
     a = sub.add_parser("apply", help="correct every tracker row of an interchange CSV",
@@ -66,7 +73,7 @@ def _build(args) -> int:
     table = TableOptions(args.resolution, args.sigma, args.cutoff, args.min_samples, args.min_weight, args.corners)
     cutoffs = NoiseCutoffs(args.max_noise_pos, args.max_noise_ori, args.truth_max_noise_pos, args.truth_max_noise_ori)
     built = build_model_file(args.samples, args.output, args.method, table=table, degree=args.degree,
-                             error_frame=args.error_frame, cutoffs=cutoffs)
+                             error_frame=args.error_frame, cutoffs=cutoffs, show_progress=not args.quiet)
     print(json.dumps(built.to_json(), indent=2, default=float) if args.json else built.line())
     return 0
 

@@ -1,10 +1,16 @@
-"""Build a correction model from an interchange CSV and write it as a model file."""
+"""Build a correction model from an interchange CSV and write it as a model file.
+
+``method="auto"`` cross-validates every method and setting first
+(:mod:`arreg.calib.correction.auto_select`) and builds the one it chooses.
+"""
 from __future__ import annotations
 
 import os
 from dataclasses import asdict, dataclass
 
+from arreg.app.progress import progress
 from arreg.calib.correction import build_model, save_model
+from arreg.calib.correction.auto_select import FOLDS, candidates, select_method
 from arreg.calib.correction.error_frame import DEFAULT_ERROR_FRAME
 from arreg.calib.correction.provenance import provenance_of
 from arreg.calib.correction.table_options import TableOptions
@@ -12,6 +18,8 @@ from arreg.calib.errors import InputError
 from arreg.calib.noise_cutoffs import NoiseCutoffs
 from arreg.calib.readings_csv import read_readings
 from arreg.calib.samples import summarize_samples
+
+AUTO = "auto"
 
 
 @dataclass(frozen=True)
@@ -27,10 +35,29 @@ class BuiltModel:
         return self.metadata
 
     def line(self) -> str:
+        """One line; with ``--method auto``, then the cross-validated score of every candidate."""
         m, grid = self.metadata, self.metadata.get("grid")
         extra = f", grid {grid['shape']} with {grid['valid_points']} of {grid['points']} points computed" if grid else ""
-        return (f"{self.output}: {self.method} from {m['samples_used']} samples "
+        head = (f"{self.output}: {self.method} from {m['samples_used']} samples "
                 f"({m['samples_rejected']} rejected as noisy){extra}")
+        return head if "auto" not in m else "\n".join([head, *auto_lines(m["auto"])])
+
+
+def auto_lines(auto: dict) -> list[str]:
+    """The human summary of ``metadata["auto"]``: the choice, why, and every candidate's score."""
+    width = max(len(c["name"]) for c in auto["candidates"])
+    lines = [f"auto: chose {auto['chosen']}: {auto['reason']}",
+             f"  cross-validated over {auto['folds']} folds of {auto['block_m']:g} m cubes, {auto['samples']} samples; "
+             f"score = {auto['score']}",
+             f"  {'candidate':{width}s}  {'score':>7s} {'± se':>7s} {'mm':>7s} {'deg':>7s} {'s':>6s}"]
+    for c in auto["candidates"]:
+        mark = "  <- chosen" if c["name"] == auto["chosen"] else ""
+        if c["error"]:
+            lines.append(f"  {c['name']:{width}s}  failed: {c['error']}")
+        else:
+            lines.append(f"  {c['name']:{width}s}  {c['score']:7.3f} {c['score_se']:7.3f} {c['position_mm']:7.3f} "
+                         f"{c['orientation_deg']:7.3f} {c['seconds']:6.1f}{mark}")
+    return lines
 
 
 def method_params(method: str, table: TableOptions, degree: int | None) -> dict:
@@ -53,18 +80,38 @@ def method_params(method: str, table: TableOptions, degree: int | None) -> dict:
 
 def build_model_file(samples_csv: str | os.PathLike, output: str | os.PathLike, method: str = "lut", *,
                      table: TableOptions = TableOptions(), degree: int | None = None,
-                     error_frame: str = DEFAULT_ERROR_FRAME, cutoffs: NoiseCutoffs = NoiseCutoffs()) -> BuiltModel:
+                     error_frame: str = DEFAULT_ERROR_FRAME, cutoffs: NoiseCutoffs = NoiseCutoffs(),
+                     show_progress: bool = False) -> BuiltModel:
     """Average each sample of ``samples_csv``, reject noisy ones by ``cutoffs`` (paper §3.2),
     fit ``method`` and write the model to ``output`` atomically.
 
+    ``method="auto"``: choose the method by cross-validation first (a progress bar on stderr
+    when ``show_progress``); the choice and every candidate's score go in ``metadata["auto"]``.
     InputError for a bad CSV, or parameters the method refuses (named against the CSV).
     """
     readings = read_readings(samples_csv)
     samples = summarize_samples(readings, samples_csv)
     try:
+        auto = None
+        if method == AUTO:
+            auto = select_auto(samples, table, error_frame, cutoffs, show_progress)
+            method, params = auto.chosen.method, auto.chosen.params
+        else:
+            params = method_params(method, table, degree)
         model = build_model(method, samples, error_frame=error_frame, **asdict(cutoffs),
-                            provenance=provenance_of(samples_csv, readings), **method_params(method, table, degree))
+                            provenance=provenance_of(samples_csv, readings), **params)
     except ValueError as exc:
         raise InputError(samples_csv, None, str(exc)) from None
+    if auto is not None:
+        model.metadata["auto"] = auto.to_json()
     save_model(model, output)
     return BuiltModel(os.fspath(output), model.method, model.metadata)
+
+
+def select_auto(samples, table: TableOptions, error_frame: str, cutoffs: NoiseCutoffs, show_progress: bool):
+    """:func:`~arreg.calib.correction.auto_select.select_method` behind a progress bar."""
+    grid = candidates(asdict(table))
+    with progress(disable=not show_progress) as bar:
+        task = bar.add_task("auto", total=len(grid) * FOLDS, status="")
+        return select_method(samples, asdict(table), error_frame=error_frame, cutoffs=asdict(cutoffs), grid=grid,
+                             folds=FOLDS, on_fit=lambda name: bar.update(task, advance=1, status=name))
