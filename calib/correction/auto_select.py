@@ -100,6 +100,7 @@ class Scored:
     def to_json(self) -> dict:
         d = asdict(self)
         d.pop("candidate")
+        d = {k: None if isinstance(v, float) and math.isnan(v) else v for k, v in d.items()}  # JSON has no NaN
         return {"name": self.candidate.name, "method": self.candidate.method, "params": self.candidate.params, **d}
 
 

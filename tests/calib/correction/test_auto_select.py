@@ -73,7 +73,7 @@ def test_a_candidate_failing_in_a_fold_is_reported_not_chosen():
     sel = au.select_method(samples, TABLE, error_frame="world", cutoffs=CUTOFFS, grid=grid)
     assert sel.chosen == grid[0]
     bad = sel.to_json()["candidates"][1]
-    assert bad["error"].startswith("fold 1:") and "positive" in bad["error"] and np.isnan(bad["score"])
+    assert bad["error"].startswith("fold 1:") and "positive" in bad["error"] and bad["score"] is None
 
 
 def test_too_few_samples_is_a_clear_error():
