@@ -13,8 +13,10 @@ simulated lab but not quantised (the codec quantises). Three sources:
 * :class:`LatestPoseSource`: no lab at all; each bird reports the last pose published for it
   (the FOB proxy's corrected poses of a real device, :mod:`arreg.tracking.fob.proxy`).
 
-A lab is anything with ``measure(true_pos (N,3), true_quat (N,4), rng, quantize=False)
--> (pos, quat)`` and ``measurement_rate_hz``: ``arreg.tracking.sim.lab.Lab`` or
+A lab is anything with ``measure(true_pos (N,3), true_quat (N,4), rng, quantize=False,
+t_s=None) -> (pos, quat)`` and ``measurement_rate_hz``; ``t_s`` (scalar or (N,)) is the
+simulated time of each measurement, the trajectory's clock, so a lab whose metal moves
+(``[[moving_object]]``) changes over a run: ``arreg.tracking.sim.lab.Lab`` or
 :class:`IdealLab` (no distortion, no noise) when a perfect tracker is wanted.
 """
 from __future__ import annotations
@@ -42,7 +44,7 @@ class IdealLab:
     def __init__(self, measurement_rate_hz: float = 103.3):
         self.measurement_rate_hz = measurement_rate_hz
 
-    def measure(self, true_pos, true_quat, rng=None, quantize=False):
+    def measure(self, true_pos, true_quat, rng=None, quantize=False, t_s=None):
         return np.array(true_pos, dtype=float), rot.canonical(np.array(true_quat, dtype=float))
 
 
@@ -62,8 +64,8 @@ class _LabSource:
         self.rng = rng
         self.measurement_rate_hz = float(lab.measurement_rate_hz)
 
-    def _measure(self, pos: np.ndarray, quat: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-        p, q = self.lab.measure(np.atleast_2d(pos), np.atleast_2d(quat), self.rng, quantize=False)
+    def _measure(self, pos: np.ndarray, quat: np.ndarray, t_s=None) -> list[tuple[np.ndarray, np.ndarray]]:
+        p, q = self.lab.measure(np.atleast_2d(pos), np.atleast_2d(quat), self.rng, quantize=False, t_s=t_s)
         return list(zip(np.asarray(p, float).reshape(-1, 3), np.asarray(q, float).reshape(-1, 4)))
 
 
@@ -81,13 +83,14 @@ class TrajectorySource(_LabSource):
         return p[..., None, :] + offsets, np.repeat(q[..., None, :], len(birds), axis=-2)
 
     def poses_at(self, t_s, birds):
-        return self._measure(*self.true_poses_at(float(t_s), birds))
+        return self._measure(*self.true_poses_at(float(t_s), birds), t_s=float(t_s))
 
     def poses_at_times(self, times_s: Sequence[float], birds: Sequence[int]) -> list[list[tuple[np.ndarray, np.ndarray]]]:
         """:meth:`poses_at` for many times in one lab call (the emulator's stream blocks)."""
-        p, q = self.true_poses_at(np.asarray(times_s, dtype=float), birds)
-        flat = self._measure(p.reshape(-1, 3), q.reshape(-1, 4))
+        times = np.asarray(times_s, dtype=float)
+        p, q = self.true_poses_at(times, birds)
         n = len(birds)
+        flat = self._measure(p.reshape(-1, 3), q.reshape(-1, 4), t_s=np.repeat(times, n))
         return [flat[i * n:(i + 1) * n] for i in range(len(times_s))]
 
 
@@ -115,7 +118,8 @@ class PushedPoseSource(_LabSource):
             true = [self._true.get(b, self.DEFAULT) for b in birds]
             pos = np.tile(np.array([p for p, _ in true]), (self.PRE_DRAW, 1))
             quat = np.tile(np.array([q for _, q in true]), (self.PRE_DRAW, 1))
-            flat = self._measure(pos, quat)
+            # The block is drawn at the time of its first reading: a moving object moves < 0.1 s late.
+            flat = self._measure(pos, quat, t_s=float(t_s))
             n = len(birds)
             self._drawn[key] = [flat[i * n:(i + 1) * n] for i in range(self.PRE_DRAW)][::-1]
         return self._drawn[key].pop()

@@ -4,11 +4,18 @@ The schema is data (:data:`SCHEMA`): a table maps keys to :class:`Spec` (a value
 nested table; ``[table]`` in a one-element list is a TOML array of tables (``[[crt]]``).
 Unknown keys, wrong types, wrong shapes and out-of-range values are all rejected so a typo
 in a lab file can never silently fall back to a default.
+
+A variant lab says ``extends = "unc-lab.toml"`` (a path relative to its own file) and lists
+only what differs, so the room has one source of truth (:func:`merged_lab_data`): its tables
+are merged key by key into the base's, its values replace the base's, and its arrays of
+tables (``[[metal_object]]``, ``[[crt]]`` ...) are APPENDED to the base's - a variant adds
+metal to a room, it cannot take any away. A variant must give its own ``name``.
 """
 from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -71,6 +78,13 @@ SCHEMA: dict = {
         "axial_polarizability_m2": _F(0.0, 1.0), "transverse_polarizability_m2": _F(0.0, 1.0, default=0.0),
     }],
     "crt": [{"position_m": _V(), "polarizability_m3": _F(0.0, 10.0)}],
+    # Any other compact steel object (a cart, a cabinet): an induced sphere like a CRT's.
+    "metal_object": [{"name": Spec("str", default=""), "position_m": _V(), "polarizability_m3": _F(0.0, 10.0)}],
+    # The same, brought into the room at enters_at_s (simulated seconds: the trajectory's clock)
+    # at from_m and moved in a straight line to to_m over duration_s, then left there.
+    "moving_object": [{"name": Spec("str", default=""), "from_m": _V(), "to_m": _V(),
+                       "polarizability_m3": _F(0.0, 10.0), "enters_at_s": _F(0.0, 1.0e6),
+                       "duration_s": _F(0.0, 1.0e6)}],
     "faro": {
         "base_position_m": _V(), "base_euler_zyx_deg": _V(-360.0, 360.0),
         "rod_position_m": _V(-2.0, 2.0), "rod_euler_zyx_deg": _V(-360.0, 360.0),
@@ -169,9 +183,46 @@ def validate(data: dict, schema: dict, path, prefix: str = "") -> dict:
     return out
 
 
-def load_lab_config(path: str | os.PathLike) -> dict:
-    """Parse and validate a lab TOML file; cross-field checks too (ranges ordered, volume non-empty)."""
+MAX_EXTENDS_DEPTH = 8
+
+
+def _merge(base: dict, variant: dict) -> dict:
+    out = dict(base)
+    for key, value in variant.items():
+        old = out.get(key)
+        if isinstance(old, dict) and isinstance(value, dict):
+            out[key] = _merge(old, value)
+        elif (isinstance(old, list) and isinstance(value, list) and old and value
+              and all(isinstance(i, dict) for i in old + value)):
+            out[key] = old + value  # arrays of tables: the variant adds objects
+        else:
+            out[key] = value
+    return out
+
+
+def merged_lab_data(path: str | os.PathLike, _chain: tuple = ()) -> dict:
+    """The raw TOML of a lab file with its ``extends`` chain resolved (see the module docstring)."""
     data = load_toml(path)
+    if "extends" not in data:
+        return data
+    base = data.pop("extends")
+    if not isinstance(base, str):
+        _fail(path, "extends", f"must be a string (a lab TOML path), got {type(base).__name__}")
+    if "name" not in data:
+        _fail(path, "name", "missing (a variant must name itself, not reuse its base's name)")
+    base_path = (Path(path).parent / base).resolve()
+    chain = _chain + (Path(path).resolve(),)
+    if base_path in chain or len(chain) > MAX_EXTENDS_DEPTH:
+        _fail(path, "extends", f"{base} extends itself (a cycle through {', '.join(p.name for p in chain)})")
+    if not base_path.is_file():
+        _fail(path, "extends", f"no such lab file: {base_path}")
+    return _merge(merged_lab_data(base_path, chain), data)
+
+
+def load_lab_config(path: str | os.PathLike) -> dict:
+    """Parse and validate a lab TOML file (and the file it ``extends``); cross-field checks too
+    (ranges ordered, volume non-empty)."""
+    data = merged_lab_data(path)
     cfg = validate(data, SCHEMA, path)
     if cfg["transmitter"] is None:
         cfg["transmitter"] = {"coil_matrix": np.eye(3)}

@@ -77,6 +77,38 @@ class InducedSphere:
         return position, self.polarizability_m3 * dipole_tensor(position) @ transmitter_matrix
 
 
+@dataclass(frozen=True)
+class MovingSphere:
+    """An :class:`InducedSphere` brought into the room: absent before ``enters_at_s``, then at
+    ``from_m`` moving in a straight line at constant speed to ``to_m``, reached ``duration_s``
+    later and kept there. Times are simulated seconds (the clock the trajectory and the FOB
+    emulator share). Absent means absent: before it enters, its field is not even added, so a
+    reading then is bit-identical to the room without it."""
+
+    from_m: tuple[float, float, float]
+    to_m: tuple[float, float, float]
+    polarizability_m3: float
+    enters_at_s: float
+    duration_s: float
+
+    def present(self, t_s: np.ndarray) -> np.ndarray:
+        """Whether it is in the room at times ``t_s`` (N,)."""
+        return np.asarray(t_s, float) >= self.enters_at_s
+
+    def position_at(self, t_s: np.ndarray) -> np.ndarray:
+        """Positions (N, 3), transmitter frame, at times ``t_s`` (N,) when present."""
+        t = np.asarray(t_s, float).reshape(-1)
+        frac = np.ones_like(t) if self.duration_s == 0 else np.clip((t - self.enters_at_s) / self.duration_s, 0.0, 1.0)
+        a, b = np.asarray(self.from_m, float), np.asarray(self.to_m, float)
+        return (1.0 - frac[:, None]) * a + frac[:, None] * b  # exactly from_m, then exactly to_m
+
+    def field_at(self, points_m: np.ndarray, t_s: np.ndarray, transmitter_matrix: np.ndarray) -> np.ndarray:
+        """Its induced field matrices (N, 3, 3) at points (N, 3), each at its own time (N,)."""
+        s = self.position_at(t_s)
+        moment = self.polarizability_m3 * dipole_tensor(s) @ np.asarray(transmitter_matrix, float)
+        return dipole_tensor(np.asarray(points_m, float) - s) @ moment
+
+
 def combined_sources(distorters, transmitter_matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """All sources of a room: the transmitter (origin, ``transmitter_matrix``) then each distorter's."""
     parts = [(np.zeros((1, 3)), np.asarray(transmitter_matrix, float)[None])]

@@ -105,7 +105,7 @@ class LabStreams:
         t_em = self._times(EM_DEVICE, self.config.em_rate_hz, until_s)
         if len(t_em):
             p, q = self.path.pose_at(t_em)
-            mp, mq = self.lab.measure(p, q, self._rng, quantize=False)
+            mp, mq = self.lab.measure(p, q, self._rng, quantize=False, t_s=t_em)
             events += [(t, EM_DEVICE, m) for t, m in zip(t_em, transform_from_pq(mp, mq))]
         t_opt = self._times(OPTICAL_DEVICE, self.config.optical_rate_hz, until_s)
         if len(t_opt):

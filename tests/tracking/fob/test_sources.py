@@ -18,7 +18,7 @@ class NoisyLab:
 
     measurement_rate_hz = 100.0
 
-    def measure(self, pos, quat, rng, quantize=True):
+    def measure(self, pos, quat, rng, quantize=True, t_s=None):
         assert not quantize  # the codec quantises; the lab must not do it twice
         return np.asarray(pos) + [0.01, 0.0, 0.0] + rng.normal(0, 1e-4, np.shape(pos)), np.asarray(quat)
 
