@@ -47,10 +47,14 @@ class CorrectionModel:
     """Measured -> corrected receiver2transmitter poses; one subclass per method."""
 
     method: str = ""
+    NO_BOUND = "model has no error bound: rebuild it with 'arreg lut build'"
 
     def __init__(self, metadata: dict):
         self.metadata = metadata
         self.error_frame = check_error_frame(metadata.get("error_frame", DEFAULT_ERROR_FRAME))
+        # the calibrated 95 % bound (arreg.calib.correction.error_bound.ErrorBound); None for
+        # models built without one (bound=False) and for files written before bounds existed
+        self.bound = None
 
     # --- what a method implements ---------------------------------------------------------
     @classmethod
@@ -93,16 +97,36 @@ class CorrectionModel:
         """:meth:`inside` for one position (3,); overridden like :meth:`correct_one`."""
         return bool(self.inside(np.asarray(position_m, float)[None])[0])
 
+    def correct_with_bound(self, position_m, quat_wxyz) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Corrected (N, 3) m, (N, 4) and the 95 % bounds on their remaining error, (N,) m and
+        (N,) rad, predicted at the measured poses. ValueError when the model has no bound."""
+        if self.bound is None:
+            raise ValueError(self.NO_BOUND)
+        p, q = self.correct(position_m, quat_wxyz)
+        pos95, ori95 = self.bound.predict(position_m, quat_wxyz)
+        return p, q, pos95, ori95
+
+    def correct_one_with_bound(self, position_m, quat_wxyz) -> tuple[np.ndarray, np.ndarray, float, float]:
+        """:meth:`correct_with_bound` for one reading: (3,), (4,), m, rad."""
+        if self.bound is None:
+            raise ValueError(self.NO_BOUND)
+        p, q = self.correct_one(position_m, quat_wxyz)
+        pos95, ori95 = self.bound.predict_one(position_m, quat_wxyz)
+        return p, q, pos95, ori95
+
 
 def build_model(method: str, samples: SampleSet, *, error_frame: str = DEFAULT_ERROR_FRAME,
                 max_noise_pos: float = MAX_NOISE_POS_M, max_noise_ori: float = MAX_NOISE_ORI,
                 truth_max_noise_pos: float = TRUTH_MAX_NOISE_POS_M,
                 truth_max_noise_ori: float = TRUTH_MAX_NOISE_ORI,
-                provenance: dict | None = None, **params) -> CorrectionModel:
+                provenance: dict | None = None, bound: bool = True, on_fold=None, **params) -> CorrectionModel:
     """Reject noisy samples with the paper's §3.2 cut-offs, then fit ``method``.
 
     ``params`` go to the method (e.g. ``resolution``, ``sigma`` for ``lut``);
     ``provenance`` (input file hash, receiver serial, lab, seed) is stored in the metadata.
+    ``bound``: also learn the calibrated 95 % error bound (:mod:`bound_fit`: the method is
+    refitted once per cross-validation fold, so this costs about five more fits); False skips
+    it (inside cross-validation loops). ``on_fold(i, folds)`` reports the bound's progress.
     """
     cls = method_class(method)
     check_error_frame(error_frame)
@@ -119,4 +143,9 @@ def build_model(method: str, samples: SampleSet, *, error_frame: str = DEFAULT_E
         "receiver_serial": "unknown",  # corrections are per receiver; callers pass the real one
         **(provenance or {}),
     }
-    return cls.fit(data, metadata, **params)
+    model = cls.fit(data, metadata, **params)
+    if bound:
+        from arreg.calib.correction.bound_fit import fit_bound
+
+        model.bound = fit_bound(cls, samples.subset(quiet), data, metadata, params, on_fold=on_fold)
+    return model

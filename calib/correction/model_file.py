@@ -5,7 +5,10 @@ A model file is a NumPy ``.npz`` archive (no pickles) holding:
 * ``header``: UTF-8 JSON — ``format`` ("arreg-correction"), ``version``, ``method``,
   ``metadata`` (build parameters, grid, provenance: input sha256, sample counts,
   receiver_serial, lab, seed) and ``sha256`` of every array, so a flipped bit is caught;
-* the method's arrays (for ``lut``: the grid's corrections, validity mask, counts, weights).
+* the method's arrays (for ``lut``: the grid's corrections, validity mask, counts, weights);
+* version 2: the model's error bound (:mod:`arreg.calib.correction.error_bound`), its arrays
+  named ``bound_*`` and its metadata in the header field ``bound`` (absent: no bound). A
+  version-1 file loads with ``model.bound`` None.
 
 Files are written atomically. :func:`load_model` raises :class:`InputError` for a file
 that is not a model, is corrupt, comes from a newer version, or whose arrays do not match
@@ -23,11 +26,12 @@ import numpy as np
 
 from arreg.calib.atomic_write import atomic_write
 from arreg.calib.correction.base import CorrectionModel
+from arreg.calib.correction.error_bound import PREFIX as BOUND_PREFIX, ErrorBound
 from arreg.calib.correction.registry import method_class
 from arreg.calib.errors import InputError
 
 FORMAT = "arreg-correction"
-VERSION = 1
+VERSION = 2  # 2: the error bound (bound_* arrays, header field bound)
 
 
 def array_digest(array: np.ndarray) -> str:
@@ -38,10 +42,13 @@ def array_digest(array: np.ndarray) -> str:
 def save_model(model: CorrectionModel, path: str | os.PathLike) -> None:
     """Write ``model`` to ``path`` (atomically; the previous file survives any failure)."""
     arrays = {k: np.asarray(v) for k, v in model.to_arrays().items()}
-    if "header" in arrays:
-        raise ValueError("a method may not name an array 'header'")
-    header = {"format": FORMAT, "version": VERSION, "method": model.method, "metadata": model.metadata,
-              "sha256": {k: array_digest(v) for k, v in arrays.items()}}
+    if "header" in arrays or any(k.startswith(BOUND_PREFIX) for k in arrays):
+        raise ValueError(f"a method may not name an array 'header' or '{BOUND_PREFIX}...'")
+    header = {"format": FORMAT, "version": VERSION, "method": model.method, "metadata": model.metadata}
+    if model.bound is not None:
+        arrays.update({k: np.asarray(v) for k, v in model.bound.to_arrays().items()})
+        header["bound"] = model.bound.metadata
+    header["sha256"] = {k: array_digest(v) for k, v in arrays.items()}
     blob = np.frombuffer(json.dumps(header, sort_keys=True, default=float).encode("utf-8"), dtype=np.uint8)
     with atomic_write(path, "wb") as handle:
         np.savez_compressed(handle, header=blob, **arrays)
@@ -96,6 +103,8 @@ def _check_header(path, header: dict) -> None:
     for key in ("metadata", "sha256"):
         if not isinstance(header[key], dict):
             raise InputError(path, f"header field {key}", "must be a JSON object")
+    if "bound" in header and (version < 2 or not isinstance(header["bound"], dict)):
+        raise InputError(path, "header field bound", "must be a JSON object (format version 2 or later)")
 
 
 def load_model(path: str | os.PathLike) -> CorrectionModel:
@@ -122,8 +131,14 @@ def load_model(path: str | os.PathLike) -> CorrectionModel:
             raise InputError(path, f"array {name}", "checksum mismatch (file is corrupt)")
         if array.dtype.kind in "fc" and not np.all(np.isfinite(array)):
             raise InputError(path, f"array {name}", "holds NaN or inf")
+    bound_arrays = {k: arrays.pop(k) for k in [k for k in arrays if k.startswith(BOUND_PREFIX)]}
+    if bound_arrays and "bound" not in header:
+        raise InputError(path, f"array {sorted(bound_arrays)[0]}", "an error bound array without header field bound")
     try:
-        return cls.from_arrays(arrays, header["metadata"])
+        model = cls.from_arrays(arrays, header["metadata"])
+        if "bound" in header:
+            model.bound = ErrorBound.from_arrays(bound_arrays, header["bound"])
+        return model
     except (ValueError, KeyError, TypeError) as exc:
         # methods name the array first ("array delta_m has shape ..."; "missing array(s) count")
         m = re.match(r"(?:missing )?array(?:\(s\))? (\w+)", str(exc))
