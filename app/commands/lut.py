@@ -1,4 +1,4 @@
-"""``arreg lut build|apply|evaluate``: correction tables (the paper's LUT and the baselines).
+"""``arreg lut build|apply|evaluate|check``: correction tables (the paper's LUT and the baselines).
 
 The work is :mod:`arreg.app.correction`'s; this module parses, calls and prints.
 """
@@ -59,6 +59,19 @@ def configure(lut) -> None:
     e.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
     e.set_defaults(func=_evaluate)
 
+    c = sub.add_parser("check", help="does the model still hold? drift check on >= 10 fresh paired readings",
+                       description="Tests fresh paired readings (tracker and truth rows per sample, e.g. a short "
+                                   "'arreg collect' or 'arreg sim collect' session) against the model's calibrated "
+                                   "error bound: the mean normalised residual vector and the count of readings "
+                                   "beyond their 95 % bound, at a false-alarm rate <= 5 %. Exit status: 0 valid, "
+                                   "3 recalibrate, 2 bad input (fewer than 10 usable readings, a model without a "
+                                   "bound). Readings outside the table or failing the noise cut-offs are counted "
+                                   "and not used.")
+    c.add_argument("model", help="model file from 'arreg lut build' (with an error bound)")
+    c.add_argument("readings", help="interchange CSV of >= 10 fresh paired readings")
+    c.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
+    c.set_defaults(func=_check)
+
 
 def _build(args) -> int:
     from arreg.app.correction.build_file import build_model_file
@@ -92,3 +105,12 @@ def _evaluate(args) -> int:
     _warn(evaluation.warnings)
     print(json.dumps(evaluation.to_json(), indent=2) if args.json else "\n".join(evaluation.lines()))
     return 0
+
+
+def _check(args) -> int:
+    from arreg.app.correction.check_file import check_csv
+
+    result = check_csv(args.model, args.readings)
+    _warn(result.warnings)
+    print(json.dumps(result.to_json(), indent=2) if args.json else "\n".join(result.lines()))
+    return result.exit_code
