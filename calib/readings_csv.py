@@ -30,6 +30,11 @@ The reader rejects, naming the line (and field) and reason:
   together) is ambiguous.
 
 It never renormalises or reorders silently.
+
+Optional trailing columns (:data:`OPTIONAL_COLUMNS`, in that order) carry per-row values a
+tool derived, e.g. ``arreg lut apply --uncertainty``'s 95 % error bounds ``pos_err95_m`` and
+``ori_err95_rad``; an empty field is NaN (a truth row has no bound). The reader keeps them in
+:attr:`Readings.extra`; every reader of the nine columns ignores them.
 """
 from __future__ import annotations
 
@@ -50,6 +55,7 @@ QUAT_NORM_TOLERANCE = 1e-3
 # Neither tracker reaches beyond a few metres; larger coordinates mean the file is not in metres.
 MAX_PLAUSIBLE_M = 20.0
 METRE_UNITS = ("m", "metre", "metres", "meter", "meters")
+OPTIONAL_COLUMNS = ("pos_err95_m", "ori_err95_rad")
 
 
 @dataclass
@@ -61,6 +67,7 @@ class Readings:
     position_m: np.ndarray  # (N, 3), transmitter frame
     quat_wxyz: np.ndarray  # (N, 4), receiver2transmitter
     comments: list[str] = field(default_factory=list)
+    extra: dict[str, np.ndarray] = field(default_factory=dict)  # OPTIONAL_COLUMNS present, (N,) float
 
     def __post_init__(self) -> None:
         self.sample = np.asarray(self.sample, dtype=np.int64).reshape(-1)
@@ -70,13 +77,16 @@ class Readings:
         n = len(self.sample)
         if not (len(self.source) == len(self.position_m) == len(self.quat_wxyz) == n):
             raise ValueError("Readings arrays have different lengths")
+        self.extra = {k: np.asarray(v, dtype=float).reshape(-1) for k, v in self.extra.items()}
+        if any(k not in OPTIONAL_COLUMNS or len(v) != n for k, v in self.extra.items()):
+            raise ValueError(f"Readings extra columns must be among {', '.join(OPTIONAL_COLUMNS)}, one value a row")
 
     def __len__(self) -> int:
         return len(self.sample)
 
     def subset(self, mask: np.ndarray) -> "Readings":
         return Readings(self.sample[mask], self.source[mask], self.position_m[mask],
-                        self.quat_wxyz[mask], list(self.comments))
+                        self.quat_wxyz[mask], list(self.comments), {k: v[mask] for k, v in self.extra.items()})
 
     def of_source(self, source: str) -> "Readings":
         return self.subset(self.source == source)
@@ -122,6 +132,8 @@ def read_readings(path: str | os.PathLike) -> Readings:
     values: list[list[float]] = []
     comments: list[str] = []
     header_seen = False
+    extra_names: tuple[str, ...] = ()
+    extra_values: list[list[float]] = []
     current: dict[str, int] = {}  # per source: the sample whose rows are being read
     finished: dict[str, set[int]] = {s: set() for s in SOURCES}
     reader = csv.reader(lines)
@@ -136,10 +148,18 @@ def read_readings(path: str | os.PathLike) -> Readings:
             comments.append(comment)
             continue
         if not header_seen:
-            if tuple(c.strip() for c in row) != HEADER:
-                raise InputError(path, where, f"header must be {','.join(HEADER)}, got {','.join(row)}")
+            names = tuple(c.strip() for c in row)
+            extra_names = names[len(HEADER):]
+            if names[:len(HEADER)] != HEADER or extra_names != OPTIONAL_COLUMNS[:len(extra_names)]:
+                raise InputError(path, where, f"header must be {','.join(HEADER)} (optionally followed by "
+                                 f"{','.join(OPTIONAL_COLUMNS)}), got {','.join(row)}")
             header_seen = True
             continue
+        if extra_names and len(row) == len(HEADER) + len(extra_names):
+            extra_values.append(_parse_extra(path, where, extra_names, row[len(HEADER):]))
+            row = row[:len(HEADER)]
+        elif extra_names:
+            raise InputError(path, where, f"expected {len(HEADER) + len(extra_names)} fields, got {len(row)}")
         sample, source, nums = _parse_row(path, where, row)
         if current.get(source, sample) != sample:
             finished[source].add(current[source])
@@ -153,7 +173,26 @@ def read_readings(path: str | os.PathLike) -> Readings:
     if not header_seen:
         raise InputError(path, f"line {len(lines)}", "empty file: no header row (only comments or blank lines)")
     arr = np.asarray(values, dtype=float).reshape(-1, 7)
-    return Readings(np.asarray(samples, dtype=np.int64), np.asarray(sources), arr[:, :3], arr[:, 3:], comments)
+    extra = np.asarray(extra_values, dtype=float).reshape(len(samples), len(extra_names))
+    return Readings(np.asarray(samples, dtype=np.int64), np.asarray(sources), arr[:, :3], arr[:, 3:], comments,
+                    {name: extra[:, k] for k, name in enumerate(extra_names)})
+
+
+def _parse_extra(path: Path, where: str, names: tuple[str, ...], texts: list[str]) -> list[float]:
+    """The optional columns of one row: a finite number >= 0, or empty (NaN)."""
+    out = []
+    for name, text in zip(names, texts):
+        if not text.strip():
+            out.append(math.nan)
+            continue
+        try:
+            v = float(text)
+        except ValueError:
+            raise InputError(path, f"{where}, field {name}", f"not a number: {text!r}") from None
+        if not (math.isfinite(v) and v >= 0):
+            raise InputError(path, f"{where}, field {name}", f"must be a finite number >= 0 or empty: {text!r}")
+        out.append(v)
+    return out
 
 
 def _check_units(path: Path, where: str, comment: str) -> None:
@@ -194,12 +233,18 @@ def _parse_row(path: Path, where: str, row: list[str]) -> tuple[int, str, list[f
 
 
 def write_readings(path: str | os.PathLike, readings: Readings, comments: list[str] | None = None) -> None:
-    """Write an interchange CSV atomically (full precision, ``repr`` round-trips floats)."""
+    """Write an interchange CSV atomically (full precision, ``repr`` round-trips floats); the
+    readings' :attr:`~Readings.extra` columns follow in :data:`OPTIONAL_COLUMNS` order, NaN empty."""
+    names = [k for k in OPTIONAL_COLUMNS if k in readings.extra]
+    if names != list(OPTIONAL_COLUMNS[:len(names)]):
+        raise ValueError(f"extra columns must be a prefix of {', '.join(OPTIONAL_COLUMNS)}, got {', '.join(names)}")
+    extra = [readings.extra[k] for k in names]
     with atomic_write(path, "w", encoding="utf-8", newline="") as handle:
         for c in (readings.comments if comments is None else comments):
             handle.write(f"# {c}\n")
-        handle.write(",".join(HEADER) + "\n")
+        handle.write(",".join(HEADER + tuple(names)) + "\n")
         pos, quat = readings.position_m, readings.quat_wxyz
         for i in range(len(readings)):
             nums = ",".join(repr(float(v)) for v in (*pos[i], *quat[i]))
-            handle.write(f"{int(readings.sample[i])},{readings.source[i]},{nums}\n")
+            tail = "".join("," + (repr(float(col[i])) if math.isfinite(col[i]) else "") for col in extra)
+            handle.write(f"{int(readings.sample[i])},{readings.source[i]},{nums}{tail}\n")

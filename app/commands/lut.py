@@ -48,6 +48,10 @@ def configure(lut) -> None:
     a.add_argument("model", help="model file from 'arreg lut build'")
     a.add_argument("input", help="interchange CSV")
     a.add_argument("-o", "--output", required=True, help="corrected interchange CSV")
+    a.add_argument("--uncertainty", action="store_true",
+                   help="add columns pos_err95_m (m) and ori_err95_rad (rad): the model's 95 %% error bound per "
+                        "tracker row (empty on truth rows)")
+    a.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     a.set_defaults(func=_apply)
 
     e = sub.add_parser("evaluate", help="before/after errors of a model on test samples",
@@ -79,9 +83,9 @@ def _warn(warnings) -> None:
 def _apply(args) -> int:
     from arreg.app.correction.apply_file import correct_csv
 
-    corrected = correct_csv(args.model, args.input, args.output)
+    corrected = correct_csv(args.model, args.input, args.output, uncertainty=args.uncertainty)
     _warn(corrected.warnings)
-    print(corrected.line())
+    print(json.dumps(corrected.to_json(), indent=2) if args.json else corrected.line())
     return 0
 
 

@@ -1,6 +1,7 @@
 """Build a correction model from an interchange CSV and write it as a model file."""
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import asdict, dataclass
 
@@ -21,16 +22,24 @@ class BuiltModel:
     output: str
     method: str
     metadata: dict
+    bound: dict | None = None  # the error bound's metadata (quantiles, CV coverage), None without one
 
     def to_json(self) -> dict:
-        """The JSON form (``arreg lut build --json``): the model's metadata."""
-        return self.metadata
+        """The JSON form (``arreg lut build --json``): the model's metadata, and the bound's under ``bound``."""
+        return {**self.metadata, "bound": self.bound}
 
     def line(self) -> str:
         m, grid = self.metadata, self.metadata.get("grid")
         extra = f", grid {grid['shape']} with {grid['valid_points']} of {grid['points']} points computed" if grid else ""
-        return (f"{self.output}: {self.method} from {m['samples_used']} samples "
+        line = (f"{self.output}: {self.method} from {m['samples_used']} samples "
                 f"({m['samples_rejected']} rejected as noisy){extra}")
+        if self.bound:
+            cv = self.bound["cv"]
+            line += (f"; 95 % error bound from {self.bound['folds']}-fold blocked CV: coverage "
+                     f"{100 * cv['pos_coverage']:.1f} % position, {100 * cv['ori_coverage']:.1f} % orientation, "
+                     f"median bound {1000 * cv['pos_median_bound_m']:.2f} mm, "
+                     f"{math.degrees(cv['ori_median_bound_rad']):.2f} deg")
+        return line
 
 
 def method_params(method: str, table: TableOptions, degree: int | None) -> dict:
@@ -67,4 +76,5 @@ def build_model_file(samples_csv: str | os.PathLike, output: str | os.PathLike, 
     except ValueError as exc:
         raise InputError(samples_csv, None, str(exc)) from None
     save_model(model, output)
-    return BuiltModel(os.fspath(output), model.method, model.metadata)
+    return BuiltModel(os.fspath(output), model.method, model.metadata,
+                      None if model.bound is None else model.bound.metadata)

@@ -37,6 +37,15 @@ class ModelEvaluation:
                 out.append(f"{q.split('_')[0][:3]} {unit:>3} {when:<7}" + "".join(f"{s[k]:9.2f}" for k in _STATS))
         w = r["worse"]
         out.append(f"made worse: position {w['position']}, orientation {w['orientation']}, both {w['both']}")
+        b = r.get("bound")
+        if b is None:
+            out.append("no error bound (rebuild the model with 'arreg lut build' to get one)")
+        else:
+            bp, bo = b["position"], b["orientation"]
+            out.append(f"95 % bound: coverage position {100 * bp['coverage']:.1f} %, orientation "
+                       f"{100 * bo['coverage']:.1f} %; sharpness (median bound / median residual) "
+                       f"{bp['sharpness']:.2f}, {bo['sharpness']:.2f}; Spearman {bp['spearman']:.2f}, "
+                       f"{bo['spearman']:.2f}; median bound {bp['median_bound_mm']:.2f} mm, {bo['median_bound_deg']:.2f} deg")
         return out
 
 

@@ -42,6 +42,19 @@ MAX_GRID_POINTS = 250_000
 MAX_CALIBRATION_ROWS = 4000
 ORIENTATION_RIDGE = 1.0  # on standardised features: keeps 18 orientation weights from chasing noise
 FLOOR = 1e-6  # residual norms (m, rad) below this count as this (log of 0)
+SPREAD_NEIGHBOURS = 32
+SPREAD_SIGMA_M = 0.1
+
+
+def local_spread(tree: cKDTree, log_norm: np.ndarray, p: np.ndarray, exclude_self: bool) -> np.ndarray:
+    """(N,) Gaussian-weighted mean of the out-of-fold log residual norms of the samples near
+    ``p`` (their own left out when ``p`` are the samples themselves)."""
+    k = min(SPREAD_NEIGHBOURS + int(exclude_self), len(log_norm))
+    d, idx = tree.query(p, k=k)
+    if exclude_self:
+        d, idx = d[:, 1:], idx[:, 1:]
+    w = np.exp(-0.5 * (d / SPREAD_SIGMA_M) ** 2) + 1e-12
+    return (w * log_norm[idx]).sum(axis=1) / w.sum(axis=1)
 
 
 class _Neighbourhood:
@@ -101,15 +114,14 @@ def _grid(positions_m: np.ndarray) -> tuple[np.ndarray, float, tuple[int, int, i
 
 
 def fit_bound(cls, samples: SampleSet, data, metadata: dict, params: dict, *, folds: int = FOLDS,
-              block_m: float = BLOCK_M, seed: int = 0, on_fold=None) -> ErrorBound:
+              block_m: float | None = None, seed: int = 0, on_fold=None) -> ErrorBound:
     """The bound of method ``cls`` fitted with ``params`` to the quiet ``samples`` (whose
     :class:`~arreg.calib.correction.base.TrainingData` is ``data``).
 
     ``on_fold(i, folds)`` is called after each fold model (progress). Fewer occupied blocks than
     folds: the blocks are halved until there are enough (tiny data sets).
     """
-    from arreg.calib.correction.base import TrainingData
-
+    block_m = BLOCK_M if block_m is None else float(block_m)
     p, q = data.measured_position_m, data.measured_quat_wxyz
     true_p, true_q = samples.truth_position_m, samples.truth_quat_wxyz
     while True:
@@ -125,7 +137,7 @@ def fit_bound(cls, samples: SampleSet, data, metadata: dict, params: dict, *, fo
     x_pos, x_ori = np.zeros((n, 3)), np.zeros((n, 3))
     for f in range(folds):
         test, train = fold == f, fold != f
-        sub = TrainingData(p[train], q[train], data.position_delta_m[train], data.error_quat_wxyz[train],
+        sub = type(data)(p[train], q[train], data.position_delta_m[train], data.error_quat_wxyz[train],
                            data.error_frame)
         model = cls.fit(sub, dict(metadata), **params)
         res_p[test], res_o[test] = _residuals(model, p[test], q[test], true_p[test], true_q[test])
@@ -136,6 +148,9 @@ def fit_bound(cls, samples: SampleSet, data, metadata: dict, params: dict, *, fo
     feats = orientation_features(q)
     norm_p = np.maximum(np.linalg.norm(res_p, axis=1), FLOOR)
     norm_o = np.maximum(np.linalg.norm(res_o, axis=1), FLOOR)
+    tree = cKDTree(p)
+    x_pos = np.concatenate([x_pos, local_spread(tree, np.log(norm_p), p, True)[:, None]], axis=1)
+    x_ori = np.concatenate([x_ori, local_spread(tree, np.log(norm_o), p, True)[:, None]], axis=1)
     beta_p, coef_p = _fit_log_scale(x_pos, feats, np.log(norm_p))
     beta_o, coef_o = _fit_log_scale(x_ori, feats, np.log(norm_o))
     scale_p = np.exp(beta_p[0] + x_pos @ beta_p[1:] + feats @ coef_p)
@@ -154,6 +169,8 @@ def fit_bound(cls, samples: SampleSet, data, metadata: dict, params: dict, *, fo
     nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     full = _Neighbourhood(p, samples.tracker_noise_pos_m, samples.tracker_noise_ori)
     g_pos, g_ori = full.features(nodes)
+    g_pos = np.concatenate([g_pos, local_spread(tree, np.log(norm_p), nodes, False)[:, None]], axis=1)
+    g_ori = np.concatenate([g_ori, local_spread(tree, np.log(norm_o), nodes, False)[:, None]], axis=1)
     log_pos_grid = (beta_p[0] + g_pos @ beta_p[1:]).reshape(shape)
     log_ori_grid = (beta_o[0] + g_ori @ beta_o[1:]).reshape(shape)
     # beyond the grid, d_k grows like the distance outside: widen like the d_k term, at least linearly
@@ -168,7 +185,7 @@ def fit_bound(cls, samples: SampleSet, data, metadata: dict, params: dict, *, fo
         "pos_outside_slope": float(max(beta_p[1], 1.0)), "ori_outside_slope": float(max(beta_o[1], 1.0)),
         "outside_ref_m": float(edge),
         "pos_feature_coef": [float(v) for v in beta_p], "ori_feature_coef": [float(v) for v in beta_o],
-        "features": ["intercept", "log d_k (m)", "log local noise", "log |p| (m)"],
+        "features": ["intercept", "log d_k (m)", "log local noise", "log |p| (m)", "local log residual"],
         "cv": {"pos_coverage": float(cov_p.mean()), "ori_coverage": float(cov_o.mean()),
                "pos_median_residual_m": float(np.median(norm_p)), "ori_median_residual_rad": float(np.median(norm_o)),
                "pos_median_bound_m": float(np.median(q_p * scale_p)),

@@ -21,7 +21,8 @@ def evaluate(model: CorrectionModel, samples: SampleSet, include_outside: bool =
 
     Returns ``{"position_mm": {"before": {mean, median, p95, max}, "after": {...}},
     "orientation_deg": {...}, "worse": {"position", "orientation", "both"}, "inside",
-    "outside", "evaluated"}`` over the samples inside the model (all if ``include_outside``).
+    "outside", "evaluated", "bound"}`` over the samples inside the model (all if ``include_outside``);
+    ``bound`` is :func:`bound_quality` (None for a model without a bound).
     """
     inside = model.inside(samples.tracker_position_m)
     use = np.ones(len(samples), bool) if include_outside else inside
@@ -32,7 +33,8 @@ def evaluate(model: CorrectionModel, samples: SampleSet, include_outside: bool =
     ori_before = orientation_error_deg(s.tracker_quat_wxyz, s.truth_quat_wxyz)
     ori_after = orientation_error_deg(q, s.truth_quat_wxyz)
     worse_p, worse_o = pos_after > pos_before, ori_after > ori_before
-    return {
+    bound = None if model.bound is None else bound_quality(model, s, pos_after / 1000, np.radians(ori_after))
+    return {"bound": bound,
         "method": model.method, "error_frame": model.error_frame,
         "position_mm": {"before": summary(pos_before), "after": summary(pos_after)},
         "orientation_deg": {"before": summary(ori_before), "after": summary(ori_after)},
@@ -40,6 +42,25 @@ def evaluate(model: CorrectionModel, samples: SampleSet, include_outside: bool =
                   "both": int((worse_p & worse_o).sum())},
         "inside": int(inside.sum()), "outside": int((~inside).sum()), "evaluated": int(use.sum()),
     }
+
+
+def bound_quality(model: CorrectionModel, samples: SampleSet, pos_residual_m: np.ndarray,
+                  ori_residual_rad: np.ndarray) -> dict:
+    """How the model's 95 % bound did on these residuals: coverage (fraction within the
+    bound), sharpness (median bound / median residual) and Spearman rank correlation of bound
+    and residual, for position and orientation; plus the median bounds (mm, deg)."""
+    from scipy.stats import spearmanr
+
+    b_pos, b_ori = model.bound.predict(samples.tracker_position_m, samples.tracker_quat_wxyz)
+    out = {}
+    for name, b, r in (("position", b_pos, pos_residual_m), ("orientation", b_ori, ori_residual_rad)):
+        n = len(r)
+        out[name] = {"coverage": float(np.mean(r <= b)) if n else float("nan"),
+                     "sharpness": float(np.median(b) / np.median(r)) if n and np.median(r) > 0 else float("nan"),
+                     "spearman": float(spearmanr(b, r)[0]) if n > 2 else float("nan")}
+    out["position"]["median_bound_mm"] = float(1000 * np.median(b_pos)) if len(b_pos) else float("nan")
+    out["orientation"]["median_bound_deg"] = float(np.degrees(np.median(b_ori))) if len(b_ori) else float("nan")
+    return out
 
 
 def reduction_percent(result: dict, quantity: str, stat: str = "mean") -> float:
