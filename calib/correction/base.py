@@ -147,5 +147,5 @@ def build_model(method: str, samples: SampleSet, *, error_frame: str = DEFAULT_E
     if bound:
         from arreg.calib.correction.bound_fit import fit_bound
 
-        model.bound = fit_bound(cls, samples.subset(quiet), data, metadata, params, on_fold=on_fold)
+        model.bound = fit_bound(cls, model, samples.subset(quiet), data, metadata, params, on_fold=on_fold)
     return model

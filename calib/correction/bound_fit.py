@@ -42,6 +42,8 @@ MAX_GRID_POINTS = 250_000
 MAX_CALIBRATION_ROWS = 4000
 ORIENTATION_RIDGE = 1.0  # on standardised features: keeps 18 orientation weights from chasing noise
 FLOOR = 1e-6  # residual norms (m, rad) below this count as this (log of 0)
+LEARNING_CURVE_FOLDS = 3  # folds refitted once more without a second fold, for the learning-curve factor
+MIN_FACTOR = 0.5
 SPREAD_NEIGHBOURS = 32
 SPREAD_SIGMA_M = 0.1
 
@@ -66,7 +68,7 @@ class _Neighbourhood:
         self.log_noise = np.stack([np.log(np.maximum(noise_pos_m, FLOOR)), np.log(np.maximum(noise_ori, FLOOR))], 1)
 
     def features(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(N, 3) position features for the position and the orientation scale:
+        """(N, 3) position features each for the position and the orientation scale:
         [log d_k, log local noise, log |p|]."""
         d, idx = self.tree.query(p, k=self.k)
         d, idx = d.reshape(len(p), -1), idx.reshape(len(p), -1)
@@ -74,6 +76,12 @@ class _Neighbourhood:
         noise = self.log_noise[idx].mean(axis=1)
         log_r = np.log(np.maximum(np.linalg.norm(p, axis=1), 0.05))
         return (np.stack([log_dk, noise[:, 0], log_r], 1), np.stack([log_dk, noise[:, 1], log_r], 1))
+
+
+def _with_outside(features: tuple[np.ndarray, np.ndarray], model, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The features with a last column: 1 where ``model`` says ``p`` is outside its calibrated data."""
+    out = (~model.inside(p)).astype(float)[:, None]
+    return tuple(np.concatenate([f, out], axis=1) for f in features)
 
 
 def _residuals(model, p, q, true_p, true_q) -> tuple[np.ndarray, np.ndarray]:
@@ -113,10 +121,10 @@ def _grid(positions_m: np.ndarray) -> tuple[np.ndarray, float, tuple[int, int, i
     return lo, res, shape
 
 
-def fit_bound(cls, samples: SampleSet, data, metadata: dict, params: dict, *, folds: int = FOLDS,
+def fit_bound(cls, model, samples: SampleSet, data, metadata: dict, params: dict, *, folds: int = FOLDS,
               block_m: float | None = None, seed: int = 0, on_fold=None) -> ErrorBound:
-    """The bound of method ``cls`` fitted with ``params`` to the quiet ``samples`` (whose
-    :class:`~arreg.calib.correction.base.TrainingData` is ``data``).
+    """The bound of ``model``, of method ``cls`` fitted with ``params`` to the quiet ``samples``
+    (whose :class:`~arreg.calib.correction.base.TrainingData` is ``data``).
 
     ``on_fold(i, folds)`` is called after each fold model (progress). Fewer occupied blocks than
     folds: the blocks are halved until there are enough (tiny data sets).
@@ -134,20 +142,35 @@ def fit_bound(cls, samples: SampleSet, data, metadata: dict, params: dict, *, fo
             block_m /= 2
     n = len(p)
     res_p, res_o = np.zeros((n, 3)), np.zeros((n, 3))
-    x_pos, x_ori = np.zeros((n, 3)), np.zeros((n, 3))
+    x_pos, x_ori = np.zeros((n, 4)), np.zeros((n, 4))
     for f in range(folds):
         test, train = fold == f, fold != f
         sub = type(data)(p[train], q[train], data.position_delta_m[train], data.error_quat_wxyz[train],
                            data.error_frame)
-        model = cls.fit(sub, dict(metadata), **params)
-        res_p[test], res_o[test] = _residuals(model, p[test], q[test], true_p[test], true_q[test])
+        fold_model = cls.fit(sub, dict(metadata), **params)
+        res_p[test], res_o[test] = _residuals(fold_model, p[test], q[test], true_p[test], true_q[test])
         hood = _Neighbourhood(p[train], samples.tracker_noise_pos_m[train], samples.tracker_noise_ori[train])
-        x_pos[test], x_ori[test] = hood.features(p[test])
+        x_pos[test], x_ori[test] = _with_outside(hood.features(p[test]), fold_model, p[test])
         if on_fold is not None:
-            on_fold(f + 1, folds)
+            on_fold(f + 1, folds + LEARNING_CURVE_FOLDS)
     feats = orientation_features(q)
     norm_p = np.maximum(np.linalg.norm(res_p, axis=1), FLOOR)
     norm_o = np.maximum(np.linalg.norm(res_o, axis=1), FLOOR)
+    # learning curve: the same samples predicted from (K-2)/K of the data; log error taken as
+    # linear in log(data), extrapolated from (K-1)/K to all of it
+    d_p, d_o = [], []
+    for f in range(min(LEARNING_CURVE_FOLDS, folds) if folds > 2 else 0):
+        test, train = fold == f, (fold != f) & (fold != (f + 1) % folds)
+        sub = type(data)(p[train], q[train], data.position_delta_m[train], data.error_quat_wxyz[train],
+                         data.error_frame)
+        rp2, ro2 = _residuals(cls.fit(sub, dict(metadata), **params), p[test], q[test], true_p[test], true_q[test])
+        d_p.append(np.log(np.maximum(np.linalg.norm(rp2, axis=1), FLOOR)) - np.log(norm_p[test]))
+        d_o.append(np.log(np.maximum(np.linalg.norm(ro2, axis=1), FLOOR)) - np.log(norm_o[test]))
+        if on_fold is not None:
+            on_fold(folds + f + 1, folds + LEARNING_CURVE_FOLDS)
+    exponent = math.log(folds / (folds - 1)) / math.log((folds - 1) / (folds - 2)) if folds > 2 else 0.0
+    factor = [float(np.clip(math.exp(-exponent * float(np.median(np.concatenate(d)))), MIN_FACTOR, 1.0))
+              if d else 1.0 for d in (d_p, d_o)]
     tree = cKDTree(p)
     x_pos = np.concatenate([x_pos, local_spread(tree, np.log(norm_p), p, True)[:, None]], axis=1)
     x_ori = np.concatenate([x_ori, local_spread(tree, np.log(norm_o), p, True)[:, None]], axis=1)
@@ -156,7 +179,8 @@ def fit_bound(cls, samples: SampleSet, data, metadata: dict, params: dict, *, fo
     scale_p = np.exp(beta_p[0] + x_pos @ beta_p[1:] + feats @ coef_p)
     scale_o = np.exp(beta_o[0] + x_ori @ beta_o[1:] + feats @ coef_o)
     ratio_p, ratio_o = norm_p / scale_p, norm_o / scale_o
-    q_p, q_o = _conformal_quantile(ratio_p), _conformal_quantile(ratio_o)
+    cv_q_p, cv_q_o = _conformal_quantile(ratio_p), _conformal_quantile(ratio_o)
+    q_p, q_o = cv_q_p * factor[0], cv_q_o * factor[1]
     # coverage in CV, cross-fitted: each fold's residuals against the quantile of the others
     cov_p, cov_o = np.zeros(n, bool), np.zeros(n, bool)
     for f in range(folds):
@@ -168,7 +192,7 @@ def fit_bound(cls, samples: SampleSet, data, metadata: dict, params: dict, *, fo
     axes = [origin[k] + res * np.arange(shape[k]) for k in range(3)]
     nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     full = _Neighbourhood(p, samples.tracker_noise_pos_m, samples.tracker_noise_ori)
-    g_pos, g_ori = full.features(nodes)
+    g_pos, g_ori = _with_outside(full.features(nodes), model, nodes)
     g_pos = np.concatenate([g_pos, local_spread(tree, np.log(norm_p), nodes, False)[:, None]], axis=1)
     g_ori = np.concatenate([g_ori, local_spread(tree, np.log(norm_o), nodes, False)[:, None]], axis=1)
     log_pos_grid = (beta_p[0] + g_pos @ beta_p[1:]).reshape(shape)
@@ -185,11 +209,15 @@ def fit_bound(cls, samples: SampleSet, data, metadata: dict, params: dict, *, fo
         "pos_outside_slope": float(max(beta_p[1], 1.0)), "ori_outside_slope": float(max(beta_o[1], 1.0)),
         "outside_ref_m": float(edge),
         "pos_feature_coef": [float(v) for v in beta_p], "ori_feature_coef": [float(v) for v in beta_o],
-        "features": ["intercept", "log d_k (m)", "log local noise", "log |p| (m)", "local log residual"],
+        "features": ["intercept", "log d_k (m)", "log local noise", "log |p| (m)", "outside the model",
+                     "local log residual"],
         "cv": {"pos_coverage": float(cov_p.mean()), "ori_coverage": float(cov_o.mean()),
                "pos_median_residual_m": float(np.median(norm_p)), "ori_median_residual_rad": float(np.median(norm_o)),
-               "pos_median_bound_m": float(np.median(q_p * scale_p)),
-               "ori_median_bound_rad": float(np.median(q_o * scale_o))},
+               "pos_median_bound_m": float(np.median(cv_q_p * scale_p)),
+               "ori_median_bound_rad": float(np.median(cv_q_o * scale_o)),
+               "pos_quantile": cv_q_p, "ori_quantile": cv_q_o},
+        "learning_curve_factor": {"position": factor[0], "orientation": factor[1],
+                                  "folds_refitted": len(d_p)},
         "grid": {"origin_m": origin.tolist(), "resolution_m": float(res), "shape": list(shape)},
     }
     return ErrorBound(bound_meta, log_pos_grid, log_ori_grid, coef_p, coef_o, calibration)

@@ -26,11 +26,12 @@ def test_build_writes_the_model_and_says_what_it_used(csvs, tmp_path):
     built = build_model_file(csvs / "train.csv", tmp_path / "m.npz", "lut", table=TABLE,
                              cutoffs=NoiseCutoffs(max_noise_pos=0.03))
     model = load_model(tmp_path / "m.npz")
-    assert built.metadata == model.metadata == built.to_json()
+    assert built.metadata == model.metadata and built.to_json() == {**model.metadata, "bound": model.bound.metadata}
     assert model.metadata["noise_cutoffs"]["max_noise_pos"] == 0.03 and model.metadata["params"]["resolution"] == 0.1
     grid = model.metadata["grid"]
-    assert built.line() == (f"{tmp_path / 'm.npz'}: lut from 1500 samples (0 rejected as noisy), grid {grid['shape']} "
-                            f"with {grid['valid_points']} of {grid['points']} points computed")
+    assert built.line().startswith(f"{tmp_path / 'm.npz'}: lut from 1500 samples (0 rejected as noisy), grid "
+                                   f"{grid['shape']} with {grid['valid_points']} of {grid['points']} points computed; "
+                                   "95 % error bound from 5-fold blocked CV")
 
 
 def test_parameters_the_method_refuses_name_the_csv(csvs, tmp_path):

@@ -13,6 +13,6 @@ def test_evaluation_table_and_json_agree(csvs, tmp_path):
                         f"({r['inside']} inside, {r['outside']} outside)")
     assert lines[1].split() == ["mean", "median", "p95", "max"]
     assert lines[3].split()[-4:] == [f"{r['position_mm']['after'][k]:.2f}" for k in ("mean", "median", "p95", "max")]
-    assert len(lines) == 7 and lines[-1].startswith("made worse: position ")
+    assert len(lines) == 8 and lines[-2].startswith("made worse: position ") and lines[-1].startswith("95 % bound")
     everything = evaluate_csv(tmp_path / "m.npz", csvs / "other.csv", include_outside=True)
     assert everything.to_json()["evaluated"] == 50 and "RX-2" in everything.warnings[0]
