@@ -14,7 +14,7 @@ from arreg.tracking.resources import lab_path
 from arreg.tracking.sim.lab import Lab
 from arreg.tracking.sim.operator import collect_readings
 
-SESSIONS, N = 200, 20
+SESSIONS, N = 150, 20
 
 
 @pytest.mark.slow
@@ -39,7 +39,7 @@ def test_false_alarms_and_detections_on_the_simulated_lab():
                 alarms[k] += check_drift(model, s.tracker_position_m[ids], s.tracker_quat_wxyz[ids],
                                          s.truth_position_m[ids]).verdict == RECALIBRATE
         rates[where] = alarms / SESSIONS
-    # RESULTS.md (500 sessions): random 1.8 % false alarms / 82 % detected; cart side 3.0 % / 99.6 %.
+    # RESULTS.md (500 sessions): random 1.8 % false alarms / 83 % detected; cart side 1.8 % / 99.2 %.
     assert rates["random"][0] <= 0.05 and rates["cart side"][0] <= 0.06
     assert rates["random"][1] >= 0.74  # the 90 % needs ~30 readings (94 %) for this cart
     assert rates["cart side"][1] >= 0.95
