@@ -1,4 +1,4 @@
-"""``arreg lut build|apply|evaluate``: correction tables (the paper's LUT and the baselines).
+"""``arreg lut build|apply|evaluate|check``: correction tables (the paper's LUT and the baselines).
 
 The work is :mod:`arreg.app.correction`'s; this module parses, calls and prints.
 """
@@ -55,6 +55,10 @@ def configure(lut) -> None:
     a.add_argument("model", help="model file from 'arreg lut build'")
     a.add_argument("input", help="interchange CSV")
     a.add_argument("-o", "--output", required=True, help="corrected interchange CSV")
+    a.add_argument("--uncertainty", action="store_true",
+                   help="add columns pos_err95_m (m) and ori_err95_rad (rad): the model's 95 %% error bound per "
+                        "tracker row (empty on truth rows)")
+    a.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     a.set_defaults(func=_apply)
 
     e = sub.add_parser("evaluate", help="before/after errors of a model on test samples",
@@ -65,6 +69,19 @@ def configure(lut) -> None:
     e.add_argument("--all", action="store_true", help="include samples outside the calibrated volume")
     e.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
     e.set_defaults(func=_evaluate)
+
+    c = sub.add_parser("check", help="does the model still hold? drift check on >= 10 fresh paired readings",
+                       description="Tests fresh paired readings (tracker and truth rows per sample, e.g. a short "
+                                   "'arreg collect' or 'arreg sim collect' session) against the model's calibrated "
+                                   "error bound: the mean normalised residual vector and the count of readings "
+                                   "beyond their 95 % bound, at a false-alarm rate <= 5 %. Exit status: 0 valid, "
+                                   "3 recalibrate, 2 bad input (fewer than 10 usable readings, a model without a "
+                                   "bound). Readings outside the table or failing the noise cut-offs are counted "
+                                   "and not used.")
+    c.add_argument("model", help="model file from 'arreg lut build' (with an error bound)")
+    c.add_argument("readings", help="interchange CSV of >= 10 fresh paired readings")
+    c.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
+    c.set_defaults(func=_check)
 
 
 def _build(args) -> int:
@@ -86,9 +103,9 @@ def _warn(warnings) -> None:
 def _apply(args) -> int:
     from arreg.app.correction.apply_file import correct_csv
 
-    corrected = correct_csv(args.model, args.input, args.output)
+    corrected = correct_csv(args.model, args.input, args.output, uncertainty=args.uncertainty)
     _warn(corrected.warnings)
-    print(corrected.line())
+    print(json.dumps(corrected.to_json(), indent=2) if args.json else corrected.line())
     return 0
 
 
@@ -99,3 +116,12 @@ def _evaluate(args) -> int:
     _warn(evaluation.warnings)
     print(json.dumps(evaluation.to_json(), indent=2) if args.json else "\n".join(evaluation.lines()))
     return 0
+
+
+def _check(args) -> int:
+    from arreg.app.correction.check_file import check_csv
+
+    result = check_csv(args.model, args.readings)
+    _warn(result.warnings)
+    print(json.dumps(result.to_json(), indent=2) if args.json else "\n".join(result.lines()))
+    return result.exit_code

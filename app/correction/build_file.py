@@ -5,6 +5,7 @@
 """
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import asdict, dataclass
 
@@ -29,18 +30,25 @@ class BuiltModel:
     output: str
     method: str
     metadata: dict
+    bound: dict | None = None  # the error bound's metadata (quantiles, CV coverage), None without one
 
     def to_json(self) -> dict:
-        """The JSON form (``arreg lut build --json``): the model's metadata."""
-        return self.metadata
+        """The JSON form (``arreg lut build --json``): the model's metadata, and the bound's under ``bound``."""
+        return {**self.metadata, "bound": self.bound}
 
     def line(self) -> str:
         """One line; with ``--method auto``, then the cross-validated score of every candidate."""
         m, grid = self.metadata, self.metadata.get("grid")
         extra = f", grid {grid['shape']} with {grid['valid_points']} of {grid['points']} points computed" if grid else ""
-        head = (f"{self.output}: {self.method} from {m['samples_used']} samples "
+        line = (f"{self.output}: {self.method} from {m['samples_used']} samples "
                 f"({m['samples_rejected']} rejected as noisy){extra}")
-        return head if "auto" not in m else "\n".join([head, *auto_lines(m["auto"])])
+        if self.bound:
+            cv = self.bound["cv"]
+            line += (f"; 95 % error bound from {self.bound['folds']}-fold blocked CV: coverage "
+                     f"{100 * cv['pos_coverage']:.1f} % position, {100 * cv['ori_coverage']:.1f} % orientation, "
+                     f"median bound {1000 * cv['pos_median_bound_m']:.2f} mm, "
+                     f"{math.degrees(cv['ori_median_bound_rad']):.2f} deg")
+        return line if "auto" not in m else "\n".join([line, *auto_lines(m["auto"])])
 
 
 def auto_lines(auto: dict) -> list[str]:
@@ -105,7 +113,8 @@ def build_model_file(samples_csv: str | os.PathLike, output: str | os.PathLike, 
     if auto is not None:
         model.metadata["auto"] = auto.to_json()
     save_model(model, output)
-    return BuiltModel(os.fspath(output), model.method, model.metadata)
+    return BuiltModel(os.fspath(output), model.method, model.metadata,
+                      None if model.bound is None else model.bound.metadata)
 
 
 def select_auto(samples, table: TableOptions, error_frame: str, cutoffs: NoiseCutoffs, show_progress: bool):

@@ -131,7 +131,7 @@ def fit_fold(candidate: Candidate, train: SampleSet, error_frame: str, cutoffs: 
     Per-fold fits need no extras the final model carries (an error bound, say): switch them
     off here.
     """
-    return build_model(candidate.method, train, error_frame=error_frame, **cutoffs, **candidate.params)
+    return build_model(candidate.method, train, error_frame=error_frame, bound=False, **cutoffs, **candidate.params)
 
 
 def sample_scores(model, test: SampleSet) -> tuple[np.ndarray, np.ndarray]:
