@@ -44,6 +44,10 @@ ORIENTATION_RIDGE = 1.0  # on standardised features: keeps 18 orientation weight
 FLOOR = 1e-6  # residual norms (m, rad) below this count as this (log of 0)
 LEARNING_CURVE_FOLDS = 3  # folds refitted once more without a second fold, for the learning-curve factor
 MIN_FACTOR = 0.5
+# Beyond the nearest-sample distances cross-validation saw (its 95th percentile), the bound grows
+# like d_k ** EXTRAPOLATION_POWER at least: a table extrapolated by its nearest values is off by
+# the field's change over the distance, whose gradient itself grows away from the data.
+EXTRAPOLATION_POWER = 2.0
 SPREAD_NEIGHBOURS = 32
 SPREAD_SIGMA_M = 0.1
 
@@ -195,8 +199,11 @@ def fit_bound(cls, model, samples: SampleSet, data, metadata: dict, params: dict
     g_pos, g_ori = _with_outside(full.features(nodes), model, nodes)
     g_pos = np.concatenate([g_pos, local_spread(tree, np.log(norm_p), nodes, False)[:, None]], axis=1)
     g_ori = np.concatenate([g_ori, local_spread(tree, np.log(norm_o), nodes, False)[:, None]], axis=1)
-    log_pos_grid = (beta_p[0] + g_pos @ beta_p[1:]).reshape(shape)
-    log_ori_grid = (beta_o[0] + g_ori @ beta_o[1:]).reshape(shape)
+    seen = float(np.percentile(x_pos[:, 0], 95))  # log d_k
+    beyond = np.maximum(g_pos[:, 0] - seen, 0.0)
+    slopes = [max(EXTRAPOLATION_POWER, b[1]) for b in (beta_p, beta_o)]
+    log_pos_grid = (beta_p[0] + g_pos @ beta_p[1:] + (slopes[0] - beta_p[1]) * beyond).reshape(shape)
+    log_ori_grid = (beta_o[0] + g_ori @ beta_o[1:] + (slopes[1] - beta_o[1]) * beyond).reshape(shape)
     # beyond the grid, d_k grows like the distance outside: widen like the d_k term, at least linearly
     edge = np.exp(np.median(g_pos[:, 0].reshape(shape)[[0, -1]]))
     keep = np.random.default_rng(seed).permutation(n)[:MAX_CALIBRATION_ROWS] if n > MAX_CALIBRATION_ROWS else slice(None)
@@ -206,7 +213,8 @@ def fit_bound(cls, model, samples: SampleSet, data, metadata: dict, params: dict
         "block_m": float(block_m), "neighbours": NEIGHBOURS, "samples": int(n),
         "calibration_rows": int(len(calibration["position_m"])),
         "pos_quantile": q_p, "ori_quantile": q_o,
-        "pos_outside_slope": float(max(beta_p[1], 1.0)), "ori_outside_slope": float(max(beta_o[1], 1.0)),
+        "pos_outside_slope": float(slopes[0]), "ori_outside_slope": float(slopes[1]),
+        "cv_log_dk_p95": seen,
         "outside_ref_m": float(edge),
         "pos_feature_coef": [float(v) for v in beta_p], "ori_feature_coef": [float(v) for v in beta_o],
         "features": ["intercept", "log d_k (m)", "log local noise", "log |p| (m)", "outside the model",

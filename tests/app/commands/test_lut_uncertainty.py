@@ -88,3 +88,21 @@ def test_build_prints_the_bound_cv_figures(files, capsys):
     assert 0.9 < meta["bound"]["cv"]["pos_coverage"] < 1.0 and meta["bound"]["folds"] == 5
     assert main(["lut", "build", str(files / "train.csv"), "-o", str(files / "m3.npz")]) == 0
     assert "95 % error bound from 5-fold blocked CV" in capsys.readouterr().out
+
+
+def test_reader_checks_the_bound_columns(files, tmp_path):
+    from arreg.calib.errors import InputError
+
+    out = tmp_path / "out.csv"
+    assert main(["lut", "apply", str(files / "m.npz"), str(files / "test.csv"), "-o", str(out), "--uncertainty"]) == 0
+    text = out.read_text().splitlines(keepends=True)
+    first = next(i for i, line in enumerate(text) if line.startswith("100,tracker"))
+    bad = text[:first] + [text[first].rsplit(",", 1)[0] + ",abc\n"] + text[first + 1:]
+    (tmp_path / "bad.csv").write_text("".join(bad))
+    with pytest.raises(InputError, match=f"line {first + 1}, field ori_err95_rad"):
+        read_readings(tmp_path / "bad.csv")
+    header = [i for i, line in enumerate(text) if line.startswith("sample,")][0]
+    swapped = text[:header] + ["sample,source,x,y,z,qw,qx,qy,qz,ori_err95_rad\n"] + text[header + 1:]
+    (tmp_path / "swapped.csv").write_text("".join(swapped))
+    with pytest.raises(InputError, match="header must be"):
+        read_readings(tmp_path / "swapped.csv")
