@@ -41,6 +41,7 @@ def configure(lut) -> None:
                    help=f"side of the measured rotation the error is applied on (default {DEFAULT_ERROR_FRAME}, "
                         "which corrects better on held-out data)")
     b.add_argument("--json", action="store_true", help="print the model's metadata as JSON on stdout")
+    b.add_argument("--quiet", action="store_true", help="no progress bar (shown on a terminal for the error bound's fits)")
     b.set_defaults(func=_build)
 
     a = sub.add_parser("apply", help="correct every tracker row of an interchange CSV",
@@ -70,7 +71,8 @@ def _build(args) -> int:
     table = TableOptions(args.resolution, args.sigma, args.cutoff, args.min_samples, args.min_weight, args.corners)
     cutoffs = NoiseCutoffs(args.max_noise_pos, args.max_noise_ori, args.truth_max_noise_pos, args.truth_max_noise_ori)
     built = build_model_file(args.samples, args.output, args.method, table=table, degree=args.degree,
-                             error_frame=args.error_frame, cutoffs=cutoffs)
+                             error_frame=args.error_frame, cutoffs=cutoffs,
+                             show_progress=not args.quiet and sys.stderr.isatty())
     print(json.dumps(built.to_json(), indent=2, default=float) if args.json else built.line())
     return 0
 

@@ -62,19 +62,29 @@ def method_params(method: str, table: TableOptions, degree: int | None) -> dict:
 
 def build_model_file(samples_csv: str | os.PathLike, output: str | os.PathLike, method: str = "lut", *,
                      table: TableOptions = TableOptions(), degree: int | None = None,
-                     error_frame: str = DEFAULT_ERROR_FRAME, cutoffs: NoiseCutoffs = NoiseCutoffs()) -> BuiltModel:
+                     error_frame: str = DEFAULT_ERROR_FRAME, cutoffs: NoiseCutoffs = NoiseCutoffs(),
+                     show_progress: bool = False) -> BuiltModel:
     """Average each sample of ``samples_csv``, reject noisy ones by ``cutoffs`` (paper §3.2),
-    fit ``method`` and write the model to ``output`` atomically.
+    fit ``method`` and its 95 % error bound (the method refitted per cross-validation fold:
+    ``show_progress`` shows those fits on stderr) and write the model to ``output`` atomically.
 
     InputError for a bad CSV, or parameters the method refuses (named against the CSV).
     """
     readings = read_readings(samples_csv)
     samples = summarize_samples(readings, samples_csv)
-    try:
-        model = build_model(method, samples, error_frame=error_frame, **asdict(cutoffs),
-                            provenance=provenance_of(samples_csv, readings), **method_params(method, table, degree))
-    except ValueError as exc:
-        raise InputError(samples_csv, None, str(exc)) from None
+    from arreg.app.progress import progress
+
+    with progress(disable=not show_progress) as bar:
+        task = bar.add_task("error bound", total=None, status="cross-validation fits")
+
+        def on_fold(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        try:
+            model = build_model(method, samples, error_frame=error_frame, **asdict(cutoffs), on_fold=on_fold,
+                                provenance=provenance_of(samples_csv, readings), **method_params(method, table, degree))
+        except ValueError as exc:
+            raise InputError(samples_csv, None, str(exc)) from None
     save_model(model, output)
     return BuiltModel(os.fspath(output), model.method, model.metadata,
                       None if model.bound is None else model.bound.metadata)
