@@ -12,12 +12,18 @@ it did not see.
    regression maps "far from samples" to "large error" on the data's own terms; the full
    model's features are then smaller where it has samples, and so is its bound.
 3. **Split-conformal quantile** of ``|residual| / scale`` at 95 %, with the finite-sample
-   rank ``ceil((n + 1) 0.95)``.
+   rank ``ceil((n + 1) 0.95)``. The features also include the out-of-fold residuals of the
+   neighbouring samples (Gaussian-weighted mean log norm) and whether the model calls the place
+   outside its calibrated data.
 
-Blocked CV still overstates the full model's error a little (the fold models see 80 % of the
-data, with holes a block wide); the block size is a fraction of the table's kernel so a test
-sample's neighbours are removed without emptying the neighbourhood, chosen so the coverage
-on independent simulated test sets lands in 93-97 % (``benchmarks/RESULTS.md``, "Error bound").
+Cross-validation still overstates the full model's error: the fold models see 80 % of the data.
+A learning-curve factor corrects the quantile: three folds are predicted once more from 60 %
+of the data, ``log error`` is taken as linear in ``log data`` and extrapolated from 80 % to all
+of it (clipped to [0.5, 1]). 0.1 m blocks are about the samples' spacing in the simulated lab,
+so a test sample's nearest neighbours go without emptying the neighbourhood. Beyond the
+nearest-sample distances CV saw, the bound grows at least as ``d_k**2``. The coverage measured on
+independent simulated test sets, and where it does not hold (far outside the sampled volume), is
+in ``benchmarks/RESULTS.md`` ("Error bound").
 """
 from __future__ import annotations
 
