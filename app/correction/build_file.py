@@ -91,7 +91,8 @@ def build_model_file(samples_csv: str | os.PathLike, output: str | os.PathLike, 
                      error_frame: str = DEFAULT_ERROR_FRAME, cutoffs: NoiseCutoffs = NoiseCutoffs(),
                      show_progress: bool = False) -> BuiltModel:
     """Average each sample of ``samples_csv``, reject noisy ones by ``cutoffs`` (paper §3.2),
-    fit ``method`` and write the model to ``output`` atomically.
+    fit ``method`` and its 95 % error bound (the method refitted per cross-validation fold:
+    ``show_progress`` shows those fits on stderr) and write the model to ``output`` atomically.
 
     ``method="auto"``: choose the method by cross-validation first (a progress bar on stderr
     when ``show_progress``); the choice and every candidate's score go in ``metadata["auto"]``.
@@ -106,8 +107,14 @@ def build_model_file(samples_csv: str | os.PathLike, output: str | os.PathLike, 
             method, params = auto.chosen.method, auto.chosen.params
         else:
             params = method_params(method, table, degree)
-        model = build_model(method, samples, error_frame=error_frame, **asdict(cutoffs),
-                            provenance=provenance_of(samples_csv, readings), **params)
+        with progress(disable=not show_progress) as bar:
+            task = bar.add_task("error bound", total=None, status="cross-validation fits")
+
+            def on_fold(done: int, total: int) -> None:
+                bar.update(task, completed=done, total=total)
+
+            model = build_model(method, samples, error_frame=error_frame, **asdict(cutoffs), on_fold=on_fold,
+                                provenance=provenance_of(samples_csv, readings), **params)
     except ValueError as exc:
         raise InputError(samples_csv, None, str(exc)) from None
     if auto is not None:
