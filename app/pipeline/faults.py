@@ -15,6 +15,10 @@ by ``;``, empty for a clean frame), independent of the variant:
     the tracker reading lies outside a correction model's calibrated volume.
 ``no_landmarks``
     no correction landmark was usable in the frame.
+``distortion``
+    the corrected tracker reading and the landmark pose disagree by more than the reading's
+    error bound plus the landmark pose's own uncertainty: the field changed since the table
+    was built (a metal object moved in), :mod:`arreg.app.pipeline.distortion_flag`.
 
 A variant without a pose for a frame (status ``dropout``, ``no_tracker_data``,
 ``outside_table``, or ``no_landmarks`` for vision / PnP) contributes nothing to its
@@ -26,10 +30,11 @@ from __future__ import annotations
 
 from collections import Counter
 
+from arreg.app.pipeline.distortion_flag import DISTORTION
 from arreg.app.pipeline.tracker_stream import DROPOUT, OK, OUT_OF_SPAN
 
 FRAME_GAP, OUTSIDE_TABLE, NO_LANDMARKS = "frame_gap", "outside_table", "no_landmarks"
-FAULT_KINDS = (FRAME_GAP, DROPOUT, OUT_OF_SPAN, OUTSIDE_TABLE, NO_LANDMARKS)
+FAULT_KINDS = (FRAME_GAP, DROPOUT, OUT_OF_SPAN, OUTSIDE_TABLE, NO_LANDMARKS, DISTORTION)
 GAP_FACTOR = 1.5  # a live camera's interval jitters by a few ms; a dropped frame doubles it
 
 
@@ -49,8 +54,10 @@ class FaultMarker:
         self.dropped_frames = 0
         self._last_t: float | None = None
 
-    def flags(self, t_s: float, tracker_status: str, n_landmarks: int, variant_statuses) -> list[str]:
-        """Fault kinds of one frame, in ``FAULT_KINDS`` order."""
+    def flags(self, t_s: float, tracker_status: str, n_landmarks: int, variant_statuses,
+              distortion: bool = False) -> list[str]:
+        """Fault kinds of one frame, in ``FAULT_KINDS`` order; ``distortion``: the frame's
+        :class:`~arreg.app.pipeline.distortion_flag.DistortionFlag` test failed."""
         found = set()
         if self._last_t is not None:
             dt = t_s - self._last_t
@@ -64,6 +71,8 @@ class FaultMarker:
             found.add(OUTSIDE_TABLE)
         if n_landmarks == 0:
             found.add(NO_LANDMARKS)
+        if distortion:
+            found.add(DISTORTION)
         flags = [k for k in FAULT_KINDS if k in found]
         self.frames += 1
         self.flagged += bool(flags)

@@ -8,7 +8,8 @@ GL context's thread).
 
 Timing (seconds per frame, by stage): ``detect`` (the tracker reading, which may predict the
 tag crop, + tags + grid features, wherever it ran), ``detect_wait`` (the GL thread blocked on
-the worker; 0 sequential), ``correct`` (table, hybrid/PnP for all variants), ``render`` (GL
+the worker; 0 sequential), ``correct`` (table, hybrid/PnP for all variants, the distortion
+flag's own PnP: :mod:`arreg.app.pipeline.distortion_flag`), ``render`` (GL
 draw of every variant's overlay), ``readback``, ``composite``, ``measure``; ``total`` is the GL
 thread's time on the frame: the reading, the detection (sequential) or the wait for it
 (overlap), and the rest.
@@ -22,6 +23,8 @@ import cv2
 import numpy as np
 
 from arreg.app.pipeline.config import PipelineConfig
+from arreg.app.pipeline.distortion_flag import DistortionFlag
+from arreg.app.pipeline.distortion_score import DistortionRecord
 from arreg.app.pipeline.faults import FaultMarker
 from arreg.app.pipeline.hybrid import correction_landmarks, usable_detections
 from arreg.app.pipeline.measure import FeatureFinder, Observed, measure
@@ -29,9 +32,9 @@ from arreg.app.pipeline.overlay import Overlay, composite_sparse, prepare_compos
 from arreg.app.pipeline.roi import RoiDetector
 from arreg.app.pipeline.sources.base import Source, SourceFrame
 from arreg.app.pipeline.tracker_stream import OK, FrameReading
-from arreg.app.pipeline.variants import Variants
+from arreg.app.pipeline.variants import Variants, model_bases
 from arreg.calib import rotations as rot
-from arreg.calib.transforms import transform_from_pq
+from arreg.calib.transforms import invert_transform, transform_from_pq
 from arreg.tracking.landmarks.apriltags import TagDetector
 
 STAGES = ("detect", "detect_wait", "correct", "render", "readback", "composite", "measure", "total")
@@ -68,6 +71,7 @@ class FrameResult:
     stage_s: dict[str, float]
     latency_s: float
     latency_source_s: float = 0.0
+    distortion: object = None  # the frame's DistortionCheck, None when it could not be tested
 
 
 class FrameProcessor:
@@ -94,6 +98,27 @@ class FrameProcessor:
         self.roi = RoiDetector(detector, source.camera, source.fixture, source.board2world) if config.tag_roi else None
         names = variants.names
         self.latency_variant = next((n for n in names if "+" in n or n == "vision"), names[0])
+        # the distortion flag judges the first model the variants use, else the first loaded, else
+        # the raw tracker
+        judged = next(iter(model_bases(names)), next(iter(variants.models), None))
+        self.distortion = DistortionFlag(variants.models.get(judged), judged or "raw", source.cam2receiver,
+                                         source.board2world, source.camera)
+        self.distortion_record = DistortionRecord(self.distortion.record())
+        self._truth_receiver2cam = self._true_receiver2cam(source)
+
+    @staticmethod
+    def _true_receiver2cam(source: Source) -> np.ndarray | None:
+        """Where the TRUE receiver sits in the camera frame (simulation: the rig's truth, which a
+        run given an estimated ``cam2receiver`` does not use); None elsewhere."""
+        from arreg.app.pipeline.sources.simulated import SimSource
+
+        return invert_transform(source.true_cam2receiver) if isinstance(source, SimSource) else None
+
+    def _true_error_m(self, check, truth: np.ndarray | None) -> float:
+        """TRUE position error (m) of the corrected reading ``check`` judged; NaN without truth."""
+        if check is None or truth is None or self._truth_receiver2cam is None:
+            return float("nan")
+        return float(np.linalg.norm(check.corrected_m - (truth @ self._truth_receiver2cam)[:3, 3]))
 
     def tracker_reading(self, t_s: float) -> FrameReading:
         """The raw tracker reading for frame time ``t_s``. Read on the GL thread as the frame
@@ -139,9 +164,11 @@ class FrameProcessor:
         t1 = time.perf_counter()
         landmarks = correction_landmarks(dets, src.fixture, cam, self.config.held_out_tags())
         poses = self.variants.poses(reading, landmarks, truth)
+        check = self.distortion.check(reading, landmarks)
         t2 = time.perf_counter()
+        self.distortion_record.add(check, self._true_error_m(check, truth))
         flags = ";".join(self.faults.flags(frame.t_s, reading.status, len(landmarks),
-                                           {p.status for p in poses.values()}))
+                                           {p.status for p in poses.values()}, check is not None and check.flagged))
         stage["detect"], stage["detect_wait"], stage["correct"] = read_s + sensed.detect_s, wait_s or 0.0, t2 - t1
         rows, images, errors, latency = [], {}, {}, float("nan")
         truth_q = None if truth is None else rot.quat_from_matrix(truth[:3, :3])
@@ -169,7 +196,7 @@ class FrameProcessor:
             images[name], errors[name] = out, (px, mm)
         before = read_s + (sensed.detect_s if wait_s is None else wait_s)
         stage["total"] = before + time.perf_counter() - t1
-        return FrameResult(rows, images, errors, stage, latency)
+        return FrameResult(rows, images, errors, stage, latency, distortion=check)
 
     def release(self) -> None:
         self.overlay.release()

@@ -8,8 +8,8 @@ progress and per-stage timing; frames come one after another or overlapped
 (:mod:`arreg.app.pipeline.frames_csv`).
 
 Every frame carries its fault flags (frame gaps, tracker dropouts, readings outside the
-table, no landmarks: :mod:`arreg.app.pipeline.faults`); frames without a pose are excluded from
-the statistics and counted, never a crash.
+table, no landmarks, a dynamic distortion: :mod:`arreg.app.pipeline.faults`); frames without a
+pose are excluded from the statistics and counted, never a crash.
 """
 from __future__ import annotations
 
@@ -113,7 +113,8 @@ def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = Tr
                   "n_frames": summary.n_frames, "size": list(config.size), "files": files,
                   "fixture": source.fixture.record(),
                   "config": config_summary(config),
-                  "faults": processor.faults.summary(records, source.faults())}
+                  "faults": processor.faults.summary(records, source.faults()),
+                  "distortion_flag": processor.distortion_record.summary()}
         if processor.roi is not None:
             result["tag_roi"] = {"crops": processor.roi.crops, "whole_frame": processor.roi.fallbacks}
         if config.record:

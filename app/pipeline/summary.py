@@ -10,6 +10,9 @@
      "fps", "realtime_ratio" (fps / 30), "latency_ms", "latency_ms_without_source", "overlap",
      "tracker_latency": {"used_s", "estimate", "true_s"}, "n_frames", "size", "files",
      "config", "faults" (:meth:`arreg.app.pipeline.faults.FaultMarker.summary`),
+     "distortion_flag" (the dynamic-distortion flag's test, counts, and in simulation its
+                        sensitivity / specificity / delay against the true error:
+                        :meth:`arreg.app.pipeline.distortion_score.DistortionRecord.summary`),
      "tag_roi" (crops, whole_frame), "recording" (lossless, lossless_file)}
 
 Pixel and millimetre statistics pool every measured feature of every frame; frames without a
