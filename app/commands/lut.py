@@ -1,4 +1,4 @@
-"""``arreg lut build|apply|evaluate``: correction tables (the paper's LUT and the baselines).
+"""``arreg lut build|apply|evaluate|volume``: correction tables (the paper's LUT and the baselines).
 
 The work is :mod:`arreg.app.correction`'s; this module parses, calls and prints.
 """
@@ -63,6 +63,28 @@ def configure(lut) -> None:
     e.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
     e.set_defaults(func=_evaluate)
 
+    v = sub.add_parser("volume", help="the safe working volume: a model's 95 %% position bound as an NRRD volume",
+                       description="The model's predicted 95 % bound on the corrected position error on a regular "
+                                   "grid over its calibrated box, written as an NRRD volume 3D Slicer opens, and where "
+                                   "it stays under 1, 2 and 5 mm. Frame: the transmitter's (x forward, y right, z down) "
+                                   "in millimetres, written as NRRD space right-anterior-superior with the identity as "
+                                   "directions, so a voxel at transmitter (x, y, z) mm sits at Slicer's RAS (x, y, z), "
+                                   "where Slicer also puts the transforms 'arreg serve' streams. Values: the bound in "
+                                   "mm (float32); voxels outside the calibrated data hold 1000.")
+    v.add_argument("model", help="model file from 'arreg lut build' (with its error bound)")
+    v.add_argument("-o", "--output", required=True, help="NRRD volume to write (.nrrd)")
+    v.add_argument("--spacing-mm", type=float, default=20.0, help="voxel size, mm (default 20)")
+    v.add_argument("--orientation", default="p95", metavar="SUMMARY",
+                   help="receiver orientation the bound is taken at: p95 (default; per voxel, the 95th percentile "
+                        "over the orientations the model was calibrated with), median, identity, or a quaternion "
+                        "w,x,y,z (receiver2transmitter)")
+    v.add_argument("--labels", default=None, metavar="PATH",
+                   help="also write a label map (.nrrd, uint8): 0 outside the calibrated data, 1 bound < 1 mm, "
+                        "2 < 2 mm, 3 < 5 mm, 4 above")
+    v.add_argument("--json", action="store_true", help="print the regions as JSON on stdout")
+    v.add_argument("--quiet", action="store_true", help="no progress bar")
+    v.set_defaults(func=_volume)
+
 
 def _build(args) -> int:
     from arreg.app.correction.build_file import build_model_file
@@ -95,4 +117,16 @@ def _evaluate(args) -> int:
     evaluation = evaluate_csv(args.model, args.samples, include_outside=args.all)
     _warn(evaluation.warnings)
     print(json.dumps(evaluation.to_json(), indent=2) if args.json else "\n".join(evaluation.lines()))
+    return 0
+
+
+def _volume(args) -> int:
+    from arreg.app.correction.volume_file import write_volume_file
+    from arreg.app.progress import progress
+
+    with progress(disable=args.quiet) as bar:
+        task = bar.add_task("volume", total=None, status="voxels")
+        written = write_volume_file(args.model, args.output, args.spacing_mm, args.orientation, args.labels,
+                                    on_chunk=lambda done, total: bar.update(task, completed=done, total=total))
+    print(json.dumps(written.to_json(), indent=2) if args.json else "\n".join(written.lines()))
     return 0
