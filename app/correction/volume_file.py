@@ -199,6 +199,46 @@ def safe_volume(model, spacing_m: float = 0.02, orientation: str = "p95", on_chu
 
 
 @dataclass(frozen=True)
+class RegionCheck:
+    """Held-out readings against a region of the map: of those whose measured position lies in
+    a voxel under ``threshold_m``, how many have a corrected position error under it. ``quiet``:
+    the same over the readings that pass the paper's noise cut-offs (their truth is trustworthy)."""
+
+    threshold_m: float
+    readings: int
+    in_region: int
+    under_threshold: int
+    quiet_in_region: int
+    quiet_under_threshold: int
+
+    @property
+    def fraction(self) -> float:
+        return self.under_threshold / self.in_region if self.in_region else float("nan")
+
+    @property
+    def quiet_fraction(self) -> float:
+        return self.quiet_under_threshold / self.quiet_in_region if self.quiet_in_region else float("nan")
+
+    def to_json(self) -> dict:
+        return {"threshold_m": self.threshold_m, "readings": self.readings, "in_region": self.in_region,
+                "under_threshold": self.under_threshold, "fraction": self.fraction,
+                "quiet_in_region": self.quiet_in_region, "quiet_under_threshold": self.quiet_under_threshold,
+                "quiet_fraction": self.quiet_fraction}
+
+
+def check_region(volume: SafeVolume, model, samples, threshold_m: float = 0.002) -> RegionCheck:
+    """:class:`RegionCheck` of ``volume`` (made from ``model``) on held-out ``samples`` (a
+    :class:`~arreg.calib.samples.SampleSet` the model did not see)."""
+    corrected, _ = model.correct(samples.tracker_position_m, samples.tracker_quat_wxyz)
+    error = np.linalg.norm(corrected - samples.truth_position_m, axis=1)
+    in_region = volume.bound_at(samples.tracker_position_m) < threshold_m
+    under = in_region & (error < threshold_m)
+    quiet = samples.quiet_mask()
+    return RegionCheck(float(threshold_m), len(samples), int(in_region.sum()), int(under.sum()),
+                       int((in_region & quiet).sum()), int((under & quiet).sum()))
+
+
+@dataclass(frozen=True)
 class VolumeFile:
     """What :func:`write_volume_file` wrote, and the regions under each threshold."""
 

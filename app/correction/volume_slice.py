@@ -31,10 +31,9 @@ def default_index(volume: SafeVolume, plane: str) -> int:
     return int(np.median(inside[:, axis])) if len(inside) else volume.shape[axis] // 2
 
 
-def render_slice(volume: SafeVolume, path: str | os.PathLike, plane: str = "axial", index: int | None = None,
-                 title: str | None = None) -> int:
-    """Write the slice ``index`` (default :func:`default_index`) of ``plane`` to ``path`` as a
-    PNG, atomically; returns the index drawn."""
+def slice_figure(volume: SafeVolume, plane: str = "axial", index: int | None = None, title: str | None = None):
+    """The matplotlib figure of slice ``index`` (default :func:`default_index`) of ``plane``:
+    its axes are the slice and the colorbar. The caller closes it."""
     from arreg.app.studies.orientation_plots import figure
 
     if plane not in PLANES:
@@ -48,8 +47,7 @@ def render_slice(volume: SafeVolume, path: str | os.PathLike, plane: str = "axia
     axes_mm = [a * 1000.0 for a in volume.axes_m()]
     plt = figure()
     fig, ax = plt.subplots(figsize=(6.4, 5.2), constrained_layout=True)
-    cmap = plt.get_cmap("viridis").copy()
-    cmap.set_bad("0.85")
+    cmap = plt.get_cmap("viridis").with_extremes(bad="0.85")
     shown = np.ma.masked_invalid(values_mm.T)  # rows: v, columns: u
     mesh = ax.pcolormesh(axes_mm[u], axes_mm[v], shown, shading="nearest", cmap=cmap, vmin=0.0, vmax=COLOR_CAP_MM)
     fig.colorbar(mesh, ax=ax, label="95 % position bound (mm)", extend="max")
@@ -65,9 +63,19 @@ def render_slice(volume: SafeVolume, path: str | os.PathLike, plane: str = "axia
     at_mm = axes_mm[axis][index]
     ax.set_title(title or f"{volume.method}: {plane} slice {_AXIS_NAMES[axis].split()[0]} = {at_mm:.0f} mm "
                           f"({volume.orientation} orientation)")
+    return fig
+
+
+def render_slice(volume: SafeVolume, path: str | os.PathLike, plane: str = "axial", index: int | None = None,
+                 title: str | None = None) -> int:
+    """Write :func:`slice_figure` to ``path`` as a PNG, atomically; returns the slice index drawn."""
+    from arreg.app.studies.orientation_plots import figure
+
+    index = default_index(volume, plane) if index is None and plane in PLANES else index
+    fig = slice_figure(volume, plane, index, title)
     try:
         with atomic_write(path, "wb") as handle:
             fig.savefig(handle, format="png", dpi=110)
     finally:
-        plt.close(fig)
+        figure().close(fig)
     return index
