@@ -1,4 +1,4 @@
-"""``arreg lut build|apply|evaluate|volume``: correction tables (the paper's LUT and the baselines).
+"""``arreg lut build|apply|evaluate|check|volume``: correction tables (the paper's LUT and the baselines).
 
 The work is :mod:`arreg.app.correction`'s; this module parses, calls and prints.
 """
@@ -24,7 +24,13 @@ def configure(lut) -> None:
                        description="Average each sample, reject noisy ones (paper §3.2) and fit the correction.")
     b.add_argument("samples", help="interchange CSV of calibration readings")
     b.add_argument("-o", "--output", required=True, help="model file to write (.npz)")
-    b.add_argument("--method", default="lut", choices=method_names(), help="correction method (default lut, the paper's table)")
+    b.add_argument("--method", default="lut", choices=[*method_names(), "auto"],
+                   help="correction method (default lut, the paper's table). 'auto' cross-validates every method "
+                        "and a few settings of each (5 spatially blocked folds of 0.2 m cubes), scoring each sample "
+                        "by position error mm + 1 mm per degree of orientation error, and keeps lut (with the table "
+                        "options given) unless another beats it by more than the best one's standard error; it "
+                        "prints every candidate's score and stores them in the model's metadata ('auto'). "
+                        "It fits 13 candidates 5 times: 2-4 minutes for 12801 samples on 2 cores")
     b.add_argument("--resolution", type=float, default=TABLE.resolution, help="lut grid spacing, m (default 0.05)")
     b.add_argument("--sigma", type=float, default=TABLE.sigma, help="lut Gaussian sigma, m (default 0.05)")
     b.add_argument("--cutoff", type=float, default=TABLE.cutoff, help="lut kernel cut-off radius, m (default 0.15)")
@@ -32,7 +38,7 @@ def configure(lut) -> None:
     b.add_argument("--min-weight", type=float, default=TABLE.min_weight, help="lut: total Gaussian weight needed (default 0.01)")
     b.add_argument("--corners", default=TABLE.corners, choices=CORNER_MODES,
                    help="lut: how corner rotations are combined (default slerp, the paper's)")
-    b.add_argument("--degree", type=int, default=None, help="polynomial degree (default: chosen by held-out error)")
+    b.add_argument("--degree", type=int, default=None, help="polynomial degree (default: chosen by held-out error; auto tries its own)")
     b.add_argument("--max-noise-pos", type=float, default=MAX_NOISE_POS_M, help="tracker position noise cut-off, m")
     b.add_argument("--max-noise-ori", type=float, default=MAX_NOISE_ORI, help="tracker orientation noise cut-off")
     b.add_argument("--truth-max-noise-pos", type=float, default=TRUTH_MAX_NOISE_POS_M, help="truth position noise cut-off, m")
@@ -41,6 +47,7 @@ def configure(lut) -> None:
                    help=f"side of the measured rotation the error is applied on (default {DEFAULT_ERROR_FRAME}, "
                         "which corrects better on held-out data)")
     b.add_argument("--json", action="store_true", help="print the model's metadata as JSON on stdout")
+    b.add_argument("--quiet", action="store_true", help="no progress bar (shown on a terminal for the error bound's fits and --method auto)")
     b.set_defaults(func=_build)
 
     a = sub.add_parser("apply", help="correct every tracker row of an interchange CSV",
@@ -63,6 +70,19 @@ def configure(lut) -> None:
     e.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
     e.set_defaults(func=_evaluate)
 
+    c = sub.add_parser("check", help="does the model still hold? drift check on >= 10 fresh paired readings",
+                       description="Tests fresh paired readings (tracker and truth rows per sample, e.g. a short "
+                                   "'arreg collect' or 'arreg sim collect' session) against the model's calibrated "
+                                   "error bound: the mean normalised residual vector and the count of readings "
+                                   "beyond their 95 % bound, at a false-alarm rate <= 5 %. Exit status: 0 valid, "
+                                   "3 recalibrate, 2 bad input (fewer than 10 usable readings, a model without a "
+                                   "bound). Readings outside the table or failing the noise cut-offs are counted "
+                                   "and not used.")
+    c.add_argument("model", help="model file from 'arreg lut build' (with an error bound)")
+    c.add_argument("readings", help="interchange CSV of >= 10 fresh paired readings")
+    c.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
+    c.set_defaults(func=_check)
+
     v = sub.add_parser("volume", help="the safe working volume: a model's 95 %% position bound as an NRRD volume",
                        description="The model's predicted 95 % bound on the corrected position error on a regular "
                                    "grid over its calibrated box, written as an NRRD volume 3D Slicer opens, and where "
@@ -82,7 +102,7 @@ def configure(lut) -> None:
                    help="also write a label map (.nrrd, uint8): 0 outside the calibrated data, 1 bound < 1 mm, "
                         "2 < 2 mm, 3 < 5 mm, 4 above")
     v.add_argument("--json", action="store_true", help="print the regions as JSON on stdout")
-    v.add_argument("--quiet", action="store_true", help="no progress bar")
+    v.add_argument("--quiet", action="store_true", help="no progress bar (shown on a terminal)")
     v.set_defaults(func=_volume)
 
 
@@ -92,7 +112,8 @@ def _build(args) -> int:
     table = TableOptions(args.resolution, args.sigma, args.cutoff, args.min_samples, args.min_weight, args.corners)
     cutoffs = NoiseCutoffs(args.max_noise_pos, args.max_noise_ori, args.truth_max_noise_pos, args.truth_max_noise_ori)
     built = build_model_file(args.samples, args.output, args.method, table=table, degree=args.degree,
-                             error_frame=args.error_frame, cutoffs=cutoffs)
+                             error_frame=args.error_frame, cutoffs=cutoffs,
+                             show_progress=not args.quiet and sys.stderr.isatty())
     print(json.dumps(built.to_json(), indent=2, default=float) if args.json else built.line())
     return 0
 
@@ -120,11 +141,20 @@ def _evaluate(args) -> int:
     return 0
 
 
+def _check(args) -> int:
+    from arreg.app.correction.check_file import check_csv
+
+    result = check_csv(args.model, args.readings)
+    _warn(result.warnings)
+    print(json.dumps(result.to_json(), indent=2) if args.json else "\n".join(result.lines()))
+    return result.exit_code
+
+
 def _volume(args) -> int:
     from arreg.app.correction.volume_file import write_volume_file
     from arreg.app.progress import progress
 
-    with progress(disable=args.quiet) as bar:
+    with progress(disable=args.quiet or not sys.stderr.isatty()) as bar:
         task = bar.add_task("volume", total=None, status="voxels")
         written = write_volume_file(args.model, args.output, args.spacing_mm, args.orientation, args.labels,
                                     on_chunk=lambda done, total: bar.update(task, completed=done, total=total))
