@@ -35,6 +35,7 @@ import numpy as np
 DEFAULT_MINUTES = 0.5
 WARMUP_S = 2.0
 TARGETS = {"rate_hz_per_bird": 100.0, "p50_ms": 0.5, "p99_ms": 2.0}
+SOURCES = ("sim", "pty", "pty-wait-idle", "igtl")
 
 
 def _model(directory: Path) -> Path:
@@ -128,8 +129,12 @@ def _plus_stand_in(port: int) -> subprocess.Popen:
 
 
 def run_once(model: Path, birds: int, seconds: float, work: Path, source: str = "sim") -> dict:
+    """One run; ``source`` ``pty-wait-idle`` is ``pty`` with every record confirmed by the idle
+    line (``arreg serve --wait-idle``): the baseline of the in-sync acceptance."""
     from arreg.app.serve.service import ServeOptions, Service
 
+    wait_idle = source == "pty-wait-idle"
+    source = "pty" if wait_idle else source
     port = _free_port()
     link = str(work / f"fob-{birds}")
     device, tracker_port = None, f"sim://unc-lab?birds={birds}"
@@ -145,7 +150,7 @@ def run_once(model: Path, birds: int, seconds: float, work: Path, source: str = 
     clients_rx, clients_tx = ctx.Pipe(duplex=False)
     host_rx, host_tx = ctx.Pipe(duplex=False)
     service = Service(ServeOptions(port=tracker_port, model=str(model), igtl_port=port, fob_link=link,
-                                   duration_s=seconds))
+                                   duration_s=seconds, wait_idle=wait_idle))
     children = [ctx.Process(target=_clients_process, args=(port, names, stop, clients_tx), daemon=True),
                 ctx.Process(target=_fob_host_process, args=(link, go, host_stop, host_tx), daemon=True)]
     statuses = []
@@ -181,7 +186,7 @@ def run_once(model: Path, birds: int, seconds: float, work: Path, source: str = 
     rates = [s.readings_per_s for s in statuses if s.t_s > WARMUP_S]
     per_bird = summary.rate_hz / birds
     return {
-        "source": source, "birds": birds, "seconds": summary.duration_s, "readings": summary.readings,
+        "source": source + ("-wait-idle" if wait_idle else ""), "birds": birds, "seconds": summary.duration_s, "readings": summary.readings,
         "outside": summary.outside, "rate_hz": summary.rate_hz, "rate_hz_per_bird": round(per_bird, 2),
         "min_1s_rate_hz": min(rates) if rates else None,
         "latency_ms": summary.latency_ms, "in_service_latency_ms": summary.in_service_latency_ms,
@@ -215,16 +220,17 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--minutes", type=float, default=DEFAULT_MINUTES,
                         help=f"length of each run (default {DEFAULT_MINUTES}, what make bench runs)")
     parser.add_argument("--birds", type=int, nargs="+", default=[1, 2], help="bird counts to run (default 1 2)")
-    parser.add_argument("--source", choices=("sim", "pty", "igtl", "all"), default="all",
+    parser.add_argument("--source", choices=(*SOURCES, "all"), default="all",
                         help="the device: sim (the in-process sim:// port), pty (arreg emulate fob in its own "
-                             "process, read through pyserial as a real Flock), igtl (arreg emulate plus in its own "
-                             "process: one device over OpenIGTLink, one bird), all (default)")
+                             "process, read through pyserial as a real Flock), pty-wait-idle (the same with every "
+                             "record confirmed by the idle line, arreg serve --wait-idle: the baseline), igtl (arreg "
+                             "emulate plus in its own process: one device over OpenIGTLink, one bird), all (default)")
     args = parser.parse_args([] if argv is None else argv)
     results = {"minutes": args.minutes, "targets": TARGETS, "runs": []}
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         model = _model(work)
-        for source in (("sim", "pty", "igtl") if args.source == "all" else (args.source,)):
+        for source in (SOURCES if args.source == "all" else (args.source,)):
             for birds in (args.birds if source != "igtl" else [1]):
                 r = run_once(model, birds, args.minutes * 60.0, work, source)
                 _print(r)

@@ -103,7 +103,8 @@ class DistortionFlag:
     model_name : its variant name (``raw`` for None), for the run's record.
     cam2receiver, board2world : (4, 4).
     camera : the intrinsics the pipeline uses.
-    warn : gets one line, once, when the model has no bound.
+    warn : gets one line, once, when the model has no bound (a run without a model judges the
+        raw tracker with the fixed tolerance and says so in its ``registration.json`` only).
     """
 
     def __init__(self, model, model_name: str, cam2receiver: np.ndarray, board2world: np.ndarray, camera,
@@ -111,10 +112,10 @@ class DistortionFlag:
         self.model, self.model_name = model, model_name
         self.cam2receiver, self.board2world, self.camera = cam2receiver, board2world, camera
         self.has_bound = model is not None and model.bound is not None
-        if not self.has_bound:
-            warn(f"distortion flag: {'no correction model' if model is None else f'model {model_name!r} has no error bound'}"
-                 f"; the flag uses a fixed {NO_BOUND_TRACKER_M * 1000:.0f} mm tracker tolerance "
-                 "(rebuild the model with 'arreg lut build' for a per-reading bound)")
+        if model is not None and not self.has_bound:  # a run without a model asked for no correction
+            warn(f"distortion flag: model {model_name!r} has no error bound; the flag uses a fixed "
+                 f"{NO_BOUND_TRACKER_M * 1000:.0f} mm tracker tolerance (rebuild the model with 'arreg lut build' "
+                 "for a per-reading bound)")
 
     def check(self, reading: FrameReading, landmarks: Landmarks) -> DistortionCheck | None:
         """This frame's test, or None when it cannot be made (no corrected reading, no whole tag)."""

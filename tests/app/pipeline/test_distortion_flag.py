@@ -76,12 +76,12 @@ def test_landmark_receiver_covariance_covers_its_error():
     assert np.median(err) >= np.median(radius) / 6
 
 
-def test_raw_tracker_flag_uses_the_fixed_tolerance_and_says_so_once():
+def test_raw_tracker_flag_uses_the_fixed_tolerance_and_records_it_without_a_warning():
     rng = np.random.default_rng(2)
     truth = _true_cam2world()
     lines = []
     flag = DistortionFlag(None, "raw", CAM2RECEIVER, BOARD2WORLD, CAMERA, warn=lines.append)
-    assert len(lines) == 1 and "no correction model" in lines[0] and "3 mm" in lines[0]
+    assert lines == []  # a run without a model asked for no correction: nothing to rebuild
     landmarks = _landmarks(truth, 0.1, rng)
     clean = flag.check(_reading(truth, [0.001, 0.0, 0.0]), landmarks)
     assert not clean.flagged and clean.bound_m == NO_BOUND_TRACKER_M
@@ -91,7 +91,7 @@ def test_raw_tracker_flag_uses_the_fixed_tolerance_and_says_so_once():
     assert moved.flagged and moved.disagreement_m == pytest.approx(0.006, abs=moved.landmark95_m)
     assert flag.check(FrameReading.missing("dropout"), landmarks) is None
     assert flag.check(_reading(truth, [0, 0, 0]), Landmarks(np.zeros(0, int), np.zeros((0, 3)), np.zeros((0, 2)), [])) is None
-    assert len(lines) == 1
+    assert lines == []
     assert flag.record()["bound"] is False and flag.record()["fixed_tracker_bound_mm"] == 3.0
 
 
