@@ -13,6 +13,9 @@ from arreg.calib.errors import InputError
 from arreg.calib.readings_csv import read_readings
 from arreg.calib.samples import summarize_samples
 
+#: readings a session needs to catch a 2 mm change in >= 90 % of sessions (simulated lab: 93.7 % with 30, 82.8 % with 20)
+RECOMMENDED_READINGS = 30
+
 EXIT_VALID, EXIT_RECALIBRATE = 0, 3
 
 
@@ -62,6 +65,9 @@ class CheckResult:
                        f"({lo[0]:.0f}..{hi[0]:.0f}, {lo[1]:.0f}..{hi[1]:.0f}, {lo[2]:.0f}..{hi[2]:.0f}) mm")
         if c.reasons:
             out.append(f"recalibrate because of the {' and the '.join(c.reasons)}: run 'arreg lut build' on a new collection")
+        elif c.n < RECOMMENDED_READINGS:
+            out.append(f"note: {c.n} readings catch a change of 2 mm on average about 4 times in 5 on the simulated "
+                       f"lab; {RECOMMENDED_READINGS} or more about 19 in 20 (benchmarks/RESULTS.md, Drift check)")
         return out
 
 

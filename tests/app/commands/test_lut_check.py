@@ -38,6 +38,9 @@ def test_unchanged_lab_is_valid(files, capsys):
     assert main(["lut", "check", str(files / "lut.npz"), str(files / "fresh.csv")]) == 0
     out = capsys.readouterr().out
     assert out.startswith("valid: ") and "threshold" in out and "outside the table" in out
+    used = int(out.split(": ", 1)[1].split(" readings")[0])
+    # fewer readings than a 2 mm change needs to be caught 19 times in 20: the verdict says so
+    assert ("readings catch a change of 2 mm" in out) == (used < 30)
 
 
 def test_cart_lab_says_recalibrate_with_exit_3_and_where(files, capsys):
