@@ -62,7 +62,7 @@ def run(name: str, train, test) -> dict:
     for s in sel.scored:
         c = s.candidate
         try:
-            m = build_model(c.method, train, error_frame="world", **CUTOFFS, **c.params)
+            m = build_model(c.method, train, error_frame="world", bound=False, **CUTOFFS, **c.params)
             ts, tp, to = test_score(m, quiet_test)
         except ValueError:
             ts = tp = to = float("nan")

@@ -174,7 +174,7 @@ def _batch(model, rgi, p: np.ndarray, q: np.ndarray) -> dict:
 def main() -> dict:
     source, samples = _samples()
     t0 = time.perf_counter()
-    model = build_model("lut", samples)
+    model = build_model("lut", samples, bound=False)  # the table alone (the error bound's cost: RESULTS.md, Error bound)
     build_s = time.perf_counter() - t0
 
     data = TrainingData.from_samples(samples.subset(samples.quiet_mask()), model.error_frame)

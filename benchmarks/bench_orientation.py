@@ -28,7 +28,7 @@ def main() -> dict:
     samples = random_samples(Lab.from_toml(lab_path("unc-lab")), PAPER_SAMPLES, seed=1)
     models, build_s = {}, {}
     for m in METHODS:
-        build_s[m] = median_seconds(lambda m=m: models.__setitem__(m, build_model(m, samples)), repeats=1, warmup=0)
+        build_s[m] = median_seconds(lambda m=m: models.__setitem__(m, build_model(m, samples, bound=False)), repeats=1, warmup=0)
 
     g = models["lut"].grid
     rng = np.random.default_rng(2)

@@ -271,7 +271,7 @@ def calibrate_loop(source: LoopSamples, procedure: str = "hand-eye", count: int 
     recalibration = None
     if recalibrate:
         from arreg.calib.correction import build_model
-        recalibration = recalibration_study(quiet_set, lab.faro, lambda s: build_model("lut", s), count,
+        recalibration = recalibration_study(quiet_set, lab.faro, lambda s: build_model("lut", s, bound=False), count,
                                             max_distance_m, method)
         recalibration.pop("aux_recalibrated")
     return LoopResult(cal, len(samples), len(quiet_set),

@@ -193,7 +193,7 @@ def compare_methods(train: SampleSet, test: SampleSet, methods: list[str], prove
                     reference: str = "lut") -> list[dict]:
     """Build every method on ``train``; score on the ``test`` samples inside the ``reference`` model
     (one common test set), with ratios against the reference and against no correction."""
-    models = {m: build_model(m, train, provenance=provenance) for m in dict.fromkeys([reference, *methods])}
+    models = {m: build_model(m, train, provenance=provenance, bound=False) for m in dict.fromkeys([reference, *methods])}
     test = test.subset(test.quiet_mask())
     common = test.subset(models[reference].inside(test.tracker_position_m))
     rows = [score(models[m], common) for m in models]
@@ -212,14 +212,14 @@ def budget_curve(train: SampleSet, test: SampleSet, budgets: list[int], methods:
     stopped there), scored on the ``test`` samples inside the largest budget's 3D table."""
     if max(budgets) > len(train):
         raise ValueError(f"largest budget {max(budgets)} exceeds the {len(train)} training samples")
-    biggest = build_model("lut", train.subset(np.arange(max(budgets))))
+    biggest = build_model("lut", train.subset(np.arange(max(budgets))), bound=False)
     test = test.subset(test.quiet_mask())
     common = test.subset(biggest.inside(test.tracker_position_m))
     rows = []
     for n in sorted(budgets):
         part = train.subset(np.arange(n))
         for m in methods:
-            rows.append({"samples": int(n), **score(build_model(m, part), common)})
+            rows.append({"samples": int(n), **score(build_model(m, part, bound=False), common)})
             if on_step is not None:
                 on_step()
     return rows

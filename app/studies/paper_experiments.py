@@ -77,7 +77,7 @@ class Context:
     def model(self, method: str = "lut", error_frame: str | None = None):
         kw = {} if error_frame is None else {"error_frame": error_frame}
         prov = {"lab": self.lab, "seed": self.seed, "receiver_serial": self.lab_model(self.lab).receiver_serial}
-        return self._once(("model", method, error_frame), lambda: build_model(method, self.training(), provenance=prov, **kw))
+        return self._once(("model", method, error_frame), lambda: build_model(method, self.training(), provenance=prov, bound=False, **kw))
 
 
 def _quiet(s: SampleSet) -> SampleSet:

@@ -61,7 +61,7 @@ def restricted_tradeoff(lab, train_n: int, test_n: int, seed: int = 0, methods=D
     for tp in ORIENTATION_PROFILES:
         train = profile_samples(lab, train_n, 2 * seed + 1, tp)
         for m in methods:
-            models[tp, m] = build_model(m, train, provenance={"lab": lab.name, "orientations": tp})
+            models[tp, m] = build_model(m, train, provenance={"lab": lab.name, "orientations": tp}, bound=False)
             if on_step is not None:
                 on_step()
     rows = []
