@@ -24,8 +24,10 @@ place, a random garbage burst that happens to look like a record, and a splice w
 net byte count is a whole number of records (e.g. exactly ``n_bytes`` bytes lost across
 a record boundary). ``tests/tracking/fob/test_parser_fuzz.py`` measures all three.
 
-The hot path is vectorised: phasing bytes are located with numpy and all complete
-records in a chunk are decoded in one go.
+A read of a few clean records back to back (a stream in sync, read one record group at a
+time: the live case) is checked and decoded in plain Python, where numpy's per-call cost would
+be most of the work; anything else goes through the vectorised path: phasing bytes located
+with numpy and all complete records in a chunk decoded in one go. Both give the same batches.
 """
 from __future__ import annotations
 
@@ -36,6 +38,7 @@ import numpy as np
 from arreg.tracking.fob.records import PHASING_BIT, Layout, decode_words, decode_words_one
 
 TAIL_POLICIES = ("accept", "hold")
+MAX_ALIGNED_RECORDS = 8  # up to this many clean records in a buffer are checked and decoded in plain Python
 
 
 @dataclass
@@ -133,7 +136,7 @@ class StreamParser:
         cost more than a few dozen bytes)."""
         buf, n = self._buf, self.layout.n_bytes
         k, rest = divmod(len(buf), n)
-        if not k or rest:
+        if not k or rest or k > MAX_ALIGNED_RECORDS:
             return 0
         for i, b in enumerate(buf):
             if bool(b & PHASING_BIT) != (i % n == 0):
