@@ -40,17 +40,22 @@ class DemoConfig:
     orientation_per_axis: int = 2
     orientation_az_step_deg: float = 30.0
     orientation_el_step_deg: float = 20.0
+    # the trust step: a fresh session per lab for the drift check (the 20 readings) and the
+    # distortion flag's run in the lab where the cart is wheeled in (>= 600 frames: the issue's)
+    drift_samples: int = 20
+    distortion_frames: int = 600
     quick: bool = False
 
     @classmethod
     def quick_config(cls, **changes) -> "DemoConfig":
         base = {"samples": 1500, "test_samples": 80, "outdoor_samples": 60, "frames": 12,
                 "methods": QUICK_METHODS, "camera_views": 8, "stations": 6,
-                "orientation_az_step_deg": 45.0, "orientation_el_step_deg": 30.0, "quick": True}
+                "orientation_az_step_deg": 45.0, "orientation_el_step_deg": 30.0, "distortion_frames": 30,
+                "quick": True}
         return cls(**{**base, **changes})
 
     def seeds(self) -> dict[str, int]:
         s = self.seed
         return {"collect": s, **{name: s + 1000 + k for k, name in enumerate(TEST_SETS)}, OUTDOORS: s + 2000,
                 "pipeline": s + 3000, "camera": s + 4000,
-                "orientation": s + 5000}
+                "orientation": s + 5000, "drift": s + 6000, "distortion": s + 7000}

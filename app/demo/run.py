@@ -50,6 +50,23 @@ def _side_steps(cfg: DemoConfig, layout: RunLayout) -> dict[str, float]:
     return times
 
 
+def _timed_side(fn, *a):
+    """``fn(*a)`` and its wall time (s), in a pool worker."""
+    t0 = time.perf_counter()
+    return fn(*a), time.perf_counter() - t0
+
+
+class _Pending:
+    """A pool future of :func:`_timed_side`: ``result()`` gives the value, ``seconds`` its time."""
+
+    def __init__(self, future):
+        self.future, self.seconds = future, float("nan")
+
+    def result(self):
+        value, self.seconds = self.future.result()
+        return value
+
+
 def run_demo(cfg: DemoConfig, show_progress: bool = True, log=print) -> DemoResult:
     """Every step in order, timed; writes ``demo.json`` and the report; returns times and metrics."""
     from arreg.app.report.build import build_report
@@ -79,10 +96,15 @@ def run_demo(cfg: DemoConfig, show_progress: bool = True, log=print) -> DemoResu
         times.update({f"{k} (beside collect)": v for k, v in side.result().items()})
         timed("loop", steps.step_loop, cfg, layout)
         timed("correction", steps.step_correction, cfg, layout, pool if cfg.workers > 1 else None)
+        # the distortion flag's run needs only the lut model: on the other core from here on
+        flag = pool.submit(_timed_side, steps.step_distortion_run, cfg, layout)
         timed("orientation", steps.step_orientation, cfg, layout)
         timed("head-camera", steps.step_head_camera, cfg, layout)
         timed("pipeline", steps.step_pipeline, cfg, layout, show_progress)
         timed("throughput", steps.step_throughput, cfg, layout)
+        flag_done = _Pending(flag)
+        timed("trust", steps.step_trust, cfg, layout, flag_done)
+        times["distortion run (beside the steps after correction)"] = flag_done.seconds
     result.notes["camera"] = PIPELINE_RIG_NOTE
     summary = {"config": asdict(cfg), "seeds": cfg.seeds(), "times_s": times, "notes": result.notes}
     write_json(layout.demo_json, summary)

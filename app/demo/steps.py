@@ -174,3 +174,29 @@ def step_pipeline(cfg: DemoConfig, layout: RunLayout, show_progress: bool = True
     aware = [ORIENTATION_METHOD, f"{ORIENTATION_METHOD}+vision"] if layout.model(ORIENTATION_METHOD).is_file() else []
     variants = ["raw", "raw+vision", "lut", "lut+vision", *aware, "truth"]
     return run_pipeline(_pipeline_config(cfg, layout, variants, cfg.frames), layout.pipeline, show_progress=show_progress)
+
+
+def step_distortion_run(cfg: DemoConfig, layout: RunLayout) -> dict:
+    """The distortion flag's run (``trust/distortion/``): the cart wheeled in, ``lut`` only.
+    Needs nothing but the ``lut`` model, so the demo runs it in its pool beside later steps."""
+    from arreg.app.demo.trust import distortion_run
+
+    return distortion_run(layout, cfg.distortion_frames, cfg.seeds()["distortion"])
+
+
+def step_trust(cfg: DemoConfig, layout: RunLayout, flag=None) -> None:
+    """The ``lut`` model's bound on the held-out sets, the drift check, the safe volume
+    (:mod:`arreg.app.demo.trust`); ``flag``: the pending :func:`step_distortion_run` (None: run it here)."""
+    from arreg.app.demo import trust
+
+    cov = trust.write_coverage(layout)["pooled"]
+    _note(f"95 % bound on {cov['position']['readings']} held-out readings: coverage position "
+          f"{100 * cov['position']['coverage']:.1f} %, orientation {100 * cov['orientation']['coverage']:.1f} %")
+    drift = trust.write_drift(layout, cfg.drift_samples, cfg.seeds()["drift"])["checks"]
+    _note("drift check: " + ", ".join(f"{lab} {c['verdict']} (expected {c['expected']})" for lab, c in drift.items()))
+    volume = trust.write_volume(layout)
+    _note("safe volume: " + "; ".join(f"< {1000 * r['threshold_m']:g} mm {r['litres']:.1f} l" for r in volume["regions"]))
+    d = flag.result() if flag is not None else step_distortion_run(cfg, layout)
+    t = d.get("truth") or {}
+    _note(f"distortion flag: {d['frames_flagged']} of {d['frames_tested']} frames flagged; sensitivity "
+          f"{t.get('sensitivity')}, specificity {t.get('specificity')}")

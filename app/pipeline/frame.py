@@ -166,7 +166,12 @@ class FrameProcessor:
         poses = self.variants.poses(reading, landmarks, truth)
         check = self.distortion.check(reading, landmarks)
         t2 = time.perf_counter()
-        self.distortion_record.add(check, self._true_error_m(check, truth))
+        true_error_m = self._true_error_m(check, truth)
+        self.distortion_record.add(check, true_error_m)
+        nan = float("nan")
+        distortion_mm = {"distortion_disagreement_mm": nan if check is None else 1000 * check.disagreement_m,
+                         "distortion_threshold_mm": nan if check is None else 1000 * check.threshold_m,
+                         "distortion_true_error_mm": 1000 * true_error_m}
         flags = ";".join(self.faults.flags(frame.t_s, reading.status, len(landmarks),
                                            {p.status for p in poses.values()}, check is not None and check.flagged))
         stage["detect"], stage["detect_wait"], stage["correct"] = read_s + sensed.detect_s, wait_s or 0.0, t2 - t1
@@ -192,7 +197,7 @@ class FrameProcessor:
             row, px, mm = measure(observed, vp.cam2world, cam, src.board2world, truth, truth_q)
             stage["measure"] += time.perf_counter() - te
             rows.append({"frame": frame.index, "t_s": frame.t_s, "variant": name, "status": vp.status,
-                         "n_landmarks_used": vp.n_landmarks_used, **row, "flags": flags})
+                         "n_landmarks_used": vp.n_landmarks_used, **row, "flags": flags, **distortion_mm})
             images[name], errors[name] = out, (px, mm)
         before = read_s + (sensed.detect_s if wait_s is None else wait_s)
         stage["total"] = before + time.perf_counter() - t1

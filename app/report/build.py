@@ -26,6 +26,7 @@ from arreg.app.report.loop_section import loop_section
 from arreg.app.report.provenance_section import provenance_section
 from arreg.app.report.registration_section import registration_section
 from arreg.app.report.targets_section import targets_section
+from arreg.app.report.trust_section import load_trust, trust_metrics, trust_section
 from arreg.app.report.provenance import provenance
 from arreg.app.pipeline.frames_csv import read_frames
 from arreg.app.report.registration import load_json, load_summary, pipeline_metrics, registration_metrics
@@ -96,6 +97,8 @@ def build_report(run_dir: str | os.PathLike, show_progress: bool = False) -> Rep
         stills = sorted(layout.stills.glob("*.png")) if layout.stills.is_dir() else []
         inputs += [p for p in (layout.orientation_study_json, layout.registration_json,
                                layout.registration_frames_csv) if p.is_file()] + stills
+        trust = load_trust(layout)
+        inputs += trust.inputs
 
         bar.update(task, advance=1, status="scoring corrections")
         metrics = calibration_metrics(data)
@@ -113,6 +116,9 @@ def build_report(run_dir: str | os.PathLike, show_progress: bool = False) -> Rep
                 metrics["pipeline"]["throughput"] = {",".join(alone["variants"]): {
                     k: alone[k] for k in ("fps", "realtime_ratio", "latency_ms", "timing_ms") if k in alone}}
                 inputs.append(throughput)
+        trusted = trust_metrics(trust)
+        if trusted:
+            metrics["trust"] = trusted
         metrics["targets"] = check_targets(metrics)
         metrics["missing"] = _missing(layout, metrics)
 
@@ -124,6 +130,7 @@ def build_report(run_dir: str | os.PathLike, show_progress: bool = False) -> Rep
         bar.update(task, advance=1, status="orientation and registration figures")
         orientation = orientation_section(study, metrics, fig_dir)
         registration = registration_section(summary, frames, stills, fig_dir)
+        trusted_html = trust_section(trust, fig_dir)
         bar.update(task, advance=1, status="provenance (hashing inputs)")
         prov = provenance(inputs, layout.root, config)
         metrics["provenance"] = prov
@@ -136,6 +143,7 @@ def build_report(run_dir: str | os.PathLike, show_progress: bool = False) -> Rep
             ("loop", "Transformation loop", loop_section(loop)),
             ("camera", "Camera and head-to-camera", camera_section(intrinsics, head_camera)),
             ("registration", "Misregistration by variant", registration),
+            ("trust", "Trust: error bounds, drift, distortion", trusted_html),
             ("provenance", "Provenance", provenance_section(prov)),
         ]
         stamp = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
@@ -158,10 +166,14 @@ def _missing(layout: RunLayout, metrics: dict) -> dict[str, str]:
         "intrinsics": (layout.intrinsics_json, "intrinsics"),
         "head_camera": (layout.head_camera_json, "head_camera"),
         "registration": (layout.registration_json, "registration"),
+        "trust_coverage": (layout.coverage_json, "trust.coverage"),
+        "trust_drift": (layout.drift_json, "trust.drift"),
+        "trust_volume": (layout.volume_json, "trust.volume"),
+        "trust_distortion": (layout.distortion_json, "trust.distortion_flag"),
     }
     out = {}
     for name, (path, key) in wanted.items():
-        if key not in metrics:
+        if get(metrics, key) is None:
             rel = path.relative_to(layout.root)
             out[name] = f"no {rel}" if not path.is_file() else f"{rel} is there but an input it needs is not"
     return out

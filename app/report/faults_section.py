@@ -11,6 +11,8 @@ MEANING = {
     "no_tracker_data": "frame time outside the tracker log's span: no pose",
     "outside_table": "reading outside the correction table's volume: no corrected pose",
     "no_landmarks": "no usable landmark: hybrid keeps the tracker orientation, vision/PnP give no pose",
+    "distortion": "corrected tracker and landmark pose disagree by more than the tracker's 95 % bound plus the "
+                  "landmark pose's 95 % radius: the field changed since the model was built (a metal object moved in)",
 }
 
 

@@ -100,6 +100,50 @@ class RunLayout:
     def stills(self) -> Path:
         return self.pipeline / "stills"
 
+    # trust/: the demo's model's error bound, drift check, safe volume and distortion-flag run
+    @property
+    def trust(self) -> Path:
+        return self.root / "trust"
+
+    @property
+    def coverage_json(self) -> Path:
+        """The 95 % bound against the actual residual on the held-out sets (``lut evaluate``'s numbers)."""
+        return self.trust / "coverage.json"
+
+    @property
+    def drift_json(self) -> Path:
+        """``lut check`` on a fresh session from the unchanged lab and from the cart lab."""
+        return self.trust / "drift.json"
+
+    def drift_session(self, lab: str) -> Path:
+        return self.trust / f"drift-{lab}.csv"
+
+    @property
+    def volume_nrrd(self) -> Path:
+        return self.trust / "volume.nrrd"
+
+    @property
+    def volume_json(self) -> Path:
+        """``lut volume --json``: the regions under 1, 2 and 5 mm."""
+        return self.trust / "volume.json"
+
+    @property
+    def volume_png(self) -> Path:
+        return self.trust / "volume_slice.png"
+
+    @property
+    def distortion(self) -> Path:
+        """The pipeline in the lab where a cart is wheeled in (``lut`` only): the flag's timeline."""
+        return self.trust / "distortion"
+
+    @property
+    def distortion_json(self) -> Path:
+        return self.distortion / "registration.json"
+
+    @property
+    def distortion_frames_csv(self) -> Path:
+        return self.distortion / "registration_frames.csv"
+
     # top level: the report
     @property
     def figures(self) -> Path:

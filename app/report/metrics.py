@@ -53,6 +53,18 @@ Top-level keys (each present only when its input exists; ``missing`` lists the o
     timing_ms}``: ``lut+vision`` alone with rendering and measurement and no recording (the
     demo's throughput step: the live path's speed — the pipeline run's own ``fps`` covers every
     variant plus the recordings).
+``trust``
+    The demo's ``trust`` step (``trust/``; :mod:`arreg.app.report.trust_section`), each part only
+    when its file exists: ``coverage.{method, pooled, sets}`` — the ``lut`` model's 95 % bound on
+    the held-out test sets, ``pooled.{position,orientation}.{readings, coverage, sharpness,
+    spearman}`` (fractions), ``median_bound_mm``/``median_bound_deg``, ``sets.<name>`` as ``arreg
+    lut evaluate``'s ``bound``; ``drift.<lab>.{verdict, expected, samples, used, noisy, outside,
+    mean_statistic, mean_threshold, exceedances, exceedance_threshold, mean_residual_m,
+    reasons}`` (``arreg lut check`` on a fresh session of ``unc-lab`` and ``unc-lab-cart``);
+    ``volume.{method, orientation, spacing_m, shape, calibrated_voxels, calibrated_litres,
+    median_bound_m, regions}`` (``arreg lut volume``; ``regions``: one per 1, 2, 5 mm threshold);
+    ``distortion_flag``: the flag run's ``registration.json`` ``distortion_flag`` (``truth``:
+    sensitivity, specificity, delays) with ``lab``, ``n_frames``, ``size``.
 ``targets``
     ``<name>`` -> ``{value, target, met}``: the project's targets checked on this run
     (:mod:`arreg.app.report.targets` says what each measures).

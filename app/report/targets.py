@@ -21,6 +21,16 @@ MEASURES = {
     "head_camera_rotation_error_deg": "head-to-camera rotation error against the truth (deg)",
     "head_camera_translation_error_mm": "head-to-camera translation error against the truth (mm)",
     "pipeline_realtime_ratio": "see-through pipeline throughput, table + landmark correction (x a 30 fps source)",
+    "bound_coverage_position_percent": "95 % bound coverage, position: held-out readings within their bound (%)",
+    "bound_coverage_orientation_percent": "95 % bound coverage, orientation: held-out readings within their bound (%)",
+    "bound_sharpness_position": "95 % bound sharpness, position: median bound over median actual residual",
+    "bound_spearman_position": "95 % bound ranks the errors, position: Spearman of bound and actual residual",
+    "drift_check_flags_cart_lab": "drift check flags the cart lab (a fresh session from unc-lab-cart)",
+    "drift_check_passes_unchanged_lab": "drift check passes the unchanged lab (a fresh session from unc-lab)",
+    "distortion_flag_sensitivity_percent": "distortion flag sensitivity: frames with a true error > 5 mm flagged (%)",
+    "distortion_flag_specificity_percent": "distortion flag specificity: frames with a true error <= 5 mm not "
+                                           "flagged (%)",
+    "distortion_flag_frames_late_max": "distortion flag delay: most frames from a 5 mm crossing to its first flag",
 }
 
 
@@ -30,6 +40,10 @@ def _ratio(a, b):
 
 def _first(*values):
     return next((v for v in values if v is not None), None)
+
+
+def _percent(v):
+    return None if v is None else 100.0 * v
 
 
 def check_targets(metrics: dict) -> dict[str, dict]:
@@ -58,6 +72,25 @@ def check_targets(metrics: dict) -> dict[str, dict]:
         "pipeline_realtime_ratio": (_first(get(metrics, "pipeline.throughput.lut+vision.realtime_ratio"),
                                            get(metrics, "pipeline.realtime_ratio")),
                                     ">= 2 x 30 fps (lut+vision alone)", lambda v: v >= 2),
+        # the demo's trust step (issue 15): the lut model's bound, drift check and distortion flag
+        "bound_coverage_position_percent": (_percent(get(metrics, "trust.coverage.pooled.position.coverage")),
+                                            "93-97 %", lambda v: 93 <= v <= 97),
+        "bound_coverage_orientation_percent": (_percent(get(metrics, "trust.coverage.pooled.orientation.coverage")),
+                                               "93-97 %", lambda v: 93 <= v <= 97),
+        "bound_sharpness_position": (get(metrics, "trust.coverage.pooled.position.sharpness"), "<= 2",
+                                     lambda v: v <= 2),
+        "bound_spearman_position": (get(metrics, "trust.coverage.pooled.position.spearman"), ">= 0.5",
+                                    lambda v: v >= 0.5),
+        "drift_check_flags_cart_lab": (get(metrics, "trust.drift.unc-lab-cart.verdict"), "recalibrate",
+                                       lambda v: v == "recalibrate"),
+        "drift_check_passes_unchanged_lab": (get(metrics, "trust.drift.unc-lab.verdict"), "valid",
+                                             lambda v: v == "valid"),
+        "distortion_flag_sensitivity_percent": (_percent(get(metrics, "trust.distortion_flag.truth.sensitivity")),
+                                                ">= 90 %", lambda v: v >= 90),
+        "distortion_flag_specificity_percent": (_percent(get(metrics, "trust.distortion_flag.truth.specificity")),
+                                                ">= 90 %", lambda v: v >= 90),
+        "distortion_flag_frames_late_max": (get(metrics, "trust.distortion_flag.truth.frames_late_max"),
+                                            "<= 1 frame", lambda v: v <= 1),
     }
     return {name: {"value": value, "target": target, "met": bool(test(value))}
             for name, (value, target, test) in rows.items() if value is not None}
