@@ -23,7 +23,13 @@ in the summary):
 7. ``throughput`` the throughput figure the report judges: ``lut+vision`` alone with rendering
                   and measurement, no recording, on the same rig and calibration (the
                   ``pipeline`` step's fps is that of every variant plus the recordings).
-8. ``report``     ``report.html`` and ``metrics.json`` (:func:`arreg.app.report.build.build_report`).
+8. ``trust``      how far the ``lut`` model can be trusted (:mod:`arreg.app.demo.trust`): its 95 %
+                  bound against the actual residual on the held-out sets, the drift check on a
+                  fresh session from ``unc-lab`` (valid) and ``unc-lab-cart`` (recalibrate), the
+                  safe-volume map, and the distortion flag's run in ``unc-lab-cart-arrives``
+                  (320x240, ``lut`` only, 600 frames), which runs in the second process from the
+                  end of ``correction`` on.
+9. ``report``     ``report.html`` and ``metrics.json`` (:func:`arreg.app.report.build.build_report`).
 
 :func:`run_demo` runs them (:mod:`arreg.app.demo.run`), :class:`DemoConfig` says how big
 (:mod:`arreg.app.demo.config`), :func:`arreg.app.demo.summary.print_summary` prints the table.
@@ -45,6 +51,8 @@ Run directory layout (``runs/demo`` by default; :class:`arreg.app.report.layout.
       camera/intrinsics.json, camera/head_camera.json     (when the camera step ran)
       pipeline/registration_frames.csv, registration.json, comparison.mkv, comparison.mp4, stills/*.png
       throughput/registration.json   lut+vision alone, for the throughput figure
+      trust/coverage.json, drift.json (+ drift-<lab>.csv), volume.nrrd, volume.json, volume_slice.png
+      trust/distortion/registration.json, registration_frames.csv, provenance.json   the flag's run
 
 Determinism: every step's seed is derived from ``DemoConfig.seed``; the process pool only
 runs steps that share no state, so results do not depend on scheduling.

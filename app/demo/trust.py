@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from arreg.app.report.layout import TEST_SETS, RunLayout
+from arreg.calib.errors import InputError
 from arreg.calib.json_output import write_json
 
 MODEL = "lut"
@@ -88,7 +89,10 @@ def write_drift(layout: RunLayout, samples: int, seed: int) -> dict:
     for lab, expected in DRIFT_LABS.items():
         csv = layout.drift_session(lab)
         collect_session_csv(csv, samples, lab=lab, seed=seed)
-        result = check_csv(model_file, csv).to_json()
+        try:
+            result = check_csv(model_file, csv).to_json()
+        except InputError as exc:  # too few readings inside a small (--quick) table: say so, do not stop the demo
+            result = {"verdict": None, "error": str(exc), "samples": samples}
         checks[lab] = {**result, "expected": expected, "readings": str(csv.relative_to(layout.root))}
         commands += [_command_line("sim", "collect", "--lab", lab, "--samples", samples, "--seed", seed, "-o", csv),
                      _command_line("lut", "check", model_file, csv, "--json")]

@@ -27,8 +27,8 @@ MEASURES = {
     "bound_spearman_position": "95 % bound ranks the errors, position: Spearman of bound and actual residual",
     "drift_check_flags_cart_lab": "drift check flags the cart lab (a fresh session from unc-lab-cart)",
     "drift_check_passes_unchanged_lab": "drift check passes the unchanged lab (a fresh session from unc-lab)",
-    "distortion_flag_sensitivity_percent": "distortion flag sensitivity: frames with a true error > 5 mm flagged (%)",
-    "distortion_flag_specificity_percent": "distortion flag specificity: frames with a true error <= 5 mm not "
+    "distortion_flag_sensitivity_percent": "distortion flag sensitivity: frames with a true error above 5 mm flagged (%)",
+    "distortion_flag_specificity_percent": "distortion flag specificity: frames with a true error of at most 5 mm not "
                                            "flagged (%)",
     "distortion_flag_frames_late_max": "distortion flag delay: most frames from a 5 mm crossing to its first flag",
 }
@@ -72,7 +72,7 @@ def check_targets(metrics: dict) -> dict[str, dict]:
         "pipeline_realtime_ratio": (_first(get(metrics, "pipeline.throughput.lut+vision.realtime_ratio"),
                                            get(metrics, "pipeline.realtime_ratio")),
                                     ">= 2 x 30 fps (lut+vision alone)", lambda v: v >= 2),
-        # the demo's trust step (issue 15): the lut model's bound, drift check and distortion flag
+        # the demo's trust step: the lut model's bound, drift check and distortion flag
         "bound_coverage_position_percent": (_percent(get(metrics, "trust.coverage.pooled.position.coverage")),
                                             "93-97 %", lambda v: 93 <= v <= 97),
         "bound_coverage_orientation_percent": (_percent(get(metrics, "trust.coverage.pooled.orientation.coverage")),

@@ -57,7 +57,7 @@ def load_trust(layout: RunLayout) -> TrustInputs:
 
 
 _DRIFT_KEYS = ("verdict", "expected", "samples", "used", "noisy", "outside", "mean_statistic", "mean_threshold",
-               "exceedances", "exceedance_threshold", "mean_residual_m", "reasons")
+               "exceedances", "exceedance_threshold", "mean_residual_m", "reasons", "error")
 
 
 def trust_metrics(t: TrustInputs) -> dict:
@@ -113,6 +113,9 @@ def _drift_part(drift: dict | None) -> str:
         return h.missing("no trust/drift.json (the drift check on fresh sessions)")
     rows = []
     for lab, c in drift["checks"].items():
+        if c.get("verdict") is None:
+            rows.append([lab, c["expected"], "not checked", h.Raw(f"<i>{h.esc(c.get('error'))}</i>"), *["—"] * 5])
+            continue
         mm = [f"{1000 * v:.2f}" for v in c["mean_residual_m"]]
         rows.append([lab, c["expected"], h.Raw(f"<b>{h.esc(c['verdict'])}</b>"), f"{c['used']} of {c['samples']}",
                      f"{c['mean_statistic']:.2f}", f"{c['mean_threshold']:.2f}", str(c["exceedances"]),

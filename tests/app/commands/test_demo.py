@@ -18,4 +18,9 @@ def test_demo_json_output_is_json_alone_and_resumes_the_journal(tmp_path, capsys
     assert main(argv) == 0
     second = json.loads(capsys.readouterr().out)
     assert second["times_s"]["collect"] < first["times_s"]["collect"]  # nothing left to collect
-    assert json.loads(RunLayout.at(out).metrics_json.read_text())["collection"]["samples"] == 300
+    metrics = json.loads(RunLayout.at(out).metrics_json.read_text())
+    assert metrics["collection"]["samples"] == 300
+    # the trust step ran (a --quick flag run of 30 frames in the second process) and the report shows it
+    assert {"coverage", "drift", "volume", "distortion_flag"} <= set(metrics["trust"])
+    assert metrics["trust"]["distortion_flag"]["n_frames"] == 30 and "trust" in second["times_s"]
+    assert "distortion run (beside the steps after correction)" in second["times_s"]

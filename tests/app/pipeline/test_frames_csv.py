@@ -35,3 +35,17 @@ def test_flags_are_optional_other_columns_are_not(tmp_path):
     path.write_text(",".join(REQUIRED[:-1]) + "\n")
     with pytest.raises(InputError, match="line 1: missing column"):
         read_frames(path)
+
+
+def test_distortion_columns_are_written_when_given_nan_when_not_and_optional_when_read(tmp_path):
+    from arreg.app.pipeline.frames_csv import OPTIONAL_NUMERIC
+
+    rows = [{**_row(0, "lut"), "distortion_disagreement_mm": 7.25, "distortion_threshold_mm": 6.0,
+             "distortion_true_error_mm": 8.5}, _row(1, "lut")]
+    write_frames(tmp_path / "f.csv", rows)
+    lut = read_frames(tmp_path / "f.csv")["lut"]
+    assert lut["distortion_disagreement_mm"][0] == 7.25 and lut["distortion_true_error_mm"][0] == 8.5
+    assert all(np.isnan(lut[c][1]) for c in OPTIONAL_NUMERIC)
+    path = tmp_path / "old.csv"  # a file from before the columns: read, without them
+    path.write_text(",".join(REQUIRED) + "\n" + ",".join(["0", "0.0", "raw", "ok"] + ["1"] * (len(REQUIRED) - 4)) + "\n")
+    assert not set(OPTIONAL_NUMERIC) & set(read_frames(path)["raw"].columns)

@@ -14,7 +14,7 @@ from arreg.calib.samples import summarize_samples
 from arreg.app.studies import orientation_dependence as st
 from arreg.app.report.layout import OUTDOORS, TEST_SETS, RunLayout
 from arreg.app.report.orientation import write_study
-from arreg.app.pipeline.frames_csv import COLUMNS
+from arreg.app.pipeline.frames_csv import COLUMNS, OPTIONAL, REQUIRED
 from arreg.tracking.resources import lab_path
 from arreg.tracking.sim.lab import Lab
 from arreg.tracking.sim.operator import collect_readings
@@ -24,7 +24,7 @@ VARIANTS = {"raw": 20.0, "lut": 8.0, "lut+vision": 1.0, "truth": 0.2}  # median 
 
 def _write_frames(path, rng, n_frames: int = 30) -> dict[str, np.ndarray]:
     medians = {}
-    lines = [",".join(COLUMNS)]
+    lines = [",".join(REQUIRED + OPTIONAL)]  # a run from before the distortion columns
     for name, level in VARIANTS.items():
         med = level * rng.lognormal(0.0, 0.3, n_frames)
         medians[name] = med
@@ -111,4 +111,59 @@ def add_study(studies):
     def write(layout: RunLayout) -> None:
         lab, sweeps = studies
         write_study(layout.orientation_study_json, lab, sweeps, STUDY_SEED, {"per_axis": 2, "az_step_deg": 60.0})
+    return write
+
+
+TRUST_PARTS = ("trust_coverage", "trust_drift", "trust_volume", "trust_distortion")
+TRUST_VOLUME_SPACING_MM = 50.0  # coarse: the test is about the report, not the map
+
+
+def write_fake_flag_run(layout: RunLayout, n_frames: int = 40) -> dict:
+    """The distortion flag's run as the pipeline writes it (``trust/distortion/``): the true error
+    ramps from 1 to 12 mm, the flag fires where the disagreement exceeds a 6 mm threshold."""
+    from arreg.app.pipeline.distortion_score import score
+    from arreg.app.pipeline.frames_csv import write_frames
+
+    rng = np.random.default_rng(3)
+    true_mm = np.linspace(1.0, 12.0, n_frames)
+    disagreement_mm = true_mm + rng.normal(0.0, 0.3, n_frames)
+    threshold_mm = np.full(n_frames, 6.0)
+    flagged = disagreement_mm > threshold_mm
+    numbers = {c: 1.0 for c in COLUMNS if c not in ("variant", "status", "flags")}
+    rows = [{**numbers, "frame": k, "t_s": 10.0 + k / 30, "variant": "lut", "status": "ok",
+             "flags": "distortion" if flagged[k] else "", "distortion_disagreement_mm": float(disagreement_mm[k]),
+             "distortion_threshold_mm": float(threshold_mm[k]), "distortion_true_error_mm": float(true_mm[k])}
+            for k in range(n_frames)]
+    layout.distortion.mkdir(parents=True, exist_ok=True)
+    write_frames(layout.distortion_frames_csv, rows)
+    flag = {"model": "lut", "bound": True, "rule": "disagreement > tracker bound95 + landmark95",
+            "frames_tested": n_frames, "frames_untested": 0, "frames_flagged": int(flagged.sum()),
+            "truth": score(true_mm / 1000, flagged)}
+    summary = {"variants": {"lut": {}}, "n_frames": n_frames, "size": [320, 240],
+               "config": {"lab": "unc-lab-cart-arrives"}, "distortion_flag": flag}
+    layout.distortion_json.write_text(json.dumps(summary))
+    (layout.distortion / "provenance.json").write_text(json.dumps({"commands": ["arreg run --sim unc-lab-cart-arrives"]}))
+    return summary
+
+
+@pytest.fixture(scope="session")
+def trust_files(calibration_run, tmp_path_factory):
+    """The demo's trust step on the small calibration run (real coverage, drift check and
+    volume; a fake flag run): the ``trust/`` folder."""
+    from arreg.app.demo import trust
+
+    layout = RunLayout.at(tmp_path_factory.mktemp("trust") / "run")
+    shutil.copytree(calibration_run.root, layout.root)
+    trust.write_coverage(layout)
+    trust.write_drift(layout, 20, seed=11)
+    trust.write_volume(layout, TRUST_VOLUME_SPACING_MM)
+    write_fake_flag_run(layout)
+    return layout.trust
+
+
+@pytest.fixture
+def add_trust(trust_files):
+    """``add_trust(layout)`` puts the trust step's files into a run."""
+    def write(layout: RunLayout) -> None:
+        shutil.copytree(trust_files, layout.trust)
     return write

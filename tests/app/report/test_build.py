@@ -16,6 +16,7 @@ from arreg.app.report.build import build_report
 from arreg.app.report.calibration import concat
 from arreg.app.report.layout import TEST_SETS
 from arreg.app.report.metrics import SCHEMA, get
+from tests.app.report.conftest import TRUST_PARTS
 
 
 def _strict(path):
@@ -56,7 +57,7 @@ def test_full_report_numbers_and_self_contained_page(run_copy, fake_pipeline):
     assert m["targets"]["lut+vision_median_px"]["met"] is True
     assert m["targets"]["lut_between_raw_and_lut+vision"]["value"] is True
     assert m["pipeline"]["realtime_ratio"] == pytest.approx(50 / 30)
-    assert set(m["missing"]) == {"orientation", "loop", "intrinsics", "head_camera"}
+    assert set(m["missing"]) == {"orientation", "loop", "intrinsics", "head_camera", *TRUST_PARTS}
     inputs = {f["path"] for f in m["provenance"]["inputs"]}
     assert {"collection/samples.csv", "correction/lut.npz", "pipeline/registration.json"} <= inputs
     assert all(re.fullmatch(r"[0-9a-f]{64}", f["sha256"]) for f in m["provenance"]["inputs"])
@@ -136,9 +137,10 @@ def test_not_a_directory(tmp_path):
 
 
 @pytest.mark.slow
-def test_loop_and_camera_results_are_shown_and_checked(run_copy, fake_pipeline, add_study):
+def test_loop_and_camera_results_are_shown_and_checked(run_copy, fake_pipeline, add_study, add_trust):
     fake_pipeline(run_copy)
     add_study(run_copy)
+    add_trust(run_copy)
     run_copy.loop_json.parent.mkdir(parents=True)
     run_copy.loop_json.write_text(json.dumps({"procedure": "hand-eye", "errors_vs_truth": {
         "receiver2tip": {"position_mm": 0.8, "angle_deg": 0.05}}}))

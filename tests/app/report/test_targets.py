@@ -10,6 +10,10 @@ EVERY_INPUT = {
                      "lut+vision": {"pixels": {"median": 1.0}}},
     "head_camera": {"truth": {"rotation_error_deg": 0.2, "translation_error_mm": 1.0}},
     "pipeline": {"realtime_ratio": 2.5},
+    "trust": {"coverage": {"pooled": {"position": {"coverage": 0.951, "sharpness": 1.6, "spearman": 0.62},
+                                      "orientation": {"coverage": 0.948}}},
+              "drift": {"unc-lab": {"verdict": "valid"}, "unc-lab-cart": {"verdict": "recalibrate"}},
+              "distortion_flag": {"truth": {"sensitivity": 0.97, "specificity": 0.95, "frames_late_max": 1}}},
 }
 
 
@@ -26,3 +30,14 @@ def test_every_target_is_named_by_what_it_measures():
 def test_only_targets_with_inputs_are_checked():
     assert check_targets({}) == {}
     assert set(check_targets({"pipeline": {"realtime_ratio": 1.5}})) == {"pipeline_realtime_ratio"}
+
+
+def test_bound_coverage_must_be_neither_loose_nor_tight_and_drift_verdicts_exact():
+    def judged(coverage, cart="recalibrate", lab="valid"):
+        t = check_targets({"trust": {"coverage": {"pooled": {"position": {"coverage": coverage}}},
+                                     "drift": {"unc-lab": {"verdict": lab}, "unc-lab-cart": {"verdict": cart}}}})
+        return (t["bound_coverage_position_percent"]["met"], t["drift_check_flags_cart_lab"]["met"],
+                t["drift_check_passes_unchanged_lab"]["met"])
+    assert judged(0.95) == (True, True, True)
+    assert judged(0.98)[0] is False and judged(0.92)[0] is False  # too loose a bound fails as a too tight one
+    assert judged(0.95, cart="valid", lab="recalibrate") == (True, False, False)
