@@ -31,6 +31,7 @@ def coverage_plot(readings: dict, path: Path) -> Path:
                ylabel=f"predicted 95 % bound ({unit})",
                title=f"{'position' if unit == 'mm' else 'orientation'}: {np.mean(r <= b) * 100:.1f} % covered")
         ax.legend(loc="upper left", fontsize=8)
+        _plain_log_ticks(ax.xaxis, ax.yaxis)
     fig.colorbar(sc, ax=axes, label="distance from the transmitter (m)")
     save(fig, path)
     plt.close(fig)
@@ -62,7 +63,18 @@ def distortion_timeline(table: FrameTable, path: Path) -> Path:
     ax.axhline(1000 * TRUE_ERROR_M, color="tab:red", linewidth=1, linestyle=":", label="5 mm (a bad frame)")
     ax.plot([], [], color="tab:red", alpha=0.3, linewidth=8, label=f"flagged ({int(flagged.sum())} frames)")
     ax.set(xlabel="time from the first frame (s)", ylabel="mm", yscale="log")
+    _plain_log_ticks(ax.yaxis)
     ax.legend(fontsize=8, loc="upper left")
     save(fig, path)
     plt.close(fig)
     return path
+
+
+def _plain_log_ticks(*axes) -> None:
+    """Log axes labelled 0.5, 1, 2, 5, 10 ... (no 2 x 10^0, no crowded minor labels)."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    for axis in axes:
+        axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        axis.set_minor_formatter(NullFormatter())
