@@ -43,7 +43,7 @@ def test_recalibration_study_reports_both_passes(lab, samples):
     from arreg.calib.correction import build_model
     true_aux = AuxiliaryTransforms(lab.faro.receiver2tip, lab.faro.base2transmitter)
     quiet = samples.subset(study.quiet(samples, true_aux))
-    effect = study.recalibration_study(quiet, lab.faro, lambda s: build_model("lut", s), 100, None, "auto")
+    effect = study.recalibration_study(quiet, lab.faro, lambda s: build_model("lut", s, bound=False), 100, None, "auto")
     for name in ("first_pass", "recalibrated"):
         assert effect[name]["test_samples"] >= 10  # inside the sparse 300-sample table
         assert 0 < effect[name]["corrected_position_mm_mean"] < 40

@@ -64,7 +64,7 @@ def test_auto_on_unc_lab_is_no_worse_than_the_default_on_another_seed(tmp_path, 
                  "--quiet", "--json"]) == 0
     auto = json.loads(capsys.readouterr().out)["auto"]
     chosen = load_model(tmp_path / "auto.npz")
-    default = build_model("lut", summarize_samples(readings))
+    default = build_model("lut", summarize_samples(readings), bound=False)
     test = lab_samples(1000, 2)
     test = test.subset(test.quiet_mask())
     pos_c, ori_c = sample_scores(chosen, test)

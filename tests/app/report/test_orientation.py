@@ -53,7 +53,7 @@ def test_section_metrics_and_figures(run_copy, studies, add_study):
 def test_orientation_aware_models_are_compared_with_lut(run_copy, add_study):
     add_study(run_copy)
     samples = summarize_samples(read_readings(run_copy.samples_csv))
-    save_model(build_model("orientation-lut", samples), run_copy.model("orientation-lut"))
+    save_model(build_model("orientation-lut", samples, bound=False), run_copy.model("orientation-lut"))
     m = build_report(run_copy.root).metrics
     assert set(m["methods"]) == {"lut", "polynomial", "orientation-lut"}
     rows, why_not = aware_method_rows(m)

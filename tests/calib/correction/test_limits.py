@@ -25,7 +25,7 @@ METHODS = BOX_METHODS + ["orientation-lut", "orientation-poly"]
 
 @pytest.fixture(scope="module")
 def models(train_world):
-    return {m: build_model(m, train_world, **({"resolution": 0.1} if m == "lut" else {})) for m in METHODS}
+    return {m: build_model(m, train_world, **({"resolution": 0.1} if m == "lut" else {}), bound=False) for m in METHODS}
 
 
 def _box(model) -> tuple[np.ndarray, np.ndarray]:

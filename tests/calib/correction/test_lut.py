@@ -13,7 +13,7 @@ from arreg.calib.correction.synthetic import make_samples
 
 @pytest.fixture(scope="module")
 def lut(train_world):
-    return build_model("lut", train_world)
+    return build_model("lut", train_world, bound=False)
 
 
 def test_lut_removes_most_error_on_held_out_data(lut, test_world):
@@ -96,9 +96,9 @@ def test_inside_is_false_far_from_data(lut):
 
 
 def test_corner_options_agree_with_slerp_closely(train_world, test_world):
-    base = evaluate(build_model("lut", train_world), test_world)
+    base = evaluate(build_model("lut", train_world, bound=False), test_world)
     for corners in ("svd", "gaussian"):
-        r = evaluate(build_model("lut", train_world, corners=corners), test_world)
+        r = evaluate(build_model("lut", train_world, corners=corners, bound=False), test_world)
         assert abs(r["position_mm"]["after"]["mean"] - base["position_mm"]["after"]["mean"]) < 0.5
         assert abs(r["orientation_deg"]["after"]["mean"] - base["orientation_deg"]["after"]["mean"]) < 0.05
 
@@ -107,7 +107,7 @@ def test_error_frame_matching_the_data_corrects_better():
     for truth in ("local", "world"):
         train = make_samples(2000, seed=3, frame=truth, radius_m=0.5)
         test = make_samples(400, seed=4, frame=truth, radius_m=0.45)
-        after = {f: evaluate(build_model("lut", train, error_frame=f), test)["orientation_deg"]["after"]["mean"]
+        after = {f: evaluate(build_model("lut", train, error_frame=f, bound=False), test)["orientation_deg"]["after"]["mean"]
                  for f in ("local", "world")}
         other = "world" if truth == "local" else "local"
         assert after[truth] < 0.5 * after[other]
@@ -132,7 +132,7 @@ def test_bad_parameters_rejected(train_world):
 
 
 def test_single_reading_matches_batch_in_the_local_frame(train_world, rng):
-    model = build_model("lut", train_world, error_frame="local")
+    model = build_model("lut", train_world, error_frame="local", bound=False)
     p = rng.uniform(-0.6, 0.6, (20, 3))
     q = rot.normalize(rng.normal(size=(20, 4)))
     cp, cq = model.correct(p, q)

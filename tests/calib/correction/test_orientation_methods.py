@@ -47,7 +47,7 @@ def errors(model, samples):
 @pytest.fixture(scope="module")
 def trained():
     train = synthetic_samples(TRAIN_N, seed=1)
-    return {m: build_model(m, train) for m in ("lut",) + NEW_METHODS}
+    return {m: build_model(m, train, bound=False) for m in ("lut",) + NEW_METHODS}
 
 
 @pytest.fixture(scope="module")
@@ -137,7 +137,7 @@ def test_continuous_in_orientation(trained, method):
 
 @pytest.mark.parametrize("method", NEW_METHODS)
 def test_heavy_ridge_falls_back_to_the_3d_table(trained, test_set, method):
-    model = build_model(method, synthetic_samples(TRAIN_N, seed=1), ridge=1e12, backfit=0)
+    model = build_model(method, synthetic_samples(TRAIN_N, seed=1), ridge=1e12, backfit=0, bound=False)
     p, q = test_set.tracker_position_m, test_set.tracker_quat_wxyz
     a, b = model.correct(p, q), trained["lut"].correct(p, q)
     assert_allclose(a[0], b[0], atol=1e-6)
@@ -148,14 +148,14 @@ def test_orientation_lut_falls_back_where_it_has_no_samples():
     """Samples only in x < 0: in the far x > 0 part of the grid the residual model holds zero."""
     train = synthetic_samples(4000, seed=3)
     train = train.subset(train.tracker_position_m[:, 0] < -0.2)
-    model = build_model("orientation-lut", train, orientation_cutoff=0.2)
+    model = build_model("orientation-lut", train, orientation_cutoff=0.2, bound=False)
     empty = model.arrays["weight"] == 0
     assert empty.any()
     assert_allclose(model.arrays["coef"][empty], 0.0, atol=0)
 
 
 def test_base_table_parameters_are_passed_through():
-    model = build_model("orientation-poly", synthetic_samples(800, seed=4), lut_resolution=0.1, degree=1)
+    model = build_model("orientation-poly", synthetic_samples(800, seed=4), lut_resolution=0.1, degree=1, bound=False)
     assert model.base.metadata["params"]["resolution"] == 0.1
     assert model.metadata["params"]["degree"] == 1
 
@@ -182,7 +182,7 @@ def test_inconsistent_file_arrays_are_rejected(trained, method):
 
 @pytest.mark.parametrize("method", NEW_METHODS)
 def test_receiver_serial_is_recorded(method):
-    model = build_model(method, synthetic_samples(300, seed=6), provenance={"receiver_serial": "RX-1"})
+    model = build_model(method, synthetic_samples(300, seed=6), provenance={"receiver_serial": "RX-1"}, bound=False)
     assert model.metadata["receiver_serial"] == "RX-1"
     assert model.base.metadata["receiver_serial"] == "RX-1"
 
@@ -190,8 +190,8 @@ def test_receiver_serial_is_recorded(method):
 @pytest.mark.parametrize("method", NEW_METHODS)
 def test_local_error_frame_works_too(test_set, method):
     train = synthetic_samples(2000, seed=7)
-    lut = build_model("lut", train, error_frame="local")
-    model = build_model(method, train, error_frame="local", backfit=1)
+    lut = build_model("lut", train, error_frame="local", bound=False)
+    model = build_model(method, train, error_frame="local", backfit=1, bound=False)
     assert model.error_frame == model.base.error_frame == "local"
     test = test_set.subset(lut.inside(test_set.tracker_position_m))
     assert errors(model, test)[1].mean() <= 0.5 * errors(lut, test)[1].mean()
