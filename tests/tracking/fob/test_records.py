@@ -6,7 +6,8 @@ from numpy.testing import assert_allclose
 
 from arreg.calib import rotations as rot
 from arreg.tracking.fob import scaling
-from arreg.tracking.fob.records import Format, Layout, decode_pose, decode_words, encode_pose, encode_record, encode_words
+from arreg.tracking.fob.records import (SCALAR_FORMATS, Format, Layout, decode_pose, decode_pose_one, decode_words,
+                                        decode_words_one, encode_pose, encode_record, encode_words)
 
 ERT_STEP_M = scaling.step(144.0) * scaling.INCH_M
 
@@ -105,3 +106,31 @@ def test_any_pose_in_range_round_trips_within_one_step(p, q, fmt):
     if fmt is Format.POSITION_QUATERNION:  # component-wise: within one step before renormalising
         raw = scaling.from_word(decode_words(np.frombuffer(data, np.uint8))[3:], 1.0)
         assert np.all(np.abs(raw - rot.canonical(rot.quat_conjugate(q))) <= scaling.step(1.0) + 1e-12)
+
+
+@pytest.mark.parametrize("fmt", sorted(SCALAR_FORMATS))
+@pytest.mark.parametrize("quaternion", ["conjugate", "as-is"])
+def test_one_record_in_plain_python_gives_the_numpy_paths_bits(fmt, quaternion):
+    """``decode_words_one``/``decode_pose_one`` (the serving path) against the batched numpy
+    decode: the same words and the same float bits, signs of zero included."""
+    rng = np.random.default_rng(7)
+    fmt = Format(fmt)
+    for i in range(1500):
+        words = encode_pose(rng.uniform(-3, 3, 3), rot.normalize(rng.normal(size=4)), fmt, 144.0)
+        if i % 3 == 0:  # arbitrary words too, not only what an encoder makes
+            words = rng.integers(-8192, 8192, size=len(words)) * 4
+        record = encode_words(words)
+        assert decode_words_one(record, fmt.n_words) == decode_words(np.frombuffer(record, np.uint8)).tolist()
+        try:
+            p, q = decode_pose(np.asarray(words)[None], fmt, 144.0, quaternion)
+        except ValueError:  # a zero quaternion: the scalar path refuses it too
+            with pytest.raises(ValueError):
+                decode_pose_one(words.tolist(), fmt, 144.0, quaternion)
+            continue
+        p1, q1 = decode_pose_one(words.tolist(), fmt, 144.0, quaternion)
+        for batched, one in ((p, p1), (q, q1)):
+            if batched is None:
+                assert one is None
+            else:
+                assert batched[0].tolist() == one and np.array_equal(np.signbit(batched[0]), np.signbit(one))
+
