@@ -72,7 +72,10 @@ class _DirectServer:
             except OSError:
                 return
             sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            self.clients.append(sock)
+            self._add(sock)
+
+    def _add(self, sock: socket.socket) -> None:
+        self.clients.append(sock)
 
     def wait_for_clients(self, count: int, timeout_s: float) -> bool:
         deadline = time.monotonic() + timeout_s
@@ -97,17 +100,11 @@ class _ThreadPerClientServer(_DirectServer):
         self.queues: list[queue.Queue] = []
         super().__init__()
 
-    def _accept(self) -> None:
-        while True:
-            try:
-                sock, _ = self._listener.accept()
-            except OSError:
-                return
-            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            q: queue.Queue = queue.Queue(256)
-            threading.Thread(target=self._write, args=(sock, q), daemon=True).start()
-            self.queues.append(q)
-            self.clients.append(sock)
+    def _add(self, sock: socket.socket) -> None:
+        q: queue.Queue = queue.Queue(256)
+        threading.Thread(target=self._write, args=(sock, q), daemon=True).start()
+        self.queues.append(q)
+        self.clients.append(sock)
 
     @staticmethod
     def _write(sock: socket.socket, q: queue.Queue) -> None:
