@@ -321,6 +321,9 @@ class FobDriver:
         self.streaming = False
         if c.rts_reset:
             self._reset_line()
+        # RUN: wake a flock its last host put to SLEEP (this driver's close() does), which the RTS
+        # reset would have done where RTS cannot reach the device (a pty, an adapter without it)
+        self.send(cmd.run())
         self.send(cmd.point())
         self._sleep(0.05)
         self.port.reset_input_buffer()

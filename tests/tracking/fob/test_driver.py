@@ -54,7 +54,7 @@ def test_start_up_bytes_for_an_ert_flock_and_no_position_scaling():
     port = Spy(emu, timeout=0.1)
     FobDriver(port, fast_config(birds=2, ert=True)).initialize()
     sent = bytes(port.sent)
-    assert sent.startswith(b"B") and b"P\x32\x03" in sent and b"P\x23\x01" in sent
+    assert sent.startswith(b"FB") and b"P\x32\x03" in sent and b"P\x23\x01" in sent  # RUN, POINT, AUTO-CONFIG, GROUP MODE
     assert b"\xf2]\xf2L\x0c\x00\xf3]\xf3L\x0c\x00" in sent
     assert b"P\x03" not in sent  # never POSITION SCALING with the ERT
     with pytest.raises(ValueError, match="not for an ERT"):
@@ -264,3 +264,15 @@ def test_autoconfig_wait_gives_up_at_the_bound():
     with pytest.raises(FobError, match=r"units \[1, 2, 3, 4\] not all running after 3 s"):
         _auto_config(port, FobConfig(birds=3, ert=True, rts_reset=False)).wait_until_running(bound_s=3.0)
     assert 3.0 <= port.monotonic() - t0 < 3.5
+
+
+def test_a_second_session_wakes_the_flock_the_first_put_to_sleep_without_rts():
+    """close() puts the flock to SLEEP; where RTS cannot reset it (a pty, an adapter without
+    RTS) the next session's start-up must wake it with RUN, or POINT fails with error 6."""
+    port = pushed_port()
+    for _ in range(2):
+        fob = FobDriver(port, fast_config(rts_reset=False))
+        fob.initialize()
+        assert len(fob.point()) == 1
+        fob.close()
+        port.is_open = True  # the same device, opened again by the next host
