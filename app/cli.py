@@ -77,6 +77,17 @@ def main(argv: list[str] | None = None) -> int:
         # stdout closed early (`arreg ... | head`): not an error of ours; silence the flush at exit
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except OSError as exc:
+        # the safety net: a filesystem or device error the command did not foresee is one line,
+        # naming the path, never a traceback (outputs are checked before work: commands/outputs.py)
+        print(f"arreg: error: {_os_error_line(exc)}", file=sys.stderr)
+        return 2 if exc.filename else 1
+
+
+def _os_error_line(exc: OSError) -> str:
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    names = [os.fspath(n) for n in (exc.filename, exc.filename2) if n is not None]
+    return ": ".join([" -> ".join(map(str, names)), reason] if names else [reason])
 
 
 if __name__ == "__main__":
