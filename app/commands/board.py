@@ -6,9 +6,13 @@ from __future__ import annotations
 
 import json
 
-# arreg.app.board.layout.PAPERS_MM's names, here so that --help and a wrong name cost no numpy
-# (a test keeps the two lists equal)
+from arreg.app.commands.arg_types import count, non_negative
+from arreg.app.commands.outputs import output_file
+
+# arreg.app.board.layout.PAPERS_MM's names and arreg.app.board.printing.DPI_RANGE, here so that
+# --help and a wrong value cost no numpy (tests/app/commands/test_board.py keeps them equal)
 PAPER_NAMES = ("a4", "a3", "letter", "tabloid")
+DPI_RANGE = (50, 1200)
 
 
 def configure(top) -> None:
@@ -25,8 +29,9 @@ def configure(top) -> None:
     p.add_argument("--paper", choices=PAPER_NAMES,
                    help="centre the board on this paper (portrait, or landscape when only that fits); "
                         "refused when the board does not fit. Default: a page to measure")
-    p.add_argument("--dpi", type=int, default=300, help="PNG resolution, dots per inch (default 300)")
-    p.add_argument("--margin", type=float, default=None, metavar="MM",
+    p.add_argument("--dpi", type=count(*DPI_RANGE), default=300,
+                   help=f"PNG resolution, dots per inch, {DPI_RANGE[0]}..{DPI_RANGE[1]} (default %(default)s)")
+    p.add_argument("--margin", type=non_negative, default=None, metavar="MM",
                    help="margin around board and scale bar, mm (default 15 on a page to measure; "
                         "with --paper the least clearance, default 5)")
     p.add_argument("--json", action="store_true", help="print what was written as JSON on stdout")
@@ -34,6 +39,7 @@ def configure(top) -> None:
 
 
 def _print(args) -> int:
+    output_file(args.output)  # before the fixture is read or a page painted
     from arreg.app.board.printing import print_board
     from arreg.tracking.resources import ASSETS_DIR
 

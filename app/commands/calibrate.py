@@ -9,11 +9,18 @@ from __future__ import annotations
 import json
 import sys
 
+from arreg.app.commands.arg_types import count, positive, real
+from arreg.app.commands.outputs import output_file
 from arreg.calib.errors import InputError
 
 # The distortion models of arreg.calib.intrinsics.DIST_MODELS, named here so that a wrong one is
 # refused before OpenCV is imported (a test keeps the two lists equal).
 DIST_MODEL_NAMES = ("k1k2", "k1k2p1p2", "k1k2p1p2k3", "rational")
+# Rendered views and stations are held in memory and each costs a render and a detection: 500 is
+# 25 times the default 20, past where more views change the fit.
+MAX_VIEWS = 500
+MAX_PASSES = 10  # the second pass (on undistorted images) is where the gain is; later ones repeat it
+MIN_STATIONS = 3  # hand-eye needs two independent rotations between stations
 
 
 def configure(top) -> None:
@@ -27,11 +34,15 @@ def configure(top) -> None:
     src.add_argument("--video", help="video file of the fixture")
     src.add_argument("--images", help="folder of images of the fixture")
     src.add_argument("--simulate", action="store_true", help="render views of the simulated lab's fixture")
-    c.add_argument("--frames", type=int, default=20, help="--simulate: number of views (default 20)")
-    c.add_argument("--every", type=int, default=1, help="use every Nth frame of a video/folder (default 1)")
-    c.add_argument("--dist-model", default="k1k2p1p2k3", help=" | ".join(DIST_MODEL_NAMES))
-    c.add_argument("--passes", type=int, default=2,
-                   help="detect+calibrate passes; later ones detect in undistorted images (default 2)")
+    c.add_argument("--frames", type=count(1, MAX_VIEWS), default=20,
+                   help=f"--simulate: number of views, frames 1..{MAX_VIEWS} (default %(default)s)")
+    c.add_argument("--every", type=count(1), default=1,
+                   help="use every Nth frame of a video/folder, frames (default %(default)s)")
+    c.add_argument("--dist-model", default="k1k2p1p2k3", choices=DIST_MODEL_NAMES,
+                   help="lens distortion coefficients fitted (default %(default)s)")
+    c.add_argument("--passes", type=count(1, MAX_PASSES), default=2,
+                   help=f"detect+calibrate passes, 1..{MAX_PASSES} times; later ones detect in undistorted images "
+                        "(default %(default)s)")
     _common(c)
     c.set_defaults(func=run_camera)
 
@@ -47,17 +58,21 @@ def configure(top) -> None:
     h.add_argument("--camera", help="camera JSON from 'arreg calibrate camera' (default: the rig's truth when simulating)")
     h.add_argument("--lab", default="unc-lab", help="--simulate: lab name or TOML (default unc-lab)")
     h.add_argument("--rig", help="--simulate: head rig TOML (default assets/fixtures/head_rig.toml)")
-    h.add_argument("--stations", type=int, default=20, help="--simulate: number of stations (default 20)")
+    h.add_argument("--stations", type=count(MIN_STATIONS, MAX_VIEWS), default=20,
+                   help=f"--simulate: number of stations, {MIN_STATIONS}..{MAX_VIEWS} (default %(default)s)")
     h.add_argument("--correction", metavar="TABLE",
                    help="correct tracker poses with this model (arreg lut build) before solving")
     h.add_argument("--refinement", default="joint", choices=("joint", "pose", "reprojection", "none"),
                    help="joint (default): bundle adjustment with per-station tracker corrections")
-    h.add_argument("--pixel-sigma", type=float, default=0.1, help="corner noise, px (default 0.1)")
-    h.add_argument("--tracker-rot-deg", type=float, default=1.5, help="tracker orientation noise, deg (default 1.5)")
-    h.add_argument("--tracker-pos-mm", type=float, default=5.0, help="tracker position noise, mm (default 5)")
-    h.add_argument("--video-start-s", type=float, help="--video: host time of frame 0 (default: first log time)")
-    h.add_argument("--latency-s", type=float, default=0.0, help="--video: tracker-to-video delay, s")
-    h.add_argument("--every", type=int, default=1, help="--video: use every Nth frame (default 1)")
+    h.add_argument("--pixel-sigma", type=positive, default=0.1, help="corner noise, px (default %(default)s)")
+    h.add_argument("--tracker-rot-deg", type=positive, default=1.5,
+                   help="tracker orientation noise, deg (default %(default)s)")
+    h.add_argument("--tracker-pos-mm", type=positive, default=5.0,
+                   help="tracker position noise, mm (default %(default)s)")
+    h.add_argument("--video-start-s", type=real(), help="--video: host time of frame 0, s (default: first log time)")
+    h.add_argument("--latency-s", type=real(), default=0.0,
+                   help="--video: tracker-to-video delay, s (default %(default)s)")
+    h.add_argument("--every", type=count(1), default=1, help="--video: use every Nth frame, frames (default %(default)s)")
     h.add_argument("--no-loo", action="store_true", help="skip the leave-one-out check")
     _common(h)
     h.set_defaults(func=run_head_camera)
@@ -65,17 +80,12 @@ def configure(top) -> None:
 
 def _common(p) -> None:
     p.add_argument("--fixture", help="fixture TOML (default assets/fixtures/board.toml)")
-    p.add_argument("--seed", type=int, default=0, help="simulation seed (default 0)")
+    p.add_argument("--seed", type=count(0), default=0, help="simulation seed (default 0)")
     p.add_argument("-o", "--output", required=True, help="JSON result to write")
     p.add_argument("--json", action="store_true", help="also print the JSON result on stdout")
 
 
 # --- shared helpers ---------------------------------------------------------------------------
-
-def _check_positive(name: str, value: int) -> None:
-    if value < 1:
-        raise InputError(None, name, f"must be >= 1, got {value}")
-
 
 def _fixture(args):
     from arreg.tracking.landmarks.layout import DEFAULT_FIXTURE, load_fixture
@@ -96,11 +106,7 @@ def _err(line: str) -> None:
 # --- arreg calibrate camera -------------------------------------------------------------------
 
 def run_camera(args) -> int:
-    _check_positive("--frames", args.frames)
-    _check_positive("--every", args.every)
-    _check_positive("--passes", args.passes)
-    if args.dist_model not in DIST_MODEL_NAMES:
-        raise InputError(None, "--dist-model", f"choose from {', '.join(DIST_MODEL_NAMES)}")
+    output_file(args.output)  # before any frame is read or rendered
     from arreg.app.calibration import intrinsics
     from arreg.app.progress import progress
 
@@ -142,14 +148,12 @@ def _print_camera(result) -> None:
 # --- arreg calibrate head-camera --------------------------------------------------------------
 
 def run_head_camera(args) -> int:
-    if args.simulate:
-        _check_positive("--stations", args.stations)
-    else:
+    if not args.simulate:
         if not args.tracker_log:
             raise InputError(None, "--tracker-log", "required with --video")
         if not args.camera:
             raise InputError(None, "--camera", "required with --video (run 'arreg calibrate camera' first)")
-        _check_positive("--every", args.every)
+    output_file(args.output)  # before any input is read or a station rendered
     from arreg.app.calibration import head_camera as hc
     from arreg.calib.head_camera import NoiseModel
 

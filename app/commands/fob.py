@@ -20,24 +20,35 @@ from __future__ import annotations
 import argparse
 import json
 
+from arreg.app.commands.arg_types import count, real
 from arreg.app.commands.tracker import fail as _fail
 from arreg.app.commands.tracker import record_readings, stream_readings
+
+# arreg.tracking.fob.commands.MAX_ADDRESS and HEMISPHERES, here so that --help and a wrong value
+# cost no driver import (tests/app/commands/test_fob.py keeps them equal)
+MAX_BIRDS = 126  # super-expanded addressing; the detected addressing may allow fewer (14 normal, 30 expanded)
+HEMISPHERE_NAMES = ("forward", "aft", "upper", "lower", "left", "right")
+BAUD_RATES = (2400, 4800, 9600, 19200, 38400, 57600, 115200)  # the FOB's dip-switch rates
+MAX_AUTOCONFIG_WAIT_S = 60.0  # the manual's wait is 0.6 s; the measured one gives up at 10 s
 
 
 def _port_options(p) -> None:
     p.add_argument("--port", required=True, help="serial device, pty link, pyserial URL or sim://LAB?birds=N&ert=1")
-    p.add_argument("--birds", type=int, default=None,
-                   help="number of sensors (default: the sensors the flock status lists)")
+    p.add_argument("--birds", type=count(1, MAX_BIRDS), default=None,
+                   help="number of sensors, birds (default: the sensors the flock status lists)")
     p.add_argument("--ert", action=argparse.BooleanOptionalAction, default=None,
                    help="Extended Range Transmitter behind an ERC at address 1 (default: detected from the model id)")
-    p.add_argument("--baud", type=int, default=115200, help="baud rate (default 115200)")
-    p.add_argument("--hemisphere", default="lower", help="forward|aft|upper|lower|left|right (default lower)")
+    p.add_argument("--baud", type=int, choices=BAUD_RATES, default=115200, metavar="RATE",
+                   help="serial line rate, bits per second: " + ", ".join(map(str, BAUD_RATES)) +
+                        " (default %(default)s)")
+    p.add_argument("--hemisphere", choices=HEMISPHERE_NAMES, default="lower",
+                   help="the transmitter hemisphere the receiver stays in (default %(default)s)")
     p.add_argument("--quaternion", choices=("conjugate", "as-is"), default="conjugate",
                    help="read the device quaternion conjugated (default; gives receiver2transmitter) or as-is (VRPN)")
     p.add_argument("--no-rts", action="store_true", help="skip the RTS reset pulse")
-    p.add_argument("--autoconfig-wait", type=float, default=None,
-                   help="seconds to wait after AUTO-CONFIG (default: measured by polling the flock status, "
-                        "0.6 s minimum, 10 s bound)")
+    p.add_argument("--autoconfig-wait", type=real(0.0, MAX_AUTOCONFIG_WAIT_S, open_minimum=True), default=None,
+                   help=f"seconds to wait after AUTO-CONFIG, s (at most {MAX_AUTOCONFIG_WAIT_S:g}; default: measured "
+                        "by polling the flock status, 0.6 s minimum, 10 s bound)")
 
 
 def _driver(args):
@@ -51,7 +62,8 @@ def _driver(args):
                              baud=args.baud, hemisphere=args.hemisphere, quaternion=args.quaternion,
                              rts_reset=not args.no_rts, format=Format.POSITION_QUATERNION)
     except ValueError as exc:
-        raise InputError(None, "options", str(exc)) from None
+        # what is left after argparse's checks: the birds (and ERT) the detected flock cannot take
+        raise InputError(None, "--birds/--ert", str(exc)) from None
 
 
 def info(args) -> int:
@@ -95,7 +107,7 @@ def configure(fob) -> None:
     p = sub.add_parser("stream", help="print readings", description="Stream receiver2transmitter readings "
                        "(metres, quaternion w,x,y,z); --json prints one JSON object per line.")
     _port_options(p)
-    p.add_argument("--count", type=int, default=None, help="stop after K readings (default: until Ctrl-C)")
+    p.add_argument("--count", type=count(1), default=None, help="stop after K readings, K >= 1 (default: until Ctrl-C)")
     p.add_argument("--json", action="store_true", help='JSON lines {"t", "bird", "position_m", "quaternion_wxyz"}')
     p.set_defaults(func=stream)
     p = sub.add_parser("record", help="write a timestamped tracker log",
@@ -103,6 +115,6 @@ def configure(fob) -> None:
                                    "written atomically when recording ends (--count, Ctrl-C or SIGTERM).")
     _port_options(p)
     p.add_argument("-o", "--output", required=True, help="log file to write")
-    p.add_argument("--count", type=int, default=None, help="stop after K readings (default: until Ctrl-C)")
+    p.add_argument("--count", type=count(1), default=None, help="stop after K readings, K >= 1 (default: until Ctrl-C)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=record)

@@ -3,7 +3,13 @@ from __future__ import annotations
 
 import json
 
+from arreg.app.commands.arg_types import count, positive
+from arreg.app.commands.outputs import output_file
 from arreg.calib.errors import InputError
+
+# a simulated session is held in memory (as arreg sim collect's, which has the same bound)
+MAX_SIMULATED_SAMPLES = 100_000
+MIN_POSES = 3  # AX=YB needs three poses (two independent rotations) at least
 
 PROCEDURES = ("hand-eye", "paper")  # arreg.calib.loop_calibration.PROCEDURES, refused before numpy loads
 
@@ -11,6 +17,8 @@ PROCEDURES = ("hand-eye", "paper")  # arreg.calib.loop_calibration.PROCEDURES, r
 def run_calibrate(args) -> int:
     if not args.journal and not args.lab:
         raise InputError(None, "arguments", "give a JOURNAL (arreg collect) or --lab to simulate a session")
+    if args.output:
+        output_file(args.output)  # before the journal is read or a session simulated
     from arreg.app.calibration import loop
 
     source = loop.journal_samples(args.journal, args.lab) if args.journal else \
@@ -89,14 +97,20 @@ def configure(p) -> None:
                                    "error against the simulator's truth.")
     c.add_argument("journal", nargs="?", metavar="JOURNAL", help="collection journal (arreg collect)")
     c.add_argument("--lab", help="simulated lab (for truth, square touches, or to simulate a session)")
-    c.add_argument("--samples", type=int, default=2000, help="samples to simulate without a journal (2000)")
-    c.add_argument("--seed", type=int, default=0, help="seed of the simulated session / square touches (0)")
+    c.add_argument("--samples", type=count(1, MAX_SIMULATED_SAMPLES), default=2000,
+                   help=f"samples to simulate without a journal, 1..{MAX_SIMULATED_SAMPLES} (default %(default)s)")
+    c.add_argument("--seed", type=count(0), default=0,
+                   help="seed of the simulated session / square touches (default %(default)s)")
     c.add_argument("--procedure", choices=PROCEDURES, default="hand-eye",
                    help="hand-eye: AX=YB (default); paper: square touches for Frame-to-Faro and Frame-to-FOB")
-    c.add_argument("--count", type=int, default=200, help="poses nearest the transmitter to use (200)")
-    c.add_argument("--max-distance", dest="max_distance", type=float, help="only poses within this range (m)")
-    c.add_argument("--method", default="auto", choices=("shah", "li", "lsq", "auto"), help="AX=YB solver (auto)")
-    c.add_argument("--square", type=float, default=0.6, help="side of the touched square, m (paper procedure)")
+    c.add_argument("--count", type=count(MIN_POSES), default=200,
+                   help=f"poses nearest the transmitter to use, >= {MIN_POSES} (default %(default)s)")
+    c.add_argument("--max-distance", dest="max_distance", type=positive,
+                   help="only poses within this range of the transmitter, m (default: no limit)")
+    c.add_argument("--method", default="auto", choices=("shah", "li", "lsq", "auto"),
+                   help="AX=YB solver (default %(default)s)")
+    c.add_argument("--square", type=positive, default=0.6,
+                   help="side of the touched square, m (paper procedure; default %(default)s)")
     c.add_argument("--recalibrate", action="store_true",
                    help="also re-run the calibration on LUT-corrected readings and report the effect")
     c.add_argument("-o", "--output", help="write the auxiliary transforms JSON (arreg collect --aux, arreg import)")

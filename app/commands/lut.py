@@ -7,13 +7,23 @@ from __future__ import annotations
 import json
 import sys
 
+from arreg.app.commands.arg_types import count, fraction, positive, real
+from arreg.app.commands.outputs import output_file
 from arreg.calib.correction import method_names
+from arreg.calib.errors import InputError
 from arreg.calib.correction.error_frame import DEFAULT_ERROR_FRAME, ERROR_FRAMES
 from arreg.calib.correction.table_options import CORNER_MODES, TableOptions
 from arreg.calib.noise_cutoffs import (MAX_NOISE_ORI, MAX_NOISE_POS_M, TRUTH_MAX_NOISE_ORI, TRUTH_MAX_NOISE_POS_M,
                                        NoiseCutoffs)
 
 TABLE = TableOptions()
+
+# The table's grid covers the samples' box (a few metres): below 1 cm spacing it holds tens of
+# millions of points, each resampled from its neighbours, for a tracker whose noise cut-off is 20 mm.
+MIN_RESOLUTION_M = 0.01
+MAX_RESOLUTION_M = 1.0
+MAX_MIN_SAMPLES = 10_000  # more than the paper's 12801-sample session puts within any cut-off
+MAX_DEGREE = 6  # arreg.calib.correction.polynomial.MAX_DEGREE, the highest its held-out choice tries
 
 
 def configure(lut) -> None:
@@ -31,23 +41,36 @@ def configure(lut) -> None:
                         "options given) unless another beats it by more than the best one's standard error; it "
                         "prints every candidate's score and stores them in the model's metadata ('auto'). "
                         "It fits 13 candidates 5 times: 2-4 minutes for 12801 samples on 2 cores")
-    b.add_argument("--resolution", type=float, default=TABLE.resolution, help="lut grid spacing, m (default 0.05)")
-    b.add_argument("--sigma", type=float, default=TABLE.sigma, help="lut Gaussian sigma, m (default 0.05)")
-    b.add_argument("--cutoff", type=float, default=TABLE.cutoff, help="lut kernel cut-off radius, m (default 0.15)")
-    b.add_argument("--min-samples", type=int, default=TABLE.min_samples, help="lut: samples needed within the cut-off (default 2)")
-    b.add_argument("--min-weight", type=float, default=TABLE.min_weight, help="lut: total Gaussian weight needed (default 0.01)")
+    b.add_argument("--resolution", type=real(MIN_RESOLUTION_M, MAX_RESOLUTION_M), default=TABLE.resolution,
+                   help=f"lut grid spacing, m ({MIN_RESOLUTION_M:g}..{MAX_RESOLUTION_M:g}; default %(default)s)")
+    b.add_argument("--sigma", type=positive, default=TABLE.sigma, help="lut Gaussian sigma, m (default %(default)s)")
+    b.add_argument("--cutoff", type=positive, default=TABLE.cutoff,
+                   help="lut kernel cut-off radius, m (default %(default)s)")
+    b.add_argument("--min-samples", type=count(1, MAX_MIN_SAMPLES), default=TABLE.min_samples,
+                   help="lut: samples needed within the cut-off (default %(default)s)")
+    b.add_argument("--min-weight", type=real(0.0), default=TABLE.min_weight,
+                   help="lut: total Gaussian weight needed, a sum of per-sample weights each a fraction <= 1 "
+                        "(default %(default)s)")
     b.add_argument("--corners", default=TABLE.corners, choices=CORNER_MODES,
                    help="lut: how corner rotations are combined (default slerp, the paper's)")
-    b.add_argument("--degree", type=int, default=None, help="polynomial degree (default: chosen by held-out error; auto tries its own)")
-    b.add_argument("--max-noise-pos", type=float, default=MAX_NOISE_POS_M, help="tracker position noise cut-off, m")
-    b.add_argument("--max-noise-ori", type=float, default=MAX_NOISE_ORI, help="tracker orientation noise cut-off")
-    b.add_argument("--truth-max-noise-pos", type=float, default=TRUTH_MAX_NOISE_POS_M, help="truth position noise cut-off, m")
-    b.add_argument("--truth-max-noise-ori", type=float, default=TRUTH_MAX_NOISE_ORI, help="truth orientation noise cut-off")
+    b.add_argument("--degree", type=count(1, MAX_DEGREE), default=None,
+                   help=f"polynomial degree, 1..{MAX_DEGREE} (default: chosen by held-out error; auto tries its own)")
+    b.add_argument("--max-noise-pos", type=positive, default=MAX_NOISE_POS_M,
+                   help="tracker position noise cut-off, m (default %(default)s)")
+    b.add_argument("--max-noise-ori", type=positive, default=MAX_NOISE_ORI,
+                   help="tracker orientation noise cut-off, the unit-vector metric: a ratio, 0.05 is about 2.9 deg "
+                        "(default %(default)s)")
+    b.add_argument("--truth-max-noise-pos", type=positive, default=TRUTH_MAX_NOISE_POS_M,
+                   help="truth position noise cut-off, m (default %(default)s)")
+    b.add_argument("--truth-max-noise-ori", type=positive, default=TRUTH_MAX_NOISE_ORI,
+                   help="truth orientation noise cut-off, the unit-vector metric: a ratio, 0.018 is about 1.0 deg "
+                        "(default %(default)s)")
     b.add_argument("--error-frame", choices=ERROR_FRAMES, default=DEFAULT_ERROR_FRAME,
                    help=f"side of the measured rotation the error is applied on (default {DEFAULT_ERROR_FRAME}, "
                         "which corrects better on held-out data)")
     b.add_argument("--json", action="store_true", help="print the model's metadata as JSON on stdout")
-    b.add_argument("--quiet", action="store_true", help="no progress bar (shown on a terminal for the error bound's fits and --method auto)")
+    b.add_argument("--quiet", "--no-progress", dest="quiet", action="store_true",
+                   help="no progress bar (shown on a terminal for the error bound's fits and --method auto)")
     b.set_defaults(func=_build)
 
     a = sub.add_parser("apply", help="correct every tracker row of an interchange CSV",
@@ -93,7 +116,8 @@ def configure(lut) -> None:
                                    "mm (float32); voxels outside the calibrated data hold 1000.")
     v.add_argument("model", help="model file from 'arreg lut build' (with its error bound)")
     v.add_argument("-o", "--output", required=True, help="NRRD volume to write (.nrrd)")
-    v.add_argument("--spacing-mm", type=float, default=20.0, help="voxel size, mm (default 20)")
+    v.add_argument("--spacing-mm", type=positive, default=20.0,
+                   help="voxel size, mm (default %(default)s; at most 8 million voxels over the model's box)")
     v.add_argument("--orientation", default="p95", metavar="SUMMARY",
                    help="receiver orientation the bound is taken at: p95 (default; per voxel, the 95th percentile "
                         "over the orientations the model was calibrated with), median, identity, or a quaternion "
@@ -102,11 +126,12 @@ def configure(lut) -> None:
                    help="also write a label map (.nrrd, uint8): 0 outside the calibrated data, 1 bound < 1 mm, "
                         "2 < 2 mm, 3 < 5 mm, 4 above")
     v.add_argument("--json", action="store_true", help="print the regions as JSON on stdout")
-    v.add_argument("--quiet", action="store_true", help="no progress bar (shown on a terminal)")
+    v.add_argument("--quiet", "--no-progress", dest="quiet", action="store_true", help="no progress bar (shown on a terminal)")
     v.set_defaults(func=_volume)
 
 
 def _build(args) -> int:
+    output_file(args.output)
     from arreg.app.correction.build_file import build_model_file
 
     table = TableOptions(args.resolution, args.sigma, args.cutoff, args.min_samples, args.min_weight, args.corners)
@@ -124,6 +149,7 @@ def _warn(warnings) -> None:
 
 
 def _apply(args) -> int:
+    output_file(args.output)
     from arreg.app.correction.apply_file import correct_csv
 
     corrected = correct_csv(args.model, args.input, args.output, uncertainty=args.uncertainty)
@@ -151,6 +177,13 @@ def _check(args) -> int:
 
 
 def _volume(args) -> int:
+    import os
+
+    output_file(args.output)
+    if args.labels is not None:
+        output_file(args.labels)
+        if os.path.abspath(args.labels) == os.path.abspath(args.output):
+            raise InputError(args.output, None, "the volume and --labels must be different files")
     from arreg.app.correction.volume_file import write_volume_file
     from arreg.app.progress import progress
 

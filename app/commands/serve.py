@@ -13,7 +13,8 @@ import json
 import signal
 import sys
 
-from arreg.app.commands.tracker import positive_seconds
+from arreg.app.commands.arg_types import positive
+from arreg.app.commands.outputs import output_file
 
 DEFAULT_IGTL = "127.0.0.1:18944"
 
@@ -32,6 +33,11 @@ def igtl_address(text: str) -> tuple[str, int]:
 
 
 def run(args) -> int:
+    if args.fob_link is not None:  # the one path written: checked before the model is read or the port opened
+        from arreg.tracking.fob.proxy import check_link_path
+
+        if not check_link_path(args.fob_link):  # a stale link of a killed service is fine; anything else is refused
+            output_file(args.fob_link)
     from arreg.app.serve.service import ServeOptions, serve
     from arreg.app.serve.status import status_json_line
 
@@ -90,10 +96,10 @@ def configure(p) -> None:
     p.add_argument("--outside", choices=("raw", "correct"), default="raw",
                    help="a reading outside the model's support: serve it as read under NAME too (raw, the default; "
                         "counted in the status) or the model's extrapolation (correct)")
-    p.add_argument("--timeout", type=positive_seconds, default=None,
-                   help="igtl:// source: seconds for the connection and the first reading (default 5)")
-    p.add_argument("--duration", type=positive_seconds, default=None, metavar="S",
-                   help="stop after S seconds (default: until Ctrl-C or SIGTERM)")
+    p.add_argument("--timeout", type=positive, default=None,
+                   help="igtl:// source: seconds for the connection and the first reading, s (default 5)")
+    p.add_argument("--duration", type=positive, default=None, metavar="S",
+                   help="stop after S seconds, s (default: until Ctrl-C or SIGTERM)")
     p.add_argument("--wait-idle", action="store_true",
                    help="a Flock of Birds source: confirm every record by the idle line after it (+0.3 ms a "
                         "reading) instead of accepting a complete, plausible record at once while the stream is "

@@ -18,6 +18,9 @@ import math
 import signal
 import sys
 
+from arreg.app.commands.arg_types import count, positive
+from arreg.app.commands.outputs import output_file
+
 
 def sigterm_as_interrupt() -> None:
     def handler(signum, frame):
@@ -92,7 +95,9 @@ def stream_readings(open_tracker, args) -> int:
 
 def record_readings(open_tracker, args) -> int:
     """Record ``args.count`` readings (until Ctrl-C / SIGTERM without) of the tracker
-    ``open_tracker(args)`` opens into the log ``args.output``; what was read is kept on a failure."""
+    ``open_tracker(args)`` opens into the log ``args.output``; what was read is kept on a failure.
+    The output is checked before the tracker is opened: a wrong ``-o`` never costs a session."""
+    output_file(args.output)
     from arreg.app.progress import progress
     from arreg.tracking.fob.log import record_log
     from arreg.tracking.tracker_port import TrackerError
@@ -108,39 +113,15 @@ def record_readings(open_tracker, args) -> int:
     return print_recording(summary, args.output, args.json)
 
 
-def positive_seconds(text: str) -> float:
-    """An argparse type: a positive, finite number of seconds."""
-    import argparse
-
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive number of seconds, not {text!r}")
-    return value
-
-
-def _count(text: str) -> int:
-    import argparse
-
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive whole number, not {text!r}")
-    return value
-
-
 def _common(p) -> None:
     p.add_argument("--port", required=True,
                    help="igtl://HOST:PORT/DEVICE[?units=m] (OpenIGTLink, e.g. PlusServer), or a Flock of Birds: "
                         "serial device, pty link, pyserial URL or sim://LAB?birds=N&ert=1")
-    p.add_argument("--timeout", type=positive_seconds, default=None,
-                   help="OpenIGTLink: seconds for the connection and the device's first message "
+    p.add_argument("--timeout", type=positive, default=None,
+                   help="OpenIGTLink: seconds for the connection and the device's first message, s "
                         "(default: the URL's timeout=, else 5)")
-    p.add_argument("--count", type=_count, default=None, help="stop after K readings (default: until Ctrl-C)")
+    p.add_argument("--count", type=count(1), default=None,
+                   help="stop after K readings, K >= 1 (default: until Ctrl-C)")
 
 
 def configure(tracker) -> None:
