@@ -129,6 +129,7 @@ CONTROL_ERRORS = {"camera": "no-such-lab.toml", "head-camera": "no-such-video.mp
 def test_controls_accept_the_valid_files(kind, valid, tmp_path, capsys):
     src = _place(valid, kind, tmp_path)
     out = tmp_path / "out" / OUTPUT.get(kind, "out.csv")
+    out.parent.mkdir()  # an output file's folder must exist (commands/outputs.py), as with cp
     code, _, err = _run(COMMANDS[kind](valid, str(src), str(out)), capsys)
     if kind in CONTROL_ERRORS:
         assert code == 2 and CONTROL_ERRORS[kind] in err and src.name not in err, err
@@ -434,6 +435,134 @@ def test_malformed_table_figures(campaign):
                     known_failures=sorted(known))
     assert len(CASES) >= 30
     assert [f for f in failures if f.split("/")[0] not in known] == []
+
+
+# --- output paths checked before any work (issue 16 part 1): lut, collect, sim, fob, tracker, serve, ----
+# --- loop, calibrate, import, board -------------------------------------------------------------------
+# Each command is given a wrong output and an input that does not exist (a port, a journal, a lab, a
+# recording): the one error line must name the output, which proves the output was checked before the
+# input was read, a device opened or anything simulated. Targets are made under out/ by OUTPUT_SPOTS.
+
+MISSING = "/no/such/input"  # any input a command would read or open first if it checked the output late
+OUTPUT_COMMANDS_A: dict[str, tuple[str, Callable[[dict, str], list[str]]]] = {
+    # name: (the output's file name, argv)
+    "lut build": ("model.npz", lambda v, o: ["lut", "build", MISSING + ".csv", "-o", o]),
+    "lut apply": ("corrected.csv", lambda v, o: ["lut", "apply", str(v["model"]), MISSING + ".csv", "-o", o]),
+    "lut volume": ("bound.nrrd", lambda v, o: ["lut", "volume", MISSING + ".npz", "-o", o]),
+    "lut volume --labels": ("labels.nrrd", lambda v, o: ["lut", "volume", MISSING + ".npz", "-o",
+                                                         str(Path(v["csv"]).parent / "bound.nrrd"), "--labels", o]),
+    "collect": ("journal.sqlite", lambda v, o: ["collect", "--journal", o, "--port", MISSING, "--samples", "3",
+                                                "--quiet"]),
+    "collect export": ("samples.csv", lambda v, o: ["collect", "export", MISSING + ".sqlite", "-o", o]),
+    "sim collect": ("session.csv", lambda v, o: ["sim", "collect", "--lab", MISSING + ".toml", "--samples", "100000",
+                                                 "-o", o, "--quiet"]),
+    "fob record": ("fob.log", lambda v, o: ["fob", "record", "--port", MISSING, "-o", o]),
+    "tracker record": ("tracker.log", lambda v, o: ["tracker", "record", "--port", MISSING, "-o", o]),
+    "serve --fob-link": ("fob-link", lambda v, o: ["serve", "--port", MISSING, "--model", MISSING + ".npz",
+                                                   "--fob-link", o]),
+    "loop calibrate": ("aux.json", lambda v, o: ["loop", "calibrate", MISSING + ".sqlite", "-o", o]),
+    "calibrate camera": ("camera.json", lambda v, o: ["calibrate", "camera", "--images", MISSING, "-o", o]),
+    "calibrate head-camera": ("head_camera.json", lambda v, o: ["calibrate", "head-camera", "--simulate", "--camera",
+                                                                MISSING + ".json", "-o", o]),
+    "import unc": ("unc.csv", lambda v, o: ["import", "unc", MISSING + ".unc", "--aux", str(v["aux"]), "-o", o]),
+    "import ndi": ("ndi.csv", lambda v, o: ["import", "ndi", MISSING + ".tsv", "-o", o]),
+    "board print": ("board.pdf", lambda v, o: ["board", "print", "--fixture", MISSING + ".toml", "-o", o]),
+}
+# folder outputs: an existing folder is fine (a missing one, and its parents, are made)
+OUTPUT_FOLDER_COMMANDS_A: dict[str, tuple[str, Callable[[dict, str], list[str]]]] = {
+    "collect plan": ("plan", lambda v, o: ["collect", "plan", "--lab", MISSING + ".toml", "--samples", "3", "-o", o]),
+}
+
+
+def _output_spot(out_dir: Path, spot: str, name: str) -> tuple[Path, str]:
+    """A wrong output of kind ``spot`` under ``out_dir``, and the reason the error must give."""
+    if spot == "existing-folder":
+        (out_dir / name).mkdir()
+        (out_dir / name / "inside.txt").write_bytes(SENTINEL)
+        return out_dir / name, "is a folder"
+    if spot == "existing-file":
+        (out_dir / name).write_bytes(SENTINEL)
+        return out_dir / name, "is a file"
+    if spot == "under-a-file":
+        (out_dir / "plain.csv").write_bytes(SENTINEL)
+        return out_dir / "plain.csv" / name, "is a file, not a folder"
+    assert spot == "missing-parent"
+    return out_dir / "no-such-folder" / name, "does not exist"
+
+
+def _assert_refused_output(code, err, target: Path, reason: str, out_dir: Path, before) -> None:
+    assert code == 2, f"exit {code}: {err}"
+    assert "Traceback" not in err
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith(f"arreg: error: {target}: ") and reason in lines[0], lines[0]
+    assert MISSING not in lines[0], "the input was read before the output was checked"
+    assert _listing(out_dir) == before, "output directory changed"
+
+
+@pytest.mark.parametrize("spot", ["existing-folder", "under-a-file", "missing-parent"])
+@pytest.mark.parametrize("command", sorted(OUTPUT_COMMANDS_A))
+def test_wrong_output_file_is_refused_before_work(command, spot, valid, tmp_path, capsys):
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    name, argv = OUTPUT_COMMANDS_A[command]
+    target, reason = _output_spot(out_dir, spot, name)
+    if command == "serve --fob-link" and spot == "existing-folder":
+        reason = "is a directory"  # the pty link's own check: a stale link is replaced, anything else refused
+    before = _listing(out_dir)
+    code, _, err = _run(argv(valid, str(target)), capsys)
+    _assert_refused_output(code, err, target, reason, out_dir, before)
+
+
+@pytest.mark.parametrize("spot", ["existing-file", "under-a-file"])
+@pytest.mark.parametrize("command", sorted(OUTPUT_FOLDER_COMMANDS_A))
+def test_wrong_output_folder_is_refused_before_work(command, spot, valid, tmp_path, capsys):
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    name, argv = OUTPUT_FOLDER_COMMANDS_A[command]
+    target, reason = _output_spot(out_dir, spot, name)
+    before = _listing(out_dir)
+    code, _, err = _run(argv(valid, str(target)), capsys)
+    _assert_refused_output(code, err, target, reason, out_dir, before)
+
+
+def test_a_failed_plan_leaves_no_empty_folder(tmp_path, capsys):
+    target = tmp_path / "runs" / "plan"
+    code, _, err = _run(["collect", "plan", "--lab", str(tmp_path / "no-such-lab.toml"), "--samples", "3",
+                         "-o", str(target)], capsys)
+    assert code == 2 and "no-such-lab.toml" in err and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize("argv, work", [
+    (["fob", "record", "--port", "sim://unc-lab", "--count", "5"], "arreg.tracking.fob.detect.open_detected"),
+    (["tracker", "record", "--port", "sim://unc-lab", "--count", "5"], "arreg.tracking.tracker_port.open_tracker"),
+    (["collect", "--samples", "3", "--quiet", "--journal"], "arreg.app.collection.run.run_collection"),
+    (["sim", "collect", "--samples", "100000", "--quiet"], "arreg.app.simulated_lab.session_csv.collect_session_csv"),
+], ids=["fob record", "tracker record", "collect", "sim collect"])
+def test_a_wrong_output_starts_nothing(argv, work, tmp_path, capsys, monkeypatch):
+    """With valid inputs: the device is never opened, the session never simulated."""
+    import importlib
+
+    module, name = work.rsplit(".", 1)
+
+    def started(*args, **kwargs):
+        raise AssertionError(f"{work} was called despite a wrong output")
+    monkeypatch.setattr(importlib.import_module(module), name, started)
+    (tmp_path / "taken").mkdir()
+    target = tmp_path / "taken"
+    argv = argv + [str(target)] if argv[-1] == "--journal" else argv + ["-o", str(target)]
+    code, _, err = _run(argv, capsys)
+    assert code == 2 and err == f"arreg: error: {target}: is a folder; a file name is wanted here\n", err
+    assert list(target.iterdir()) == []
+
+
+def test_an_existing_journal_is_refused_before_the_session_starts(tmp_path, capsys, monkeypatch):
+    journal = tmp_path / "j.sqlite"
+    journal.write_bytes(SENTINEL)
+    code, _, err = _run(["collect", "--journal", str(journal), "--port", MISSING, "--samples", "3"], capsys)
+    assert code == 2 and err.startswith(f"arreg: error: {journal}: journal already exists"), err
+    assert journal.read_bytes() == SENTINEL
 
 
 # --- random corruptions: the same promise for files nobody wrote by hand -------------------------

@@ -55,7 +55,7 @@ def test_packaged_board_does_not_fit_a4(tmp_path, capsys):
     ("board.jpg", "unknown output format '.jpg'"),
     ("board", r"unknown output format '\(no extension\)'"),
     ("missing/board.pdf", "folder .* does not exist"),
-    (".", "is a directory"),
+    (".", "is a folder; a file name is wanted here"),
 ])
 def test_bad_output_is_refused_before_any_work(tmp_path, capsys, monkeypatch, name, match):
     import arreg.app.board.printing as printing
@@ -72,12 +72,31 @@ def test_bad_output_is_refused_before_any_work(tmp_path, capsys, monkeypatch, na
 
 
 @pytest.mark.parametrize("args, match", [
-    (["--dpi", "20"], "--dpi: expected a whole number 50..1200"),
-    (["--margin", "-3"], "--margin: must be a finite length"),
-    (["--fixture", "nope.toml"], "nope.toml"),
+    (["--fixture", "nope.toml"], "nope.toml"),  # --dpi and --margin: test_numeric_options_are_bounded_at_parse_time
 ])
 def test_bad_options_are_one_line_errors(tmp_path, capsys, args, match):
     assert main(["board", "print", "-o", str(tmp_path / "b.png"), *args]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and match in err
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["board", "print", "-o", "b.png", "--dpi", "0"], "argument --dpi: must be >= 50, got 0"),
+    (["board", "print", "-o", "b.png", "--dpi", "100000"], "argument --dpi: must be <= 1200"),
+    (["board", "print", "-o", "b.pdf", "--margin", "-1"], "argument --margin: must be >= 0"),
+])
+def test_numeric_options_are_bounded_at_parse_time(argv, message, capsys):
+    """Issue 16 part 2: a count or number out of range is refused by argparse, naming the option,
+    before any input is read (the inputs named here do not exist)."""
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err.splitlines()[-1]
+
+
+def test_the_command_s_dpi_range_is_the_printer_s():
+    from arreg.app.board.printing import DPI_RANGE
+    from arreg.app.commands import board
+
+    assert board.DPI_RANGE == DPI_RANGE

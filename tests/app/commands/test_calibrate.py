@@ -70,8 +70,10 @@ def test_unknown_distortion_model_is_refused_with_the_library_s_names(tmp_path, 
     from arreg.calib.intrinsics import DIST_MODELS
 
     assert DIST_MODEL_NAMES == tuple(DIST_MODELS)
-    assert main(["calibrate", "camera", "--simulate", "--dist-model", "k9", "-o", str(tmp_path / "o.json")]) == 2
-    assert capsys.readouterr().err == f"arreg: error: --dist-model: choose from {', '.join(DIST_MODELS)}\n"
+    with pytest.raises(SystemExit) as exc:
+        main(["calibrate", "camera", "--simulate", "--dist-model", "k9", "-o", str(tmp_path / "o.json")])
+    assert exc.value.code == 2
+    assert "argument --dist-model: invalid choice: 'k9' (choose from " in capsys.readouterr().err
     assert not (tmp_path / "o.json").exists()
 
 
@@ -87,3 +89,21 @@ def test_head_camera_simulated_on_the_a4_board(tmp_path, capsys):
     assert r["stations"] >= 5 and r["truth"]["rotation_error_deg"] < 5 and r["truth"]["translation_error_mm"] < 60
     assert r["fixture"] == load_fixture(a4).record() and r["provenance"]["inputs"]["fixture"]["sha256"]
     assert "RESULT vs simulator truth" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["calibrate", "camera", "--simulate", "--frames", "0", "-o", "c.json"], "argument --frames: must be >= 1, got 0"),
+    (["calibrate", "camera", "--simulate", "--frames", "100000", "-o", "c.json"], "argument --frames: must be <= 500"),
+    (["calibrate", "camera", "--images", "none", "--every", "0", "-o", "c.json"], "argument --every: must be >= 1"),
+    (["calibrate", "camera", "--simulate", "--passes", "0", "-o", "c.json"], "argument --passes: must be >= 1"),
+    (["calibrate", "head-camera", "--simulate", "--stations", "2", "-o", "h.json"], "argument --stations: must be >= 3"),
+    (["calibrate", "head-camera", "--simulate", "--pixel-sigma", "0", "-o", "h.json"], "argument --pixel-sigma: must be > 0"),
+    (["calibrate", "head-camera", "--simulate", "--latency-s", "nan", "-o", "h.json"], "argument --latency-s: must be a finite"),
+])
+def test_numeric_options_are_bounded_at_parse_time(argv, message, capsys):
+    """Issue 16 part 2: a count or number out of range is refused by argparse, naming the option,
+    before any input is read (the inputs named here do not exist)."""
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err.splitlines()[-1]

@@ -239,3 +239,21 @@ def test_plan_files_and_bad_plans(tmp_path, capsys):
     assert main(["collect", "--port", "/dev/null", "--plan", str(tmp_path / "bad.json"), "--journal",
                  str(tmp_path / "j.sqlite")]) == 2
     assert "bad.json: not a collection plan" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["collect", "--journal", "j.sqlite", "--samples", "0"], "argument --samples: must be >= 1, got 0"),
+    (["collect", "--journal", "j.sqlite", "--samples", "99999999999999999999"], "argument --samples: must be <= 1000000"),
+    (["collect", "--journal", "j.sqlite", "--tracker-readings", "0"], "argument --tracker-readings: must be >= 1"),
+    (["collect", "--journal", "j.sqlite", "--orientations", "--az-step", "0"], "argument --az-step: must be > 0"),
+    (["collect", "--journal", "j.sqlite", "--autoconfig-wait", "inf"], "argument --autoconfig-wait: must be a finite"),
+    (["collect", "plan", "--samples", "-3", "-o", "p"], "argument --samples: must be >= 1, got -3"),
+    (["collect", "plan", "--samples", "3", "--dwell", "nan", "-o", "p"], "argument --dwell: must be a finite number"),
+])
+def test_numeric_options_are_bounded_at_parse_time(argv, message, capsys):
+    """Issue 16 part 2: a count or number out of range is refused by argparse, naming the option,
+    before any input is read (the inputs named here do not exist)."""
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err.splitlines()[-1]

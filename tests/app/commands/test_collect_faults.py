@@ -94,7 +94,7 @@ def test_read_only_folder_stops_a_new_session_before_the_device_is_opened(tmp_pa
     with read_only(folder):
         rc = main(_argv(folder / "j.sqlite", 10))
     line = _refusal(capsys, campaign, "read_only_folder", rc, device_spy, list(folder.iterdir()) == [], tmp_path)
-    assert str(folder / "j.sqlite") in line and "cannot open journal" in line, line
+    assert str(folder / "j.sqlite") in line and "is not writable" in line, line  # outputs.output_file, before the journal
 
 
 @pytest.mark.reliability

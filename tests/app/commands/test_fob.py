@@ -107,3 +107,33 @@ def test_stream_and_record_over_a_pty_without_flags(emulator_link, capsys, tmp_p
     assert main(["fob", "record", "--port", emulator_link, "--count", "30", "-o", str(out)]) == 0
     log = read_log(out)
     assert len(log) == 30 and set(log.readings.bird) == {2}
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["fob", "stream", "--port", "/no/such/port", "--count", "0"], "argument --count: must be >= 1, got 0"),
+    (["fob", "stream", "--port", "/no/such/port", "--count", "-3"], "argument --count: must be >= 1, got -3"),
+    (["fob", "record", "--port", "/no/such/port", "-o", "x.log", "--count", "-1"], "argument --count: must be >= 1"),
+    (["fob", "info", "--port", "/no/such/port", "--birds", "0"], "argument --birds: must be >= 1"),
+    (["fob", "info", "--port", "/no/such/port", "--baud", "1"], "argument --baud: invalid choice"),
+    (["fob", "info", "--port", "/no/such/port", "--hemisphere", "up"], "argument --hemisphere: invalid choice"),
+    (["fob", "info", "--port", "/no/such/port", "--autoconfig-wait", "0"], "argument --autoconfig-wait: must be > 0"),
+])
+def test_numeric_options_are_bounded_at_parse_time(argv, message, capsys):
+    """Issue 16 part 2: a count or number out of range is refused by argparse, naming the option,
+    before any input is read (the inputs named here do not exist)."""
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err.splitlines()[-1]
+
+
+def test_the_command_s_fob_names_are_the_driver_s():
+    from arreg.app.commands import fob
+    from arreg.tracking.fob.commands import HEMISPHERES, MAX_ADDRESS
+
+    assert fob.HEMISPHERE_NAMES == tuple(HEMISPHERES) and fob.MAX_BIRDS == max(MAX_ADDRESS.values())
+
+
+def test_a_flock_that_cannot_take_the_birds_names_the_option(capsys):
+    assert main(["fob", "stream", "--port", "sim://unc-lab", "--birds", "20", "--count", "1"]) == 2
+    assert capsys.readouterr().err.startswith("arreg: error: --birds/--ert: ")

@@ -1,5 +1,6 @@
 """``arreg import unc|ndi`` through the command line."""
 import numpy as np
+import pytest
 from numpy.testing import assert_allclose
 
 from arreg.app.cli import main
@@ -31,3 +32,17 @@ def test_cli_import_ndi(tmp_path, rng, capsys):
                  "--json"]) == 0
     assert '"samples": 6' in capsys.readouterr().out
     assert_allclose(read_readings(tmp_path / "o.csv").of_source("tracker").position_m, t[:, 1] / 1000)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["import", "unc", "none.unc", "--aux", "a.json", "-o", "x.csv", "--tracker-readings", "0"], "argument --tracker-readings: must be >= 1"),
+    (["import", "ndi", "none.tsv", "-o", "x.csv", "--truth-port", "-1"], "argument --truth-port: must be >= 1"),
+    (["import", "ndi", "none.tsv", "-o", "x.csv", "--rows-per-sample", "0"], "argument --rows-per-sample: must be >= 1"),
+])
+def test_numeric_options_are_bounded_at_parse_time(argv, message, capsys):
+    """Issue 16 part 2: a count or number out of range is refused by argparse, naming the option,
+    before any input is read (the inputs named here do not exist)."""
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err.splitlines()[-1]

@@ -1,6 +1,8 @@
 """``arreg loop calibrate``: the JSON report, the auxiliary-transforms file, the printed table, bad arguments."""
 import json
 
+import pytest
+
 from arreg.app.cli import main
 from arreg.calib.importers.auxiliary_json import load_auxiliary
 
@@ -28,3 +30,19 @@ def test_procedures_are_the_library_s():
     from arreg.calib.loop_calibration import PROCEDURES as LIBRARY
 
     assert PROCEDURES == LIBRARY
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["loop", "calibrate", "none.sqlite", "--count", "2"], "argument --count: must be >= 3, got 2"),
+    (["loop", "calibrate", "--lab", "unc-lab", "--samples", "0"], "argument --samples: must be >= 1"),
+    (["loop", "calibrate", "--lab", "unc-lab", "--samples", "99999999999999999999"], "argument --samples: must be <= 100000"),
+    (["loop", "calibrate", "none.sqlite", "--max-distance", "0"], "argument --max-distance: must be > 0"),
+    (["loop", "calibrate", "none.sqlite", "--square", "nan"], "argument --square: must be a finite number"),
+])
+def test_numeric_options_are_bounded_at_parse_time(argv, message, capsys):
+    """Issue 16 part 2: a count or number out of range is refused by argparse, naming the option,
+    before any input is read (the inputs named here do not exist)."""
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err.splitlines()[-1]

@@ -93,3 +93,22 @@ def test_lut_commands_build_apply_and_warn_on_another_receiver(tmp_path, capsys)
     err = capsys.readouterr().err
     assert "receiver_serial UNC-RX-0522" in err and "UNC-RX-0417" in err
     assert (tmp_path / "out.csv").exists()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["lut", "build", "none.csv", "-o", "m.npz", "--sigma", "0"], "argument --sigma: must be > 0, got 0"),
+    (["lut", "build", "none.csv", "-o", "m.npz", "--cutoff", "-1"], "argument --cutoff: must be > 0"),
+    (["lut", "build", "none.csv", "-o", "m.npz", "--resolution", "1e-9"], "argument --resolution: must be >= 0.01"),
+    (["lut", "build", "none.csv", "-o", "m.npz", "--resolution", "nan"], "argument --resolution: must be a finite number"),
+    (["lut", "build", "none.csv", "-o", "m.npz", "--min-samples", "0"], "argument --min-samples: must be >= 1"),
+    (["lut", "build", "none.csv", "-o", "m.npz", "--degree", "99"], "argument --degree: must be <= 6"),
+    (["lut", "build", "none.csv", "-o", "m.npz", "--max-noise-ori", "-0.1"], "argument --max-noise-ori: must be > 0"),
+    (["lut", "volume", "none.npz", "-o", "v.nrrd", "--spacing-mm", "0"], "argument --spacing-mm: must be > 0"),
+])
+def test_numeric_options_are_bounded_at_parse_time(argv, message, capsys):
+    """Issue 16 part 2: a count or number out of range is refused by argparse, naming the option,
+    before any input is read (the inputs named here do not exist)."""
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err.splitlines()[-1]

@@ -58,7 +58,6 @@ def test_volume_human_output_names_each_region(files, tmp_path, capsys):
 
 @pytest.mark.parametrize("extra, message", [
     (["--orientation", "upside-down"], "--orientation: 'upside-down'"),
-    (["--spacing-mm", "-5"], "--spacing-mm: must be positive"),
     (["--spacing-mm", "1"], "use a larger spacing"),
 ])
 def test_bad_options_one_line_exit_2_nothing_written(files, tmp_path, capsys, extra, message):
@@ -86,7 +85,8 @@ def test_output_path_problems_one_line_exit_2(files, tmp_path, capsys):
         capsys.readouterr()
         assert main(["lut", "volume", str(files / "m.npz"), "-o", str(out), "--spacing-mm", "50", "--quiet"]) == 2
         err = capsys.readouterr().err.strip()
-        assert len(err.splitlines()) == 1 and str(out) in err and "cannot write" in err
+        assert len(err.splitlines()) == 1 and err.startswith(f"arreg: error: {out}: ")
+        assert "is a file, not a folder" in err or "is a folder" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a_dir", "a_file"] and not any((tmp_path / "a_dir").iterdir())
 
 

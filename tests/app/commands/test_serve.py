@@ -133,3 +133,16 @@ def test_sigterm_closes_clients_removes_the_pty_and_exits_0(models, tmp_path):
     assert summary["igtl"]["clients"] == 0 and summary["igtl"]["connections"] == 1  # closed by the service
     statuses = [json.loads(line) for line in err.splitlines() if line.startswith("{")]
     assert statuses and all("latency_ms" in s for s in statuses if "note" not in s)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["serve", "--port", "/no/such/port", "--model", "none.npz", "--duration", "0"], "argument --duration: must be > 0"),
+    (["serve", "--port", "/no/such/port", "--model", "none.npz", "--timeout", "-1"], "argument --timeout: must be > 0"),
+])
+def test_numeric_options_are_bounded_at_parse_time(argv, message, capsys):
+    """Issue 16 part 2: a count or number out of range is refused by argparse, naming the option,
+    before any input is read (the inputs named here do not exist)."""
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err.splitlines()[-1]

@@ -2,6 +2,7 @@
 import json
 
 import numpy as np
+import pytest
 
 from arreg.app.cli import main
 from arreg.calib.readings_csv import comment_fields, read_readings
@@ -51,7 +52,7 @@ def test_cli_survey_json_and_bad_lab(tmp_path, capsys):
 
 def test_cli_collect_refuses_an_unwritable_output(tmp_path, capsys):
     assert main(["sim", "collect", "--samples", "2", "-o", str(tmp_path), "--quiet"]) == 2
-    assert "cannot write" in capsys.readouterr().err
+    assert capsys.readouterr().err == f"arreg: error: {tmp_path}: is a folder; a file name is wanted here\n"
     assert list(tmp_path.iterdir()) == []  # nothing half-written left behind
 
 
@@ -61,3 +62,19 @@ def test_cli_survey_table_with_a_session(capsys):
     assert "paper test set" in out and "paper training set" in out and "collection session: 150 samples" in out
     assert main(["sim", "survey", "--lab", "outdoors", "--poses", "40", "--session", "60"]) == 0
     assert "(no paper reference)" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["sim", "collect", "--samples", "99999999999999999999", "-o", "s.csv"], "argument --samples: must be <= 100000"),
+    (["sim", "collect", "--samples", "0", "-o", "s.csv"], "argument --samples: must be >= 1, got 0"),
+    (["sim", "collect", "--samples", "3", "--seed", "-1", "-o", "s.csv"], "argument --seed: must be >= 0"),
+    (["sim", "survey", "--poses", "0"], "argument --poses: must be >= 1"),
+    (["sim", "survey", "--session", "-1"], "argument --session: must be >= 0"),
+])
+def test_numeric_options_are_bounded_at_parse_time(argv, message, capsys):
+    """Issue 16 part 2: a count or number out of range is refused by argparse, naming the option,
+    before any input is read (the inputs named here do not exist)."""
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err.splitlines()[-1]

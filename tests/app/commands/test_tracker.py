@@ -114,3 +114,16 @@ def test_a_device_that_never_arrives_exits_2_naming_the_others(capsys):
         assert main(["tracker", "stream", "--port", f"{sender.url_base}/Stylus", "--timeout", "0.5"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "'Stylus'" in err and "'ProbeToTracker'" in err and "'Other'" in err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["tracker", "stream", "--port", "/no/such/port", "--count", "0"], "argument --count: must be >= 1, got 0"),
+    (["tracker", "record", "--port", "/no/such/port", "-o", "x.log", "--timeout", "nan"], "argument --timeout: must be a finite"),
+])
+def test_numeric_options_are_bounded_at_parse_time(argv, message, capsys):
+    """Issue 16 part 2: a count or number out of range is refused by argparse, naming the option,
+    before any input is read (the inputs named here do not exist)."""
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err.splitlines()[-1]
