@@ -6,13 +6,14 @@ from __future__ import annotations
 
 import json
 
-from arreg.app.commands.arg_types import count, non_negative
+from arreg.app.commands.arg_types import count, real
 from arreg.app.commands.outputs import output_file
 
 # arreg.app.board.layout.PAPERS_MM's names and arreg.app.board.printing.DPI_RANGE, here so that
 # --help and a wrong value cost no numpy (tests/app/commands/test_board.py keeps them equal)
 PAPER_NAMES = ("a4", "a3", "letter", "tabloid")
 DPI_RANGE = (50, 1200)
+MAX_MARGIN_MM = 1000.0  # a metre of margin is past any paper; more only makes an unprintable page
 
 
 def configure(top) -> None:
@@ -31,7 +32,7 @@ def configure(top) -> None:
                         "refused when the board does not fit. Default: a page to measure")
     p.add_argument("--dpi", type=count(*DPI_RANGE), default=300,
                    help=f"PNG resolution, dots per inch, {DPI_RANGE[0]}..{DPI_RANGE[1]} (default %(default)s)")
-    p.add_argument("--margin", type=non_negative, default=None, metavar="MM",
+    p.add_argument("--margin", type=real(0.0, MAX_MARGIN_MM), default=None, metavar="MM",
                    help="margin around board and scale bar, mm (default 15 on a page to measure; "
                         "with --paper the least clearance, default 5)")
     p.add_argument("--json", action="store_true", help="print what was written as JSON on stdout")

@@ -61,6 +61,8 @@ def _driver(args):
         return open_detected(args.port, birds=args.birds, ert=args.ert, autoconfig_wait=args.autoconfig_wait,
                              baud=args.baud, hemisphere=args.hemisphere, quaternion=args.quaternion,
                              rts_reset=not args.no_rts, format=Format.POSITION_QUATERNION)
+    except InputError:
+        raise  # a port that cannot be opened (InputError is a ValueError): it names the port itself
     except ValueError as exc:
         # what is left after argparse's checks: the birds (and ERT) the detected flock cannot take
         raise InputError(None, "--birds/--ert", str(exc)) from None

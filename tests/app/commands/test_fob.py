@@ -137,3 +137,9 @@ def test_the_command_s_fob_names_are_the_driver_s():
 def test_a_flock_that_cannot_take_the_birds_names_the_option(capsys):
     assert main(["fob", "stream", "--port", "sim://unc-lab", "--birds", "20", "--count", "1"]) == 2
     assert capsys.readouterr().err.startswith("arreg: error: --birds/--ert: ")
+
+
+def test_a_missing_port_is_named_not_blamed_on_options(tmp_path, capsys):
+    port = tmp_path / "no-such-port"
+    assert main(["fob", "info", "--port", str(port)]) == 2
+    assert capsys.readouterr().err == f"arreg: error: {port}: no such serial port\n"
