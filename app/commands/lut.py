@@ -7,12 +7,12 @@ from __future__ import annotations
 import json
 import sys
 
-from arreg.app.commands.arg_types import count, fraction, positive, real
+from arreg.app.commands.arg_types import count, positive, real
 from arreg.app.commands.outputs import output_file
 from arreg.calib.correction import method_names
-from arreg.calib.errors import InputError
 from arreg.calib.correction.error_frame import DEFAULT_ERROR_FRAME, ERROR_FRAMES
 from arreg.calib.correction.table_options import CORNER_MODES, TableOptions
+from arreg.calib.errors import InputError
 from arreg.calib.noise_cutoffs import (MAX_NOISE_ORI, MAX_NOISE_POS_M, TRUTH_MAX_NOISE_ORI, TRUTH_MAX_NOISE_POS_M,
                                        NoiseCutoffs)
 
@@ -22,7 +22,7 @@ TABLE = TableOptions()
 # millions of points, each resampled from its neighbours, for a tracker whose noise cut-off is 20 mm.
 MIN_RESOLUTION_M = 0.01
 MAX_RESOLUTION_M = 1.0
-MAX_MIN_SAMPLES = 10_000  # more than the paper's 12801-sample session puts within any cut-off
+MAX_MIN_SAMPLES = 10_000  # a typo's bound: most of the paper's 12801-sample session inside one kernel
 MAX_DEGREE = 6  # arreg.calib.correction.polynomial.MAX_DEGREE, the highest its held-out choice tries
 
 
