@@ -63,7 +63,7 @@ def _duration_s(text: str | None, option: str) -> float | None:
     except ValueError:
         raise InputError(None, option, f"expected a duration like 5ms or 0.5s, got {text!r}") from None
     if not (math.isfinite(seconds) and seconds > 0):
-        raise InputError(None, option, f"must be a positive, finite duration, got {text!r}")
+        raise InputError(None, option, f"must be positive and finite, got {text!r}")
     return seconds
 
 
