@@ -5,8 +5,59 @@ import argparse
 import json
 import math
 import sys
+from pathlib import Path
 
+from arreg.app.commands.arg_types import count, positive, real
 from arreg.calib.errors import InputError
+
+# One hour at 30 fps: every frame's rows (one per variant) are kept for the summary, and a
+# simulated run records the tracker for the whole duration up front.
+MAX_FRAMES = 108_000
+MAX_SIZE = (7680, 4320)  # 8K UHD: the largest frame a GL framebuffer here is asked for
+MAX_FPS_HZ = 1000.0
+MAX_LATENCY_S = 10.0     # a tracker-to-video latency beyond this is a wrong unit (ms), not a latency
+SEED_MAX = 2**32 - 1     # numpy's seed range
+
+
+def _latency(text: str):
+    """``--latency``: seconds or 'auto'."""
+    if text == "auto":
+        return "auto"
+    return real(-MAX_LATENCY_S, MAX_LATENCY_S)(text)
+
+
+def _size(text: str) -> str:
+    """``--size``: WIDTHxHEIGHT within 64x48 .. MAX_SIZE pixels (the text is kept: config parses it)."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT in pixels, e.g. 640x480, got {text!r}") from None
+    if not (64 <= w <= MAX_SIZE[0] and 48 <= h <= MAX_SIZE[1]):
+        raise argparse.ArgumentTypeError(f"must be 64x48 .. {MAX_SIZE[0]}x{MAX_SIZE[1]}, got {text!r}")
+    return text
+
+
+def _window(text: str) -> tuple[float, float]:
+    """``--dropout``: START:DURATION, seconds, DURATION > 0."""
+    start, sep, duration = text.partition(":")
+    try:
+        pair = (real()(start), positive(duration)) if sep else None
+    except argparse.ArgumentTypeError:
+        pair = None
+    if pair is None:
+        raise argparse.ArgumentTypeError(f"expected START:DURATION in seconds (DURATION > 0), got {text!r}")
+    return pair
+
+
+def _indices(text: str) -> list[int]:
+    """``--stills``: comma-separated frame indices >= 0."""
+    try:
+        values = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated frame indices, got {text!r}") from None
+    if not values or min(values) < 0:
+        raise argparse.ArgumentTypeError(f"expected frame indices >= 0, got {text!r}")
+    return values
 
 
 def configure(p) -> None:
@@ -19,7 +70,8 @@ def configure(p) -> None:
     src.add_argument("--sim", nargs="?", const="unc-lab", metavar="LAB",
                      help="simulated lab (default unc-lab when no other source is given)")
     src.add_argument("--video", metavar="FILE", help="recorded video (needs --tracker-log and --calib)")
-    src.add_argument("--camera", type=int, metavar="INDEX", help="live camera index (needs --port and --calib)")
+    src.add_argument("--camera", type=count(0, 255), metavar="INDEX",
+                     help="live camera index, 0-255 (needs --port and --calib; no default)")
     p.add_argument("--rig", help="--sim head rig: 'pipeline' (default) or 'head' / a head-rig TOML (the rig "
                                  "'arreg calibrate head-camera --simulate' calibrates)")
     p.add_argument("--intrinsics", metavar="FILE",
@@ -40,19 +92,27 @@ def configure(p) -> None:
     p.add_argument("--model", action="append", default=[], metavar="NAME=FILE",
                    help="correction model for variant base NAME (repeatable); in --sim, NAME without a file "
                         "fits a quick one of method NAME (or lut)")
-    p.add_argument("--variants", help="comma-separated, e.g. raw,lut,lut+vision,lut+pnp,vision,truth")
-    p.add_argument("--frames", type=int, help="frames to process (default 300)")
-    p.add_argument("--size", help="640x480 (default) or 1280x720")
-    p.add_argument("--fps", type=float, help="frame rate (default 30)")
-    p.add_argument("--seed", type=int, help="simulation seed (default 0)")
-    p.add_argument("--latency", metavar="SECONDS",
-                   help="tracker-to-video latency, s, or 'auto' to estimate it from the frames (default 0)")
-    p.add_argument("--sim-latency", type=float, metavar="SECONDS", help="simulator's true tracker latency, s")
-    p.add_argument("--dropout", action="append", default=[], metavar="START:DURATION",
-                   help="simulated tracker dropout window, s after the first frame (repeatable)")
-    p.add_argument("--motion-blur", type=int, metavar="N", help="simulated motion blur: renders per exposure")
-    p.add_argument("--msaa", type=int, metavar="N",
-                   help="overlay anti-aliasing samples (default 0: fastest; 4: smooth lines, several times the render cost)")
+    p.add_argument("--variants", help="comma-separated, e.g. raw,lut,lut+vision,lut+pnp,vision,truth (default: "
+                                      "the simulation's set; for a recording raw, each model and its +vision)")
+    p.add_argument("--frames", type=count(1, MAX_FRAMES),
+                   help=f"frames to process, 1-{MAX_FRAMES} (default 300, or the configuration's)")
+    p.add_argument("--size", type=_size, metavar="WxH",
+                   help="frame size in px, 640x480 or 1280x720 (default 640x480)")
+    p.add_argument("--fps", type=real(0, MAX_FPS_HZ, open_minimum=True), metavar="HZ",
+                   help="frame rate, Hz (default 30)")
+    p.add_argument("--seed", type=count(0, SEED_MAX), help="simulation seed, an integer >= 0 (default 0)")
+    p.add_argument("--latency", type=_latency, metavar="SECONDS",
+                   help=f"tracker-to-video latency, s (within +-{MAX_LATENCY_S:g}), or 'auto' to estimate it "
+                        "from the frames (default 0)")
+    p.add_argument("--sim-latency", type=real(-MAX_LATENCY_S, MAX_LATENCY_S), metavar="SECONDS",
+                   help="simulator's true tracker latency, s (default 0)")
+    p.add_argument("--dropout", type=_window, action="append", default=[], metavar="START:DURATION",
+                   help="simulated tracker dropout window, s after the first frame (repeatable; default none)")
+    p.add_argument("--motion-blur", type=count(1, 64), metavar="N",
+                   help="simulated motion blur: renders per exposure, 1-64 (default 1: none)")
+    p.add_argument("--msaa", type=count(0, 16), metavar="N",
+                   help="overlay anti-aliasing samples, 0-16 (default 0: fastest; 4: smooth lines, several "
+                        "times the render cost)")
     p.add_argument("--overlap", action=argparse.BooleanOptionalAction, default=None,
                    help="detect the next frame's tags on a worker thread while this frame is corrected and "
                         "rendered: more throughput, one frame more latency, same results (default: off)")
@@ -63,10 +123,12 @@ def configure(p) -> None:
                         "or 'none'")
     p.add_argument("--save-source", action="store_true",
                    help="also save frames + tracker log + calibration under OUT/source (replay with --video)")
-    p.add_argument("--stills", help="comma-separated frame indices saved as PNG")
+    p.add_argument("--stills", type=_indices, metavar="FRAMES",
+                   help="comma-separated frame indices saved as PNG (default: the first frame, one third and "
+                        "two thirds in)")
     p.add_argument("--out", default="runs/pipeline", help="output folder (default runs/pipeline)")
     p.add_argument("--json", action="store_true", help="print registration.json on stdout (table on stderr)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", "--no-progress", dest="quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
 
 
@@ -95,21 +157,15 @@ def _overrides(args) -> dict:
         if getattr(args, attr) is not None:
             o[key] = getattr(args, attr)
     if args.latency is not None:
-        try:
-            o["tracker_latency_s"] = None if args.latency == "auto" else float(args.latency)
-        except ValueError:
-            raise InputError(None, "--latency", f"expected seconds or 'auto', got {args.latency!r}") from None
+        o["tracker_latency_s"] = None if args.latency == "auto" else args.latency
     if args.intrinsics:
         o["camera"] = args.intrinsics
     if args.head_camera:
         o["cam2receiver"] = args.head_camera
     if args.dropout:
-        try:
-            o["dropouts"] = [tuple(float(x) for x in d.split(":")) for d in args.dropout]
-        except ValueError:
-            raise InputError(None, "--dropout", "expected START:DURATION in seconds") from None
+        o["dropouts"] = args.dropout
     if args.stills:
-        o["stills"] = [int(x) for x in args.stills.split(",")]
+        o["stills"] = args.stills
     if args.save_source:
         o["save_source"] = True
     if args.lossless:
@@ -141,6 +197,9 @@ def build_config(args):
     if args.video:
         if not (args.tracker_log and args.calib):
             raise InputError(None, "--video", "needs --tracker-log FILE and --calib DIR")
+        for path in (args.video, args.tracker_log):  # the recording first: it is what the run is of
+            if not Path(path).is_file():
+                raise InputError(path, None, "no such file" if not Path(path).exists() else "is not a file")
         base = resolve_calib_dir(base.with_(source="recording", video=args.video, tracker_log=args.tracker_log),
                                  args.calib)
     elif args.camera is not None:
@@ -201,11 +260,14 @@ def print_faults(faults: dict | None, file) -> None:
 
 
 def _run(args) -> int:
+    from arreg.app.commands.outputs import made_folder, output_folder
+
+    out = output_folder(args.out)  # before any input is read, a source opened or a frame rendered
     from arreg.app.pipeline.run import run_pipeline
 
     config = build_config(args)
-    out = args.out
-    result = run_pipeline(config, out, show_progress=not args.quiet)
+    with made_folder(out):  # a failed run leaves no empty folder behind
+        result = run_pipeline(config, out, show_progress=not args.quiet)
     print_table(result, sys.stderr if args.json else sys.stdout)
     if args.json:
         json.dump(result, sys.stdout, indent=2)

@@ -75,6 +75,12 @@ def _ndi_text(rng, n: int) -> str:
     return "\n".join(rows) + "\n"
 
 
+def _empty_video(folder: Path) -> Path:
+    video = folder / "undecodable-video.mkv"
+    video.touch()
+    return video
+
+
 # --- how each kind of file reaches the CLI -------------------------------------------------------
 
 COMMANDS: dict[str, Callable[[dict, str, str], list[str]]] = {
@@ -87,8 +93,9 @@ COMMANDS: dict[str, Callable[[dict, str, str], list[str]]] = {
     # the camera is read before the lab: a missing lab after a valid camera proves the camera passed
     "camera": lambda v, i, o: ["calibrate", "head-camera", "--simulate", "--camera", i, "--stations", "3",
                                "--lab", str(Path(i).parent / "no-such-lab.toml"), "-o", o],
-    # head_camera.json (cam2receiver) is read before the video is opened: a missing video proves it passed
-    "head-camera": lambda v, i, o: ["run", "--video", str(Path(i).parent / "no-such-video.mp4"), "--tracker-log",
+    # head_camera.json (cam2receiver) is read before the video is decoded: an undecodable (empty) video
+    # proves it passed (a missing one is refused before the calibration is read)
+    "head-camera": lambda v, i, o: ["run", "--video", str(_empty_video(Path(i).parent)), "--tracker-log",
                                     str(v["csv"]), "--calib", str(Path(i).parent), "--out", o, "--quiet"],
     "lab": lambda v, i, o: ["sim", "collect", "--lab", i, "--samples", "2", "-o", o, "--quiet"],
     # the fixture is read before the image folder: a missing folder proves the fixture passed
@@ -122,7 +129,7 @@ def _place(valid: dict, kind: str, dest: Path) -> Path:
     return target
 
 
-CONTROL_ERRORS = {"camera": "no-such-lab.toml", "head-camera": "no-such-video.mp4", "fixture": "no-such-images"}
+CONTROL_ERRORS = {"camera": "no-such-lab.toml", "head-camera": "undecodable-video.mkv", "fixture": "no-such-images"}
 
 
 @pytest.mark.parametrize("kind", sorted(COMMANDS))
