@@ -5,39 +5,45 @@ calls it with a progress display and prints its summary.
 """
 from __future__ import annotations
 
+import argparse
 import json
 import signal
 
+from arreg.app.commands.arg_types import count, real
+
+# A day at 30 fps: more is a typo. The frames stream to disk; the tracker readings are held in memory.
+MAX_FRAMES = 2_592_000
+MAX_SIZE = (7680, 4320)  # 8K UHD
+MAX_FPS_HZ = 1000.0
+MAX_TIMEOUT_S = 3600.0
+
 
 def _size(text: str) -> tuple[int, int]:
-    from arreg.calib.errors import InputError
-
+    """``--size``: WIDTHxHEIGHT in pixels, each within 1 .. MAX_SIZE."""
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
-        raise InputError(None, "--size", f"expected WIDTHxHEIGHT, e.g. 640x480, got {text!r}") from None
-    if w < 1 or h < 1:
-        raise InputError(None, "--size", f"must be positive, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT in pixels, e.g. 640x480, got {text!r}") from None
+    if not (1 <= w <= MAX_SIZE[0] and 1 <= h <= MAX_SIZE[1]):
+        raise argparse.ArgumentTypeError(f"must be 1x1 .. {MAX_SIZE[0]}x{MAX_SIZE[1]}, got {text!r}")
     return w, h
 
 
 def run_capture(args) -> int:
-    from arreg.calib.errors import InputError
+    from arreg.app.commands.outputs import output_folder
 
-    size = _size(args.size)
-    if args.fps <= 0:
-        raise InputError(None, "--fps", f"must be positive, got {args.fps:g}")
+    output_folder(args.output, empty=True)  # before any device is opened
     from arreg.app.capture.session import capture_session, check_output_folder
     from arreg.app.progress import progress
 
-    check_output_folder(args.output)  # before any device is opened
+    check_output_folder(args.output)  # the capture's own rule: its parent folder exists
 
     def stop(signum, frame):
         raise KeyboardInterrupt
     signal.signal(signal.SIGTERM, stop)
-    with progress(disable=args.no_progress) as bar:
+    with progress(disable=args.quiet) as bar:
         task = bar.add_task("capture", total=args.frames, status="")
-        summary = capture_session(args.camera, args.port, args.output, args.frames, size, args.fps, args.timeout,
+        summary = capture_session(args.camera, args.port, args.output, args.frames, args.size, args.fps, args.timeout,
                                   on_frame=lambda i: bar.advance(task))
     print(json.dumps(summary.to_json()) if args.json else summary.line())
     return 0
@@ -49,15 +55,19 @@ def configure(p) -> None:
                      "tracker_log.csv, the layout 'arreg run --video' and 'arreg calibrate camera|head-camera "
                      "--video' read. Until --frames, the camera stopping, Ctrl-C or SIGTERM; nothing is written "
                      "until the end, and a failed capture leaves nothing behind.")
-    p.add_argument("--camera", type=int, required=True, metavar="INDEX", help="camera index (cv2.VideoCapture)")
+    p.add_argument("--camera", type=count(0, 255), required=True, metavar="INDEX",
+                   help="camera index, 0-255 (cv2.VideoCapture)")
     p.add_argument("--port", required=True, help="tracker: serial port, sim://LAB?..., or igtl://HOST:PORT/DEVICE")
-    p.add_argument("-o", "--output", required=True, metavar="DIR", help="new (or empty) folder to write")
-    p.add_argument("--frames", type=int, default=None, help="frames to record (default: until Ctrl-C)")
-    p.add_argument("--size", default="640x480", help="frame size WIDTHxHEIGHT (default 640x480)")
-    p.add_argument("--fps", type=float, default=30.0, help="frame rate the video declares, Hz (default 30; "
-                                                           "frame_times.csv holds the true times)")
-    p.add_argument("--timeout", type=float, default=None, metavar="SECONDS",
-                   help="igtl://: wait this long for the server and the device's first message (default 5)")
+    p.add_argument("-o", "--output", required=True, metavar="DIR",
+                   help="new (or empty) folder to write, in an existing folder")
+    p.add_argument("--frames", type=count(1, MAX_FRAMES), default=None,
+                   help=f"frames to record, 1-{MAX_FRAMES} (default: until Ctrl-C)")
+    p.add_argument("--size", type=_size, default=(640, 480), metavar="WxH",
+                   help="frame size WIDTHxHEIGHT, px (default 640x480)")
+    p.add_argument("--fps", type=real(0, MAX_FPS_HZ, open_minimum=True), default=30.0,
+                   help="frame rate the video declares, Hz (default 30; frame_times.csv holds the true times)")
+    p.add_argument("--timeout", type=real(0, MAX_TIMEOUT_S, open_minimum=True), default=None, metavar="SECONDS",
+                   help="igtl://: wait this long for the server and the device's first message, s (default 5)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
-    p.add_argument("--no-progress", dest="no_progress", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", "--no-progress", dest="quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run_capture)

@@ -77,5 +77,7 @@ def test_cli_prints_one_line_or_json(tmp_path, monkeypatch, capsys):
                  "--frames", "2", "--size", "64x48", "--no-progress", "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["frames"] == 2 and summary["folder"] == str(tmp_path / "c")
-    assert main(["capture", "--camera", "0", "--port", "sim://", "-o", str(tmp_path / "d"), "--size", "64"]) == 2
-    assert "--size: expected WIDTHxHEIGHT" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:  # an argparse type: refused while parsing
+        main(["capture", "--camera", "0", "--port", "sim://", "-o", str(tmp_path / "d"), "--size", "64"])
+    assert exit_.value.code == 2
+    assert "--size: expected WIDTHxHEIGHT" in capsys.readouterr().err and not (tmp_path / "d").exists()
