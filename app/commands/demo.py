@@ -10,7 +10,6 @@ from arreg.app.commands.arg_types import count
 MAX_SAMPLES = 1_000_000
 MAX_FRAMES = 108_000  # one hour at 30 fps, as `arreg run` (its rows are kept for the summary)
 MAX_WORKERS = 64
-SEED_MAX = 2**32 - 1  # numpy's seed range
 
 
 def run_demo_command(args) -> int:
@@ -44,7 +43,7 @@ def configure(p) -> None:
                    help=f"collection samples, 10-{MAX_SAMPLES} (default 12801; with --quick 1500)")
     p.add_argument("--frames", type=count(1, MAX_FRAMES),
                    help=f"pipeline frames, 1-{MAX_FRAMES} (default 300; with --quick 12)")
-    p.add_argument("--seed", type=count(0, SEED_MAX), help="base seed of every step, an integer >= 0 (default 1)")
+    p.add_argument("--seed", type=count(0), help="base seed of every step, an integer >= 0 (default 1)")
     p.add_argument("--workers", type=count(1, MAX_WORKERS),
                    help=f"processes for independent steps, 1-{MAX_WORKERS} (default 2)")
     p.add_argument("--fixture", metavar="TOML",

@@ -5,6 +5,11 @@ import json
 import math
 import sys
 
+from arreg.app.commands.arg_types import count
+
+# ~80x the paper's 12801: every sample is held in memory by the correction builds
+MAX_SAMPLES = 1_000_000
+
 # arreg.app.studies.paper_experiments.EXPERIMENTS, in its order, named here so that --help and a
 # wrong name cost no numpy (a test keeps the two equal)
 EXPERIMENT_NAMES = ("dependent", "independent", "outdoor", "orientation", "resolution")
@@ -16,9 +21,12 @@ def configure(p) -> None:
     p.add_argument("name", choices=[*EXPERIMENT_NAMES, "all"], help="experiment to run")
     p.add_argument("--lab", default="unc-lab", help="lab TOML or name under assets/labs (default unc-lab)")
     p.add_argument("--outdoor-lab", default="outdoors", help="metal-poor lab for 'outdoor' (default outdoors)")
-    p.add_argument("--samples", type=int, default=12801, help="calibration samples to collect (default 12801)")
-    p.add_argument("--test-samples", type=int, default=300, help="samples per independent test set (default 300)")
-    p.add_argument("--seed", type=int, default=1, help="collection seed (test sets use seed+1000..)")
+    p.add_argument("--samples", type=count(10, MAX_SAMPLES), default=12801,
+                   help=f"calibration samples to collect, 10-{MAX_SAMPLES} (default 12801)")
+    p.add_argument("--test-samples", type=count(1, MAX_SAMPLES), default=300,
+                   help=f"samples per independent test set, 1-{MAX_SAMPLES} (default 300)")
+    p.add_argument("--seed", type=count(0), default=1,
+                   help="collection seed, an integer >= 0 (default 1; test sets use seed+1000..)")
     p.add_argument("--json", action="store_true", help="print results as JSON on stdout")
     p.set_defaults(func=_run)
 

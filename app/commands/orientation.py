@@ -9,11 +9,41 @@ import json
 import sys
 from pathlib import Path
 
+import argparse
+
+from arreg.app.commands.arg_types import count, real
 from arreg.calib.errors import InputError
 from arreg.tracking.resources import lab_path
 
 NEW_METHODS = ["orientation-lut", "orientation-poly"]
 DEFAULT_BUDGETS = "1000,2000,4000,8000,12801,25000"
+# ~80x the paper's 12801: every sample (and, for a budget, every model) is held in memory
+MAX_SAMPLES = 1_000_000
+MAX_PER_AXIS = 10  # 1 + 10**3 positions, each a full orientation sweep
+
+
+def _rolls(text: str) -> list[float]:
+    """``--rolls``: comma-separated roll angles, deg, each within +-180."""
+    angle = real(-180.0, 180.0)
+    try:
+        values = [angle(v) for v in text.split(",") if v.strip()]
+    except argparse.ArgumentTypeError as exc:
+        raise argparse.ArgumentTypeError(f"expected comma-separated angles in deg: {exc}") from None
+    if not values:
+        raise argparse.ArgumentTypeError("expected at least one angle")
+    return values
+
+
+def _budgets(text: str) -> list[int]:
+    """``--budgets``: comma-separated sample counts, each 10..MAX_SAMPLES; sorted, without repeats."""
+    budget = count(10, MAX_SAMPLES)
+    try:
+        values = sorted({budget(v) for v in text.split(",") if v.strip()})
+    except argparse.ArgumentTypeError as exc:
+        raise argparse.ArgumentTypeError(f"expected comma-separated sample counts: {exc}") from None
+    if not values:
+        raise argparse.ArgumentTypeError("expected at least one sample count")
+    return values
 
 
 def configure(top) -> None:
@@ -27,21 +57,28 @@ def configure(top) -> None:
                                    "what a position-only correction leaves a model of orientation explains "
                                    "(2-fold cross-validated).")
     _common(s)
-    s.add_argument("--per-axis", type=int, default=2, help="grid positions per axis besides the centre (default 2)")
-    s.add_argument("--az-step", type=float, default=20.0, help="azimuth step, deg (default 20)")
-    s.add_argument("--el-step", type=float, default=20.0, help="elevation step, deg (default 20, up to ±60)")
-    s.add_argument("--rolls", default="-40,0,40", help="roll angles, deg, comma-separated; write --rolls=-40,0 when the first is negative (default -40,0,40)")
-    s.add_argument("--out", help="directory for study.json and PNG plots")
+    s.add_argument("--per-axis", type=count(1, MAX_PER_AXIS), default=2,
+                   help=f"grid positions per axis besides the centre, 1-{MAX_PER_AXIS} (default 2)")
+    s.add_argument("--az-step", type=real(1.0, 360.0), default=20.0, help="azimuth step, 1-360 deg (default 20)")
+    s.add_argument("--el-step", type=real(1.0, 120.0), default=20.0,
+                   help="elevation step, 1-120 deg (default 20; elevations up to ±60)")
+    s.add_argument("--rolls", type=_rolls, default="-40,0,40",
+                   help="roll angles, deg, comma-separated; write --rolls=-40,0 when the first is negative "
+                        "(default -40,0,40)")
+    s.add_argument("--out", metavar="DIR", help="folder for study.json and PNG plots (default: none written)")
     s.set_defaults(func=_study)
 
     c = sub.add_parser("compare", help="every method on independent test data, against the 3D table and no correction",
                        description="Build lut and the orientation-aware methods on --train samples from --lab; "
                                    "score them on --test independent samples from --test-lab (default: --lab).")
     _common(c)
-    c.add_argument("--train", type=int, default=12801, help="training samples (default 12801, the paper's)")
-    c.add_argument("--test", type=int, default=3000, help="test samples (default 3000)")
+    c.add_argument("--train", type=count(10, MAX_SAMPLES), default=12801,
+                   help=f"training samples, 10-{MAX_SAMPLES} (default 12801, the paper's)")
+    c.add_argument("--test", type=count(1, MAX_SAMPLES), default=3000,
+                   help=f"test samples, 1-{MAX_SAMPLES} (default 3000)")
     c.add_argument("--test-lab", help="lab for the test samples, e.g. unc-lab-receiver-b (default: --lab)")
-    c.add_argument("--methods", default=",".join(NEW_METHODS), help="methods besides lut, comma-separated")
+    c.add_argument("--methods", default=",".join(NEW_METHODS),
+                   help="methods besides lut, comma-separated (default %(default)s)")
     _source(c)
     c.set_defaults(func=_compare)
 
@@ -50,17 +87,21 @@ def configure(top) -> None:
                                    "--budgets, scored on independent test samples; compared with the paper's "
                                    "26x estimate for a 6D table.")
     _common(b)
-    b.add_argument("--budgets", default=DEFAULT_BUDGETS, help=f"sample counts (default {DEFAULT_BUDGETS})")
-    b.add_argument("--test", type=int, default=3000, help="test samples (default 3000)")
-    b.add_argument("--methods", default="lut," + ",".join(NEW_METHODS), help="methods, comma-separated")
-    b.add_argument("--out", help="directory for budget.json and sample_budget.png")
+    b.add_argument("--budgets", type=_budgets, default=DEFAULT_BUDGETS,
+                   help=f"sample counts, comma-separated, each 10-{MAX_SAMPLES} (default {DEFAULT_BUDGETS})")
+    b.add_argument("--test", type=count(1, MAX_SAMPLES), default=3000,
+                   help=f"test samples, 1-{MAX_SAMPLES} (default 3000)")
+    b.add_argument("--methods", default="lut," + ",".join(NEW_METHODS),
+                   help="methods, comma-separated (default %(default)s)")
+    b.add_argument("--out", metavar="DIR", help="folder for budget.json and sample_budget.png (default: none written)")
+    b.add_argument("--quiet", "--no-progress", dest="quiet", action="store_true", help="no progress bar")
     _source(b)
     b.set_defaults(func=_budget)
 
 
 def _common(p) -> None:
     p.add_argument("--lab", default="unc-lab", help="lab name under assets/labs or a TOML path (default unc-lab)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=count(0), default=0, help="random seed, an integer >= 0 (default 0)")
     p.add_argument("--json", action="store_true", help="print the results as JSON on stdout")
 
 
@@ -78,16 +119,6 @@ def _load_lab(name: str):
     return Lab.from_toml(path)
 
 
-def _numbers(text: str, what: str, kind=float) -> list:
-    try:
-        values = [kind(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise InputError(None, what, f"expected comma-separated numbers, got {text!r}") from None
-    if not values:
-        raise InputError(None, what, "empty list")
-    return values
-
-
 def _methods(text: str) -> list[str]:
     from arreg.calib.correction import method_names
     names = [m.strip() for m in text.split(",") if m.strip()]
@@ -97,15 +128,25 @@ def _methods(text: str) -> list[str]:
     return names
 
 
-def _out_dir(path: str | None) -> Path | None:
+def _out_dir(path: str | None, files: tuple[str, ...]) -> Path | None:
+    """``--out`` checked before any work: a folder we may write (made when the study is done) and
+    no folder where one of its ``files`` goes."""
     if path is None:
         return None
-    out = Path(path)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(path, None, f"cannot create output directory: {exc.strerror}") from None
+    from arreg.app.commands.outputs import output_file, output_folder
+
+    out = output_folder(path)
+    if out.is_dir():  # a new folder holds nothing in the way
+        for name in files:
+            output_file(out / name)
     return out
+
+
+def _save(result, out: Path) -> list[Path]:
+    from arreg.app.commands.outputs import made_folder
+
+    with made_folder(out):  # a save that fails leaves no empty folder behind
+        return result.save(out)
 
 
 def _emit(args, data, table_lines: list[str]) -> None:
@@ -116,14 +157,11 @@ def _emit(args, data, table_lines: list[str]) -> None:
 
 
 def _study(args) -> int:
+    out = _out_dir(args.out, ("study.json",))
     lab = _load_lab(args.lab)
-    if args.per_axis < 1 or args.az_step <= 0 or args.el_step <= 0:
-        raise InputError(None, "--per-axis/--az-step/--el-step", "must be positive")
-    rolls = _numbers(args.rolls, "--rolls")
-    out = _out_dir(args.out)
     from arreg.app.studies.orientation_results import sweep_positions
 
-    result = sweep_positions(lab, args.per_axis, args.az_step, args.el_step, rolls, seed=args.seed)
+    result = sweep_positions(lab, args.per_axis, args.az_step, args.el_step, args.rolls, seed=args.seed)
     lines = [f"{lab.name} (receiver {lab.receiver_serial}): {result.orientations} orientations at each position",
              f"{'position (m)':>22} {'ori err':>8} {'3D left':>8} {'expl.':>6} {'left':>6}"
              f" | {'pos err':>8} {'3D left':>8} {'expl.':>6} {'left':>6}",
@@ -138,7 +176,7 @@ def _study(args) -> int:
     lines.append("3D left: RMS about the mean over orientations (what a position-only correction must leave); "
                  "expl.: share of it a model of orientation explains (held-out); left: what that model leaves.")
     if out is not None:
-        written = result.save(out)
+        written = _save(result, out)
         lines.append(f"wrote {written[0]} and {len(written) - 1} plots in {out}")
     _emit(args, result.to_json(), lines)
     return 0
@@ -157,11 +195,9 @@ def _compare_lines(rows: list[dict]) -> list[str]:
 
 
 def _compare(args) -> int:
+    methods = _methods(args.methods)
     lab = _load_lab(args.lab)
     test_lab = _load_lab(args.test_lab) if args.test_lab else lab
-    methods = _methods(args.methods)
-    if args.train < 10 or args.test < 1:
-        raise InputError(None, "--train/--test", "need at least 10 training and 1 test sample")
     from arreg.app.studies.orientation_results import compare_on_test_lab
 
     result = compare_on_test_lab(lab, test_lab, args.train, args.test, methods, args.seed, args.source)
@@ -176,17 +212,15 @@ def _compare(args) -> int:
 
 
 def _budget(args) -> int:
-    lab = _load_lab(args.lab)
-    budgets = sorted(set(_numbers(args.budgets, "--budgets", int)))
-    if budgets[0] < 10:
-        raise InputError(None, "--budgets", "every budget needs at least 10 samples")
+    budgets = args.budgets
     methods = _methods(args.methods)
-    out = _out_dir(args.out)
+    out = _out_dir(args.out, ("budget.json", "sample_budget.png"))
+    lab = _load_lab(args.lab)
     from arreg.app.progress import progress
     from arreg.app.studies.orientation_dependence import PAPER_6D_FACTOR, PAPER_SAMPLES
     from arreg.app.studies.orientation_results import sample_budget
 
-    with progress() as bar:
+    with progress(disable=args.quiet) as bar:
         task = bar.add_task("budget", total=len(budgets) * len(methods), status="")
         result = sample_budget(lab, budgets, args.test, methods, args.seed, args.source,
                                on_step=lambda: bar.advance(task))
@@ -202,7 +236,7 @@ def _budget(args) -> int:
                      + ", ".join(f"{m} {n if n is not None else '>' + str(budgets[-1])}"
                                  for m, n in result.samples_to_match.items()))
     if out is not None:
-        written = result.save(out)
+        written = _save(result, out)
         lines.append(f"wrote {written[0]} and {written[1]}")
     _emit(args, result.to_json(), lines)
     return 0

@@ -4,8 +4,12 @@ from __future__ import annotations
 import json
 import sys
 
+from arreg.app.commands.arg_types import count
 from arreg.calib.errors import InputError
 from arreg.tracking.resources import lab_path
+
+# ~80x the paper's 12801 per profile: every sample is held in memory while the models are built
+MAX_SAMPLES = 1_000_000
 
 
 def configure(p) -> None:
@@ -15,11 +19,15 @@ def configure(p) -> None:
                      "bias = angle of the mean receiver-frame orientation error, the floor of a head-to-camera "
                      "calibration's rotation error.")
     p.add_argument("--lab", default="unc-lab", help="lab name under assets/labs or a TOML path (default unc-lab)")
-    p.add_argument("--train", type=int, default=12801, help="training samples per profile (default 12801)")
-    p.add_argument("--test", type=int, default=2000, help="test samples per profile (default 2000)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--methods", default="lut,orientation-poly,orientation-lut", help="methods, comma-separated")
+    p.add_argument("--train", type=count(10, MAX_SAMPLES), default=12801,
+                   help=f"training samples per profile, 10-{MAX_SAMPLES} (default 12801)")
+    p.add_argument("--test", type=count(1, MAX_SAMPLES), default=2000,
+                   help=f"test samples per profile, 1-{MAX_SAMPLES} (default 2000)")
+    p.add_argument("--seed", type=count(0), default=0, help="random seed, an integer >= 0 (default 0)")
+    p.add_argument("--methods", default="lut,orientation-poly,orientation-lut",
+                   help="methods, comma-separated (default %(default)s)")
     p.add_argument("--json", action="store_true", help="print the rows as JSON on stdout")
+    p.add_argument("--quiet", "--no-progress", dest="quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
@@ -36,24 +44,22 @@ def _lines(rows: list[dict]) -> list[str]:
 
 
 def run(args) -> int:
-    path = lab_path(args.lab)
-    if not path.exists():
-        raise InputError(str(path), None, "no such lab file")
-    if args.train < 10 or args.test < 1:
-        raise InputError(None, "--train/--test", "need at least 10 training and 1 test sample")
     from arreg.calib.correction import method_names
 
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     unknown = [m for m in methods if m not in method_names()]
     if not methods or unknown:
         raise InputError(None, "--methods", f"unknown or no method {unknown}: expected some of {', '.join(method_names())}")
+    path = lab_path(args.lab)
+    if not path.exists():
+        raise InputError(str(path), None, "no such lab file")
     from arreg.app.progress import progress
     from arreg.app.studies.restricted_orientations import restricted_tradeoff
     from arreg.tracking.sim.lab import Lab
     from arreg.tracking.sim.operator import ORIENTATION_PROFILES
 
     lab = Lab.from_toml(path)
-    with progress() as bar:
+    with progress(disable=args.quiet) as bar:
         task = bar.add_task("build", total=len(methods) * len(ORIENTATION_PROFILES), status="")
         result = restricted_tradeoff(lab, args.train, args.test, args.seed, methods,
                                      on_step=lambda: bar.update(task, advance=1))

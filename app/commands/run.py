@@ -16,7 +16,6 @@ MAX_FRAMES = 108_000
 MAX_SIZE = (7680, 4320)  # 8K UHD: the largest frame a GL framebuffer here is asked for
 MAX_FPS_HZ = 1000.0
 MAX_LATENCY_S = 10.0     # a tracker-to-video latency beyond this is a wrong unit (ms), not a latency
-SEED_MAX = 2**32 - 1     # numpy's seed range
 
 
 def _latency(text: str):
@@ -100,7 +99,7 @@ def configure(p) -> None:
                    help="frame size in px, 640x480 or 1280x720 (default 640x480)")
     p.add_argument("--fps", type=real(0, MAX_FPS_HZ, open_minimum=True), metavar="HZ",
                    help="frame rate, Hz (default 30)")
-    p.add_argument("--seed", type=count(0, SEED_MAX), help="simulation seed, an integer >= 0 (default 0)")
+    p.add_argument("--seed", type=count(0), help="simulation seed, an integer >= 0 (default 0)")
     p.add_argument("--latency", type=_latency, metavar="SECONDS",
                    help=f"tracker-to-video latency, s (within +-{MAX_LATENCY_S:g}), or 'auto' to estimate it "
                         "from the frames (default 0)")
