@@ -259,9 +259,12 @@ def print_faults(faults: dict | None, file) -> None:
 
 
 def _run(args) -> int:
-    from arreg.app.commands.outputs import made_folder, output_folder
+    from arreg.app.commands.outputs import made_folder, output_file, output_folder
 
     out = output_folder(args.out)  # before any input is read, a source opened or a frame rendered
+    if out.is_dir():  # a re-run replaces the summary files; nothing may stand in their way
+        for name in ("registration.json", "registration_frames.csv"):
+            output_file(out / name)
     from arreg.app.pipeline.run import run_pipeline
 
     config = build_config(args)

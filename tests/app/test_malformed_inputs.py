@@ -9,6 +9,7 @@ command fails for some other reason.
 """
 from __future__ import annotations
 
+import importlib
 import io
 import json
 import re
@@ -441,6 +442,107 @@ def test_malformed_table_figures(campaign):
                     known_failures=sorted(known))
     assert len(CASES) >= 30
     assert [f for f in failures if f.split("/")[0] not in known] == []
+
+
+# --- output paths checked before any work (issue 16 part 1): run, demo, report, capture, orientation,
+# emulate fob. Each case gives a bad output path to a command whose work function is replaced by one
+# that fails the test if called: one stderr line naming the path, exit 2, nothing written, nothing
+# started. The controls give a good path and must reach the work function.
+
+class _WorkStarted(Exception):
+    """Raised by a work function the command should never have reached."""
+
+
+def _refuse_work(*args, **kwargs):
+    raise _WorkStarted
+
+
+# command -> (module, function the command calls to do its work, argv for an output path)
+WRITERS: dict[str, tuple[str, str, Callable[[str], list[str]]]] = {
+    "run": ("arreg.app.pipeline.run", "run_pipeline", lambda o: ["run", "--out", o, "--frames", "2", "--quiet"]),
+    "demo": ("arreg.app.demo", "run_demo", lambda o: ["demo", "--quick", "--out", o, "--quiet"]),
+    "report": ("arreg.app.report.build", "build_report", lambda o: ["report", o, "--quiet"]),
+    "capture": ("arreg.app.capture.session", "capture_session",
+                lambda o: ["capture", "--camera", "0", "--port", "sim://unc-lab", "-o", o, "--quiet"]),
+    "orientation-study": ("arreg.app.studies.orientation_results", "sweep_positions",
+                          lambda o: ["orientation", "study", "--per-axis", "1", "--out", o]),
+    "orientation-budget": ("arreg.app.studies.orientation_results", "sample_budget",
+                           lambda o: ["orientation", "budget", "--budgets", "10", "--out", o, "--quiet"]),
+    "emulate-fob": ("arreg.tracking.fob.serve", "serve_fob", lambda o: ["emulate", "fob", "--link", o]),
+}
+
+
+def _file(root: Path) -> Path:
+    (root / "a-file").write_bytes(SENTINEL)
+    return root / "a-file"
+
+
+def _folder(root: Path) -> Path:
+    (root / "a-folder").mkdir()
+    return root / "a-folder"
+
+
+def _not_empty(root: Path) -> tuple[Path, Path]:
+    folder = _folder(root)
+    _file(folder)
+    return folder, folder
+
+
+def _report_html_is_a_folder(root: Path) -> tuple[Path, Path]:
+    run = _folder(root)
+    (run / "report.html").mkdir()
+    return run, run / "report.html"
+
+
+def _summary_is_a_folder(root: Path) -> tuple[Path, Path]:
+    out = _folder(root)
+    (out / "registration.json").mkdir()
+    return out, out / "registration.json"
+
+
+# layout -> a function making it under a root: (the path given, the path the message names)
+BAD_OUTPUTS: dict[str, Callable[[Path], tuple[Path, Path]]] = {
+    "is-a-file": lambda r: (_file(r),) * 2,
+    "is-a-folder": lambda r: (_folder(r),) * 2,
+    "under-a-file": lambda r: (_file(r) / "out",) * 2,
+    "missing-parent": lambda r: (r / "no-such-folder" / "out",) * 2,
+    "not-empty": _not_empty,
+    "report-html-is-a-folder": _report_html_is_a_folder,
+    "summary-is-a-folder": _summary_is_a_folder,
+}
+OUTPUT_CASES = [  # (command, layout): a folder output may be new with new parents (but capture's); a file's may not
+    *[(c, k) for c in ("run", "demo", "orientation-study", "orientation-budget") for k in ("is-a-file", "under-a-file")],
+    ("run", "summary-is-a-folder"),
+    *[("capture", k) for k in ("is-a-file", "under-a-file", "missing-parent", "not-empty")],
+    *[("report", k) for k in ("is-a-file", "under-a-file", "report-html-is-a-folder")],
+    *[("emulate-fob", k) for k in ("is-a-file", "is-a-folder", "under-a-file", "missing-parent")],
+]
+
+
+@pytest.mark.parametrize("command", sorted(WRITERS))
+def test_output_controls_reach_the_work(command, tmp_path, monkeypatch, capsys):
+    module, name, argv = WRITERS[command]
+    monkeypatch.setattr(importlib.import_module(module), name, _refuse_work)
+    good = tmp_path / "fresh"
+    if command == "report":
+        good.mkdir()
+    with pytest.raises(_WorkStarted):
+        main(argv(str(good)))
+    assert good.exists() == (command == "report"), "a failed command left its output folder behind"
+
+
+@pytest.mark.parametrize("command,layout", OUTPUT_CASES, ids=[f"{c}-{k}" for c, k in OUTPUT_CASES])
+def test_bad_output_is_one_line_before_any_work(command, layout, tmp_path, monkeypatch, capsys):
+    module, name, argv = WRITERS[command]
+    monkeypatch.setattr(importlib.import_module(module), name, _refuse_work)
+    given, named = BAD_OUTPUTS[layout](tmp_path)
+    before = _listing(tmp_path)
+    code, _, err = _run(argv(str(given)), capsys)  # _WorkStarted, were the work started, fails the test
+    lines = err.splitlines()
+    assert code == 2, err
+    assert len(lines) == 1 and lines[0].startswith(f"arreg: error: {named}: "), err
+    assert "Traceback" not in err
+    assert _listing(tmp_path) == before, "something was written"
 
 
 # --- random corruptions: the same promise for files nobody wrote by hand -------------------------
