@@ -66,9 +66,11 @@ def test_emulate_fob_fault_options_vanish_and_garbage(tmp_path):
 
 
 def test_emulate_fob_rejects_a_bad_fault_window(tmp_path, capsys):
-    assert main(["emulate", "fob", "--link", str(tmp_path / "fob"), "--lab", "ideal", "--fault-vanish", "2"]) == 2
-    err = capsys.readouterr().err.strip()
-    assert "--fault-vanish" in err and "expected START:DURATION" in err and "\n" not in err
+    with pytest.raises(SystemExit) as exit_:  # an argparse type: refused while parsing
+        main(["emulate", "fob", "--link", str(tmp_path / "fob"), "--lab", "ideal", "--fault-vanish", "2"])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "argument --fault-vanish" in err and "expected START:DURATION" in err
     assert not (tmp_path / "fob").exists()
 
 
@@ -97,8 +99,11 @@ def test_emulate_plus_serves_both_devices_until_sigterm(capsys):
 
 
 def test_emulate_plus_refuses_bad_options_in_one_line(capsys):
-    assert main(["emulate", "plus", "--volume", "1,2,3"]) == 2
-    assert main(["emulate", "plus", "--port", "70000"]) == 2
-    err = capsys.readouterr().err.splitlines()
-    assert err == ["arreg: error: --volume: expected 6 comma-separated numbers, got '1,2,3'",
-                   "arreg: error: --port: expected 0..65535, got 70000"]
+    for argv, line in ((["--volume", "1,2,3"], "argument --volume: expected 6 comma-separated metres, got '1,2,3'"),
+                       (["--port", "70000"], "argument --port: must be <= 65535, got 70000")):
+        with pytest.raises(SystemExit) as exit_:  # argparse types: refused while parsing
+            main(["emulate", "plus", *argv])
+        assert exit_.value.code == 2
+        assert capsys.readouterr().err.splitlines()[-1] == f"arreg emulate plus: error: {line}"
+    assert main(["emulate", "plus", "--move", "0.9,0.4"]) == 2
+    assert capsys.readouterr().err == "arreg: error: --move: expected 0 < SHORTEST <= LONGEST seconds, got 0.9,0.4\n"

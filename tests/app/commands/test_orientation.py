@@ -19,7 +19,6 @@ def test_cli_study_json_and_plots(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["orientation", "budget", "--budgets", "1k"], "comma-separated numbers"),
     (["orientation", "compare", "--methods", "lut,nope"], "unknown method"),
     (["orientation", "study", "--lab", "no-such-lab"], "no such lab"),
 ])
@@ -27,3 +26,10 @@ def test_cli_bad_input_is_one_line_error(argv, message, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("arreg: error:") and message in err and "\n" not in err
+
+
+def test_cli_bad_numbers_are_refused_while_parsing(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["orientation", "budget", "--budgets", "1k"])
+    assert exit_.value.code == 2
+    assert "argument --budgets: expected comma-separated sample counts" in capsys.readouterr().err

@@ -22,9 +22,18 @@ from tests.app.pipeline.test_run import _rows
 def test_cli_errors_are_one_line(tmp_path, capsys):
     assert main(["run", "--video", "x.mkv"]) == 2
     assert "needs --tracker-log" in capsys.readouterr().err
-    assert main(["run", "--video", "x.mkv", "--tracker-log", "y.csv", "--calib", str(tmp_path)]) == 2
+    video, log = tmp_path / "x.mkv", tmp_path / "y.csv"
+    # the recording is checked before the calibration folder: a missing video is named first
+    assert main(["run", "--video", str(video), "--tracker-log", str(log), "--calib", str(tmp_path / "nope"),
+                 "--out", str(tmp_path / "out")]) == 2
+    assert capsys.readouterr().err == f"arreg: error: {video}: no such file\n"
+    video.touch()
+    log.touch()
+    assert main(["run", "--video", str(video), "--tracker-log", str(log), "--calib", str(tmp_path),
+                 "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("arreg: error:") and "head_camera.json" in err and err.count("\n") == 1
+    assert not (tmp_path / "out").exists()  # a failed run leaves no output folder behind
     with pytest.raises(SystemExit) as e:
         main(["run", "--help"])
     assert e.value.code == 0
