@@ -115,7 +115,8 @@ def print_board(fixture_path: str | os.PathLike, output: str | os.PathLike, pape
             from arreg.app.progress import progress
 
             with progress() as bar:
-                task = bar.add_task(f"painting {pixels[0]} x {pixels[1]} px", total=len(page.shapes), status="")
+                task = bar.add_task(f"painting {pixels[0]} x {pixels[1]} px", total=len(page.shapes), status="",
+                                    unit="shapes")
                 data = png_bytes(page, dpi, lambda: bar.advance(task))
         else:
             data = png_bytes(page, dpi)

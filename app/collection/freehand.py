@@ -276,7 +276,8 @@ def run_freehand(journal: str | os.PathLike, samples: int | None, port: str, tru
         for s in streams:
             stack.callback(s.close)
         with progress(disable=not show_progress) as bar:
-            task = bar.add_task("stations", total=total, completed=len(j.committed()), status="warming up")
+            task = bar.add_task("stations", total=total, completed=len(j.committed()), status="warming up",
+                                 unit="stations")
             state = _collect(j, streams, total, options, transforms, stored,
                              lambda text: bar.update(task, status=text),
                              lambda st: (bar.update(task, advance=1), on_station and on_station(st)))

@@ -136,7 +136,7 @@ def run_collection(journal: str | os.PathLike, samples: int | None = None, *, re
             j = stack.enter_context(Journal.create(journal, session.meta, planned_samples=total))
         todo = session.operator.order(remaining(j, total))  # a scheduled operator starts where its schedule is
         with progress(disable=not show_progress) as bar:
-            task = bar.add_task("collect", total=total, completed=total - len(todo), status="")
+            task = bar.add_task("collect", total=total, completed=total - len(todo), status="", unit="samples")
 
             def committed(state: Progress) -> None:
                 bar.update(task, advance=1, status=state.status())

@@ -108,7 +108,7 @@ def build_model_file(samples_csv: str | os.PathLike, output: str | os.PathLike, 
         else:
             params = method_params(method, table, degree)
         with progress(disable=not show_progress) as bar:
-            task = bar.add_task("error bound", total=None, status="cross-validation fits")
+            task = bar.add_task("error bound", total=None, status="cross-validation fits", unit="folds")
 
             def on_fold(done: int, total: int) -> None:
                 bar.update(task, completed=done, total=total)
@@ -128,6 +128,6 @@ def select_auto(samples, table: TableOptions, error_frame: str, cutoffs: NoiseCu
     """:func:`~arreg.calib.correction.auto_select.select_method` behind a progress bar."""
     grid = candidates(asdict(table))
     with progress(disable=not show_progress) as bar:
-        task = bar.add_task("auto", total=len(grid) * FOLDS, status="")
+        task = bar.add_task("auto", total=len(grid) * FOLDS, status="", unit="fits")
         return select_method(samples, asdict(table), error_frame=error_frame, cutoffs=asdict(cutoffs), grid=grid,
                              folds=FOLDS, on_fit=lambda name: bar.update(task, advance=1, status=name))

@@ -82,7 +82,7 @@ def run_pipeline(config: PipelineConfig, out_dir: Path, show_progress: bool = Tr
         rows: list[dict] = []
         summary = RunSummary(variants.names)
         with progress(disable=not show_progress) as bar:
-            task = bar.add_task("see-through pipeline", total=n, status="")
+            task = bar.add_task("see-through pipeline", total=n, status="", unit="frames")
             schedule = overlapped if config.overlap else sequential
             stream = schedule(processor, source.frames(), summary.timing["source"])
             with closing(stream):  # an error below stops the worker here, before the source and GL go

@@ -88,7 +88,7 @@ def collect_session_csv(output: str | os.PathLike, samples: int, *, lab: str | o
     model = Lab.from_toml(lab_file)
     check_writable(output)
     with progress(disable=not show_progress) as bar:
-        task = bar.add_task("collect", total=samples, status="")
+        task = bar.add_task("collect", total=samples, status="", unit="samples")
         readings = collect_readings(model, samples, seed, first_sample,
                                     on_chunk=lambda n: bar.update(task, advance=n), profile=orientations)
     kept = int(summarize_samples(readings).quiet_mask().sum())
