@@ -22,7 +22,7 @@ import numpy as np
 
 from arreg.calib.transforms import Pose
 
-_ARRAYS = ("t_host_s", "bird", "position_m", "quat_wxyz", "button", "t_sender_s")
+_ARRAYS = ("t_host_s", "bird", "position_m", "quat_wxyz", "button", "t_sender_s", "t_read_s")
 
 
 @dataclass(frozen=True)
@@ -31,7 +31,9 @@ class TrackerReadings:
 
     Parameters
     ----------
-    t_host_s : (N,) host clock when the reading's bytes were read, seconds.
+    t_host_s : (N,) host clock when the reading was received, seconds: one time per reading,
+        strictly increasing per sensor from a live source (several readings of one read of the
+        port are back-dated, :mod:`arreg.tracking.receive_times`).
     bird : (N,) int, the sensor's bus address (0 for a standalone bird or a one-sensor device).
     position_m : (N, 3), or None when the output format has no position.
     quat_wxyz : (N, 4) ``src2dst``, or None when the format has no orientation.
@@ -39,6 +41,9 @@ class TrackerReadings:
     t_sender_s : (N,) the sender's own stamp of each reading (seconds since 1970 UTC, e.g. an
         OpenIGTLink message's header timestamp), or None for a device that sends none (the FOB).
     src, dst : the frames (``receiver``/``transmitter`` for the magnetic tracker).
+    t_read_s : (N,) host clock when the read that delivered the reading returned (its bytes
+        were read; ``t_host_s`` <= ``t_read_s``), or None when that is ``t_host_s`` (a file).
+        What a latency from "bytes read" is measured from.
     """
 
     t_host_s: np.ndarray
@@ -49,11 +54,12 @@ class TrackerReadings:
     t_sender_s: np.ndarray | None = None
     src: str = "receiver"
     dst: str = "transmitter"
+    t_read_s: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = len(self.t_host_s)
         for name, width in (("bird", None), ("position_m", 3), ("quat_wxyz", 4), ("button", None),
-                            ("t_sender_s", None)):
+                            ("t_sender_s", None), ("t_read_s", None)):
             value = getattr(self, name)
             if value is None:
                 continue
@@ -80,6 +86,8 @@ class TrackerReadings:
 
         def join(name):
             parts = [getattr(b, name) for b in batches]
+            if name == "t_read_s" and any(p is not None for p in parts):  # None: read at t_host_s
+                parts = [b.t_host_s if p is None else p for b, p in zip(batches, parts)]
             if all(p is None for p in parts):
                 return None
             if any(p is None for p in parts):
@@ -104,6 +112,10 @@ class TrackerReadings:
             return None if value is None else value[index]
 
         return TrackerReadings(**{n: pick(getattr(self, n)) for n in _ARRAYS}, src=self.src, dst=self.dst)
+
+    def read_times_s(self) -> np.ndarray:
+        """(N,) when each reading's bytes were read: ``t_read_s``, or ``t_host_s`` without it."""
+        return self.t_host_s if self.t_read_s is None else self.t_read_s
 
     def birds(self) -> list[int]:
         """The bird addresses present, lowest first."""

@@ -183,7 +183,8 @@ class Service:
         t_batch = time.monotonic()  # the driver handed the batch over: what follows is the service's
         model, names, source = self.model, self.names, self.source
         correct_outside = self.options.outside == "correct"
-        t_host = batch.t_host_s.tolist()
+        t_host = batch.t_host_s.tolist()  # each reading's receive time: its message's stamp
+        t_read = batch.read_times_s().tolist()  # when its bytes were read: the added latency's start
         t_sender = batch.t_sender_s.tolist() if batch.t_sender_s is not None else [None] * len(t_host)
         messages, corrected = [], []
         for i, bird in enumerate(batch.bird.tolist()):
@@ -196,7 +197,7 @@ class Service:
             device = names[bird]
             stamp = self.clock.stamp(t_host[i], t_sender[i])
             messages += (pose_message(device.corrected, pc, qc, stamp), pose_message(device.raw, p, q, stamp))
-            corrected.append((bird, pc, qc, source.read_time_s(t_host[i])))
+            corrected.append((bird, pc, qc, source.read_time_s(t_read[i])))
         self.server.send_all(messages)
         if self.proxy is not None:
             for bird, pc, qc, t_read in corrected:

@@ -4,8 +4,9 @@
   the Flock of Birds proxy emulates: a ``sim://`` lab's rate, a real flock's own, else the
   Flock's standard 103.3 Hz);
 * :meth:`ServedSource.read_time_s`: when a reading's bytes were read, on ``time.monotonic``:
-  its ``t_host_s`` for a real device (the driver stamps the read on ``time.monotonic``); for
-  a ``sim://`` source, whose clock is simulated, the wall clock of the read.
+  its ``t_read_s`` for a real device (the read's own time on ``time.monotonic``, not its
+  ``t_host_s``, which the driver back-dates when one read delivered several records); for a
+  ``sim://`` source, whose clock is simulated, the wall clock of the read.
 
 A ``sim://`` source is **paced to real time**: its in-process port (which advances a
 simulated clock as fast as the host reads) is wrapped so that each read returns no earlier
@@ -70,9 +71,10 @@ class ServedSource:
         if self.paced is not None:
             self.paced.restart()
 
-    def read_time_s(self, t_host_s: float) -> float:
-        """When the reading stamped ``t_host_s`` was read, on ``time.monotonic``."""
-        return self.paced.read_wall_s if self.paced is not None else t_host_s
+    def read_time_s(self, t_read_s: float) -> float:
+        """When the reading whose read returned at ``t_read_s`` (on the tracker's clock,
+        :meth:`~arreg.tracking.readings.TrackerReadings.read_times_s`) was read, on ``time.monotonic``."""
+        return self.paced.read_wall_s if self.paced is not None else t_read_s
 
     def health(self) -> dict:
         health = self.tracker.health()

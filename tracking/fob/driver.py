@@ -8,13 +8,26 @@ report rate; EXAMINE flock status (every unit accessible and running) and the er
 code. POSITION SCALING is never sent to an ERT system (the ERT is fixed at 144 in).
 
 Readings come as :class:`~arreg.tracking.readings.TrackerReadings`, one batch per read of
-the port: host receive time (monotonic; every record of a read has the time its bytes were
-read), FBB address (0 for a standalone unit), ``receiver2transmitter`` position in metres
-and quaternion (w, x, y, z), normalised once, by the record decoder. :meth:`FobDriver.point`
+the port: host receive time ``t_host_s`` (monotonic, one per reading, see below), the read's
+own time ``t_read_s``, FBB address (0 for a standalone unit), ``receiver2transmitter``
+position in metres and quaternion (w, x, y, z), normalised once, by the record decoder.
+:meth:`FobDriver.point`
 gives one batch (one reading per bird); :meth:`FobDriver.readings` yields a batch per read
 that delivered good records. The device's quaternion is conjugated by default
 (``quaternion="conjugate"``, see :mod:`arreg.tracking.fob.records` for why); ``"as-is"``
 reads it like VRPN.
+
+Receive times (:mod:`arreg.tracking.receive_times`): a read that delivered several records
+of a bird (the host was late: a busy machine, a USB adapter's latency timer) got them one
+record period apart, the last at the read. The driver knows that period: ``report_rate``
+measurement cycles at the flock's measurement rate (``FobConfig.measurement_rate_hz``, or read
+from the device at start-up: EXAMINE crystal speed and measurement rate count, the manual's
+formula). So record ``i`` of the ``n`` of one bird in a read is stamped ``(n - 1 - i)``
+periods before the read's time (a group, one record per bird, is one measurement: its
+records share a stamp), never before the previous read (or the STREAM/POINT command), and
+each bird's stamps are strictly increasing (an exact tie, which only that floor makes, moves
+1 us on: the tracker log's resolution). ``t_read_s`` keeps the read's time: the latency
+``arreg serve`` adds is measured from it, not from a back-dated stamp.
 
 :meth:`FobDriver.readings` streams and recovers on its own, reporting every incident as
 a :class:`RecoveryEvent` in :attr:`FobDriver.events` (and a log warning):
@@ -70,6 +83,7 @@ from arreg.tracking.fob.parser import RecordBatch, StreamParser
 from arreg.tracking.fob.records import SCALAR_FORMATS, Format, Layout, decode_pose, decode_pose_one
 from arreg.tracking.fob.scaling import POSITION_FULL_SCALE_IN, UNIT_FULL_SCALE, from_word
 from arreg.tracking.readings import TrackerReadings
+from arreg.tracking.receive_times import ReceiveTimes, periods_behind
 from arreg.tracking.tracker_error import TrackerError
 
 log = logging.getLogger(__name__)
@@ -82,6 +96,7 @@ IN_SYNC_RECORDS = 8  # clean records in a row before ``accept_in_sync`` skips th
 #: formats whose records carry redundancy the plausibility check tests (unit norm, orthonormality)
 REDUNDANT_FORMATS = frozenset({Format.QUATERNION, Format.POSITION_QUATERNION, Format.MATRIX, Format.POSITION_MATRIX})
 SMALL_BATCH = 4  # records decoded one by one in plain Python up to this many (a read of one group)
+STANDARD_RATE_HZ = 103.3  # the Flock's measurement rate as shipped (until start-up reads the device's)
 
 
 class FobError(TrackerError):
@@ -140,6 +155,9 @@ class FobConfig:
     format: Format = Format.POSITION_QUATERNION
     hemisphere: str = "lower"
     report_rate: int = 1
+    # the flock's measurement cycles per second (None: read from the device at start-up);
+    # with ``report_rate`` it gives the record period that spaces a read's receive times
+    measurement_rate_hz: float | None = None
     quaternion: str = "conjugate"
     addressing: str = "normal"  # FBB addressing mode set by the DIP switches
     button: bool = False  # BUTTON MODE 1: a button byte after each record
@@ -169,6 +187,8 @@ class FobConfig:
             raise ValueError("POSITION SCALING is not for an ERT system (fixed at 144 in)")
         cmd.hemisphere(self.hemisphere)
         cmd.report_rate(self.report_rate)
+        if self.measurement_rate_hz is not None and not self.measurement_rate_hz > 0:
+            raise ValueError(f"measurement rate must be > 0 Hz, got {self.measurement_rate_hz}")
         for a in self.addresses:
             if a:
                 cmd.to_fbb(a, self.addressing)  # raises if the flock does not fit the mode
@@ -248,6 +268,8 @@ class FobDriver:
         self.events: list[RecoveryEvent] = []
         self.streaming = False
         self.autoconfig_s: float | None = None  # the wait after the last AUTO-CONFIG (measured or fixed)
+        self.measurement_rate_hz = config.measurement_rate_hz or STANDARD_RATE_HZ  # start-up reads it
+        self.receive_times = ReceiveTimes()
 
     # --- low level ---------------------------------------------------------------------
 
@@ -353,7 +375,25 @@ class FobDriver:
         if not c.is_standalone:
             self._check_flock()
         self.check_error("start-up")
+        if c.measurement_rate_hz is None:
+            self.measurement_rate_hz = self._device_rate_hz()
         self.parser.reset(c.layout)
+
+    def _device_rate_hz(self) -> float:
+        """The measurement rate of the unit on the port (the master sets the flock's), Hz."""
+        crystal = ex.word(self.examine(2))
+        count = ex.word(self.examine(6))
+        rate = ex.measurement_rate_hz(count, crystal) if crystal > 0 and count > 0 else 0.0
+        if not 1.0 <= rate <= 1000.0:  # not a rate a flock runs at: keep the standard one, say so
+            log.warning("Flock of Birds: measurement rate %.3g Hz from crystal %d MHz, count %d is implausible; "
+                        "spacing receive times at %g Hz", rate, crystal, count, STANDARD_RATE_HZ)
+            return STANDARD_RATE_HZ
+        return rate
+
+    @property
+    def record_period_s(self) -> float:
+        """Seconds between two streamed records of one bird: ``report_rate`` measurement cycles."""
+        return self.config.report_rate / self.measurement_rate_hz
 
     def _check_flock(self) -> None:
         units = ex.decode_flock_status(self.examine(36))
@@ -385,8 +425,14 @@ class FobDriver:
 
     # --- readings ----------------------------------------------------------------------
 
+    def _stamped(self, t: float, bird: list[int], position, quat, button) -> TrackerReadings:
+        """Readings of one read at ``t``: each its own receive time (see the module doc)."""
+        t_host = self.receive_times.stamps(t, bird, periods_behind(bird, self.record_period_s))
+        return TrackerReadings(t_host, np.array(bird, dtype=int), position, quat, button,
+                               t_read_s=np.full(len(bird), t))
+
     def _to_readings(self, batch: RecordBatch, t: float, streaming: bool = False) -> TrackerReadings:
-        """The plausible records of ``batch`` as readings, all received at ``t``."""
+        """The plausible records of ``batch``, read at ``t``, as readings."""
         if len(batch) <= SMALL_BATCH and self.config.format in SCALAR_FORMATS:
             return self._few_to_readings(batch, t, streaming)
         keep = self._plausible(batch)
@@ -404,9 +450,9 @@ class FobDriver:
         pick = slice(None) if n == n_in else keep
         pos, quat = decode_pose(batch.words[pick], self.config.format, self.config.full_scale_in,
                                 self.config.quaternion)
-        bird = np.zeros(n, dtype=int) if batch.address is None else batch.address[pick].astype(int)
+        bird = [0] * n if batch.address is None else batch.address[pick].astype(int).tolist()
         button = None if batch.button is None else batch.button[pick].astype(int)
-        return TrackerReadings(np.full(n, t), bird, pos, quat, button)
+        return self._stamped(t, bird, pos, quat, button)
 
     def _few_to_readings(self, batch: RecordBatch, t: float, streaming: bool) -> TrackerReadings:
         """:meth:`_to_readings` for a read of one record group, record by record in plain Python
@@ -432,10 +478,9 @@ class FobDriver:
             if button is not None:
                 buttons.append(button[i])
         n = len(birds)
-        return TrackerReadings(np.full(n, t), np.array(birds, dtype=int),
-                               np.array(positions, dtype=float).reshape(n, 3) if fmt.has_position else None,
-                               np.array(quats, dtype=float).reshape(n, 4) if fmt.has_orientation else None,
-                               None if button is None else np.array(buttons, dtype=int))
+        return self._stamped(t, birds, np.array(positions, dtype=float).reshape(n, 3) if fmt.has_position else None,
+                             np.array(quats, dtype=float).reshape(n, 4) if fmt.has_orientation else None,
+                             None if button is None else np.array(buttons, dtype=int))
 
     def _plausible_one(self, words: list[int], address: int | None) -> bool:
         """:meth:`_plausible` of one record (a format of :data:`SCALAR_FORMATS`)."""
@@ -476,6 +521,7 @@ class FobDriver:
         self.port.reset_input_buffer()
         self.parser.reset()
         self.send(cmd.point())
+        self.receive_times.not_before(self._now())  # the reply comes after the command
         data = self._read_exact(n * self.config.layout.n_bytes, "POINT")
         t = self._now()
         # the reply is complete: its last record needs no next phasing byte
@@ -488,6 +534,7 @@ class FobDriver:
         self.port.reset_input_buffer()
         self.parser.reset()
         self.send(cmd.stream())
+        self.receive_times.not_before(self._now())  # no record of the stream arrived before it was asked for
         self.streaming = True
 
     def stop(self) -> None:

@@ -6,9 +6,12 @@ that never sends: a wrong address or name, exit 2 on the command line) and start
 thread. The thread reads the socket, frames the bytes (:class:`~arreg.tracking.igtl.wire.MessageReader`:
 garbage dropped and counted, the stream resyncs) and keeps the TRANSFORM and POSITION
 messages of the URL's device; every other device and type is counted and ignored. Each
-reading gets ``t_host_s = clock()`` taken when the recv that completed its message returned
-(host monotonic seconds, like the FOB driver's receive time) and ``t_sender_s``, the header's
-stamp (seconds since 1970 UTC; NaN when the sender leaves it 0). Translations are converted
+reading gets ``t_read_s = clock()`` taken when the recv that completed its message returned
+(host monotonic seconds), ``t_sender_s``, the header's stamp (seconds since 1970 UTC; NaN when
+the sender leaves it 0), and its own receive time ``t_host_s``: the last message of a recv at
+the recv's time, an earlier one of the same recv back-dated by how much earlier the sender
+stamped it (none without stamps), never before the previous recv, strictly increasing
+(:mod:`arreg.tracking.receive_times`, as the FOB driver does). Translations are converted
 from the URL's units (millimetres unless ``?units=m``) to metres; a rotation that is not one
 (:func:`~arreg.tracking.igtl.bodies.rigid`), a NaN or an infinity is dropped and counted as
 ``not_rigid``; quaternions come from the matrix through :mod:`arreg.calib.rotations`.
@@ -42,6 +45,7 @@ from arreg.tracking.igtl.bodies import position_content, rigid_mask, transforms_
 from arreg.tracking.igtl.url import parse_igtl_url
 from arreg.tracking.igtl.wire import Message, MessageReader
 from arreg.tracking.readings import TrackerReadings
+from arreg.tracking.receive_times import ReceiveTimes
 from arreg.tracking.tracker_error import TrackerError
 
 log = logging.getLogger(__name__)
@@ -82,12 +86,14 @@ class IgtlTracker:
         self.received = 0  # readings accepted
         self.reconnections = 0
         self._cond = threading.Condition()
-        self._pending: list[tuple] = []  # (t_host_s, t_sender_s, position_m (3,), quat_wxyz (4,))
+        self._pending: list[tuple] = []  # (t_host_s, t_sender_s, position_m (3,), quat_wxyz (4,), t_read_s)
+        self._receive_times = ReceiveTimes()  # the receiver thread's
         self._open_events: list[RecoveryEvent] = []
         self._last_reading_t: float | None = None
         self._fatal: str | None = None
         self._stop = threading.Event()
         self._sock = self._connect(time.monotonic() + self.timeout_s)
+        self._receive_times.not_before(clock())
         self._started_s = time.monotonic()
         self._thread = threading.Thread(target=self._run, name=f"igtl {self.url.address}", daemon=True)
         self._thread.start()
@@ -152,9 +158,9 @@ class IgtlTracker:
                 self._cond.wait(remaining)
             n = len(self._pending) if limit is None else min(limit, len(self._pending))
             rows, self._pending = self._pending[:n], self._pending[n:]
-        t_host, t_sender, pos, quat = zip(*rows)
+        t_host, t_sender, pos, quat, t_read = zip(*rows)
         return TrackerReadings(np.array(t_host), np.zeros(n, dtype=int), np.array(pos), np.array(quat),
-                               t_sender_s=np.array(t_sender), src=self.src, dst=self.dst)
+                               t_sender_s=np.array(t_sender), src=self.src, dst=self.dst, t_read_s=np.array(t_read))
 
     def _never_arrived(self) -> str:
         device = self.url.device
@@ -205,8 +211,10 @@ class IgtlTracker:
     def _accept(self, messages: list[Message], t: float) -> None:
         """Readings of this device's good pose messages, queued for :meth:`readings`."""
         rows = pose_rows(messages, t, self.url.device, self.url.m_per_unit, self.devices, self.dropped)
+        stamps = self._receive_times.stamps(t, [0] * len(rows), _sent_before_last([r[1] for r in rows]))
         if not rows:
             return
+        rows = [(t_host, *row[1:], t) for t_host, row in zip(stamps.tolist(), rows)]
         with self._cond:
             self._pending.extend(rows)
             self.received += len(rows)
@@ -244,6 +252,7 @@ class IgtlTracker:
                 delay = min(2 * delay, 1.0)
                 continue
             self._sock = sock
+            self._receive_times.not_before(self.clock())
             self.reconnections += 1
             event.detail += f"; reconnected after {event.attempts} failed attempt(s)"
             log.info("OpenIGTLink %s: reconnected", self.url.address)
@@ -287,6 +296,15 @@ together: scipy's ``Rotation.from_matrix`` costs ~110 us a call whatever the bat
                 rows[i] = (t_host_s, m.t_sender_s, p_i, next(quats))
         rows = [row for row in rows if row is not None]
     return rows
+
+
+def _sent_before_last(t_sender_s: list[float]) -> list[float]:
+    """Seconds each message of one recv was stamped before the recv's last stamped one (0
+    without stamps: NaN): how much earlier it arrived, if the sender sends as it stamps."""
+    last = next((t for t in reversed(t_sender_s) if t == t), None)
+    if last is None:
+        return [0.0] * len(t_sender_s)
+    return [max(0.0, last - t) if t == t else 0.0 for t in t_sender_s]
 
 
 def _reason(exc: BaseException) -> str:
