@@ -2,7 +2,7 @@
 
 ``arreg emulate fob`` runs in its own process on a pseudo-terminal (the real Flock's serial
 path through pyserial); arreg's driver streams from it, and each reading's latency is its
-``t_host_s`` (the read returned) to the moment the driver yielded it: the parser, the
+``t_read_s`` (the read returned) to the moment the driver yielded it: the parser, the
 end-of-record confirmation and the decode. Both modes run in turn,
 ``ROUNDS`` times each (a fresh device process each time), medians of their per-round p50/p99; the baseline is the idle-line wait
 (``FobConfig.accept_in_sync=False``, what collection uses), the other what ``arreg serve`` uses.
@@ -42,7 +42,7 @@ def _stream_ms(link: Path, accept_in_sync: bool, seconds: float) -> np.ndarray:
         t0 = time.monotonic()
         for batch in tracker.readings():
             now = time.monotonic()
-            lat += [now - t for t in batch.t_host_s.tolist()]
+            lat += [now - t for t in batch.read_times_s().tolist()]
             if now - t0 > seconds:
                 break
     return 1e3 * np.array(lat[WARMUP_READINGS:])

@@ -11,7 +11,7 @@ no CRC check, no rigidity check, a 4x4 matrix in millimetres).
 Latency: a loopback sender in another process (as PlusServer is) writes one TRANSFORM every
 10 ms (100 Hz) to an
 :class:`~arreg.tracking.igtl.client.IgtlTracker`; for each reading, the time from its
-``t_host_s`` (taken when the recv that read its bytes returned) to the moment
+``t_read_s`` (taken when the recv that read its bytes returned) to the moment
 :meth:`~arreg.tracking.igtl.client.IgtlTracker.readings` handed it to the caller (which
 includes the caller thread's wake-up). p50/p99 over 2000 messages per repeat, medians over
 repeats.
@@ -100,7 +100,7 @@ def _latency_once() -> np.ndarray:
             latency = []
             for batch in tracker.readings(LATENCY_MESSAGES):
                 now = tracker.clock()
-                latency.extend((now - batch.t_host_s).tolist())
+                latency.extend((now - batch.read_times_s()).tolist())
                 if len(latency) % 500 < len(batch):
                     print(f"  latency: {len(latency)}/{LATENCY_MESSAGES} readings", flush=True)
         finally:

@@ -82,7 +82,7 @@ def test_stream_timestamps_are_monotonic_and_follow_the_measurement_rate():
 
 
 def test_stream_yields_a_batch_per_read_and_cuts_the_last_to_count():
-    """Each read of the port is one batch, its readings stamped with the read's time; exactly
+    """Each read of the port is one batch (here one group: its readings share the read's time); exactly
     ``count`` readings come out, however the reads fall."""
     emu = head_emulator(birds=2, ert=True)
     fob = FobDriver(InProcessSerial(emu, timeout=0.1), fast_config(birds=2, ert=True))
