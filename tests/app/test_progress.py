@@ -82,8 +82,10 @@ def test_disabled_writes_nothing():
     assert out.getvalue() == ""
 
 
-def test_progress_gives_lines_when_stderr_is_not_a_terminal(capsys):
-    assert not progress_module.console.is_terminal  # pytest's captured stderr
+def test_progress_gives_lines_when_stderr_is_not_a_terminal(capsys, monkeypatch):
+    # FORCE_COLOR, which CI sets for coloured logs, makes rich take any stream for a terminal
+    monkeypatch.setattr(progress_module.console, "_environ", {"FORCE_COLOR": "1"})
+    assert progress_module.console.is_terminal and not progress_module.stderr_is_terminal()
     with progress() as p:  # the callers' interface, unchanged
         t = p.add_task("report", total=2, status="loading")
         p.update(t, advance=1, status="figures")
@@ -96,7 +98,13 @@ def test_progress_gives_lines_when_stderr_is_not_a_terminal(capsys):
     assert capsys.readouterr().err == ""
 
 
+class Tty(io.StringIO):
+    def isatty(self):
+        return True
+
+
 def test_progress_is_rich_on_a_terminal(monkeypatch):
+    monkeypatch.setattr(progress_module.sys, "stderr", Tty())
     monkeypatch.setattr(progress_module.console, "_force_terminal", True)
     with progress(disable=True) as p:
         t = p.add_task("collect", total=2)  # status and unit get defaults the columns need
