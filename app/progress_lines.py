@@ -102,10 +102,6 @@ class LineProgress:
 
     # --- the line ------------------------------------------------------------------------
 
-    def line(self, task_id: int) -> str:
-        """The task's line as it would be written now."""
-        return _line(self._tasks[task_id], self._clock())
-
     def _write(self, task: _Task, now: float) -> None:
         text = _line(task, now)
         if self.disable or text == task.last_line:

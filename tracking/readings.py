@@ -42,8 +42,8 @@ class TrackerReadings:
         OpenIGTLink message's header timestamp), or None for a device that sends none (the FOB).
     src, dst : the frames (``receiver``/``transmitter`` for the magnetic tracker).
     t_read_s : (N,) host clock when the read that delivered the reading returned (its bytes
-        were read; ``t_host_s`` <= ``t_read_s``), or None when that is ``t_host_s`` (a file).
-        What a latency from "bytes read" is measured from.
+        were read; ``t_host_s`` is not later, but for a tie broken by a microsecond), or None
+        when that is ``t_host_s`` (a file). What a latency from "bytes read" is measured from.
     """
 
     t_host_s: np.ndarray

@@ -13,7 +13,8 @@ pipeline counts as faults and drops (:class:`~arreg.app.pipeline.tracker_stream.
 * never before the floor: the previous read (what this read delivered was not there yet), or
   the moment the stream was asked for;
 * strictly increasing per sensor across reads: a stamp not after the sensor's previous one is
-  moved to :data:`MIN_STEP_S` after it (exact ties, which only the floor makes).
+  moved to :data:`MIN_STEP_S` after it (the ties the floor makes, or a read of readings whose
+  spacing nobody knows; such a stamp may pass the read's time by as many microseconds).
 
 The read's own time stays what it was: the caller keeps it as ``t_read_s``
 (:class:`~arreg.tracking.readings.TrackerReadings`), e.g. for the latency ``arreg serve`` adds

@@ -11,9 +11,8 @@ Readings come as :class:`~arreg.tracking.readings.TrackerReadings`, one batch pe
 the port: host receive time ``t_host_s`` (monotonic, one per reading, see below), the read's
 own time ``t_read_s``, FBB address (0 for a standalone unit), ``receiver2transmitter``
 position in metres and quaternion (w, x, y, z), normalised once, by the record decoder.
-:meth:`FobDriver.point`
-gives one batch (one reading per bird); :meth:`FobDriver.readings` yields a batch per read
-that delivered good records. The device's quaternion is conjugated by default
+:meth:`FobDriver.point` gives one batch (one reading per bird); :meth:`FobDriver.readings`
+yields a batch per read that delivered good records. The device's quaternion is conjugated by default
 (``quaternion="conjugate"``, see :mod:`arreg.tracking.fob.records` for why); ``"as-is"``
 reads it like VRPN.
 
