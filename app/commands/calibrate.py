@@ -118,7 +118,7 @@ def run_camera(args) -> int:
     else:
         views = intrinsics.folder_views(args.images, args.every)
     with progress() as p:
-        task = p.add_task("detect tags", total=views.count, status="")
+        task = p.add_task("detect tags", total=views.count, status="", unit="frames")
         result = intrinsics.calibrate_camera(
             views, fixture, args.dist_model, args.passes, seed=args.seed, command=args.command_line,
             inputs={"video": args.video, "fixture": args.fixture},

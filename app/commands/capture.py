@@ -42,7 +42,7 @@ def run_capture(args) -> int:
         raise KeyboardInterrupt
     signal.signal(signal.SIGTERM, stop)
     with progress(disable=args.quiet) as bar:
-        task = bar.add_task("capture", total=args.frames, status="")
+        task = bar.add_task("capture", total=args.frames, status="", unit="frames")
         summary = capture_session(args.camera, args.port, args.output, args.frames, args.size, args.fps, args.timeout,
                                   on_frame=lambda i: bar.advance(task))
     print(json.dumps(summary.to_json()) if args.json else summary.line())

@@ -70,7 +70,7 @@ def configure(lut) -> None:
                         "which corrects better on held-out data)")
     b.add_argument("--json", action="store_true", help="print the model's metadata as JSON on stdout")
     b.add_argument("--quiet", "--no-progress", dest="quiet", action="store_true",
-                   help="no progress bar (shown on a terminal for the error bound's fits and --method auto)")
+                   help="no progress display for the error bound's fits and --method auto (a bar on a terminal, plain lines in a log)")
     b.set_defaults(func=_build)
 
     a = sub.add_parser("apply", help="correct every tracker row of an interchange CSV",
@@ -126,7 +126,7 @@ def configure(lut) -> None:
                    help="also write a label map (.nrrd, uint8): 0 outside the calibrated data, 1 bound < 1 mm, "
                         "2 < 2 mm, 3 < 5 mm, 4 above")
     v.add_argument("--json", action="store_true", help="print the regions as JSON on stdout")
-    v.add_argument("--quiet", "--no-progress", dest="quiet", action="store_true", help="no progress bar (shown on a terminal)")
+    v.add_argument("--quiet", "--no-progress", dest="quiet", action="store_true", help="no progress display (a bar on a terminal, plain lines in a log)")
     v.set_defaults(func=_volume)
 
 
@@ -138,7 +138,7 @@ def _build(args) -> int:
     cutoffs = NoiseCutoffs(args.max_noise_pos, args.max_noise_ori, args.truth_max_noise_pos, args.truth_max_noise_ori)
     built = build_model_file(args.samples, args.output, args.method, table=table, degree=args.degree,
                              error_frame=args.error_frame, cutoffs=cutoffs,
-                             show_progress=not args.quiet and sys.stderr.isatty())
+                             show_progress=not args.quiet)
     print(json.dumps(built.to_json(), indent=2, default=float) if args.json else built.line())
     return 0
 
@@ -187,8 +187,8 @@ def _volume(args) -> int:
     from arreg.app.correction.volume_file import write_volume_file
     from arreg.app.progress import progress
 
-    with progress(disable=args.quiet or not sys.stderr.isatty()) as bar:
-        task = bar.add_task("volume", total=None, status="voxels")
+    with progress(disable=args.quiet) as bar:
+        task = bar.add_task("volume", total=None, status="", unit="voxels")
         written = write_volume_file(args.model, args.output, args.spacing_mm, args.orientation, args.labels,
                                     on_chunk=lambda done, total: bar.update(task, completed=done, total=total))
     print(json.dumps(written.to_json(), indent=2) if args.json else "\n".join(written.lines()))

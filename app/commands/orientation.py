@@ -221,7 +221,7 @@ def _budget(args) -> int:
     from arreg.app.studies.orientation_results import sample_budget
 
     with progress(disable=args.quiet) as bar:
-        task = bar.add_task("budget", total=len(budgets) * len(methods), status="")
+        task = bar.add_task("budget", total=len(budgets) * len(methods), status="", unit="models")
         result = sample_budget(lab, budgets, args.test, methods, args.seed, args.source,
                                on_step=lambda: bar.advance(task))
     lines = [f"{'samples':>8} {'method':<18}{'pos mm':>9}{'ori deg':>9}{'worse pos':>10}{'worse ori':>10}"]

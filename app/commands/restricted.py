@@ -60,7 +60,7 @@ def run(args) -> int:
 
     lab = Lab.from_toml(path)
     with progress(disable=args.quiet) as bar:
-        task = bar.add_task("build", total=len(methods) * len(ORIENTATION_PROFILES), status="")
+        task = bar.add_task("build", total=len(methods) * len(ORIENTATION_PROFILES), status="", unit="models")
         result = restricted_tradeoff(lab, args.train, args.test, args.seed, methods,
                                      on_step=lambda: bar.update(task, advance=1))
     if args.json:

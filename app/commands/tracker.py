@@ -105,7 +105,7 @@ def record_readings(open_tracker, args) -> int:
     sigterm_as_interrupt()
     try:
         with open_tracker(args) as tracker, progress(disable=args.count is None) as bar:
-            task = bar.add_task("record", total=args.count, status="")
+            task = bar.add_task("record", total=args.count, status="", unit="readings")
             summary = record_log(tracker, args.output, args.count, args.port,
                                  on_readings=lambda b: bar.advance(task, len(b)))
     except TrackerError as exc:
