@@ -5,10 +5,13 @@ import multiprocessing
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
+from datetime import datetime, timezone
 
 from arreg.app.demo import steps
 from arreg.app.demo.config import DemoConfig
+from arreg.app.demo.load import load_average
 from arreg.app.report.layout import RunLayout
+from arreg.app.report.provenance import machine
 from arreg.calib.json_output import write_json
 
 # The camera steps calibrate the head rig of `arreg calibrate head-camera --simulate`
@@ -85,6 +88,8 @@ def run_demo(cfg: DemoConfig, show_progress: bool = True, log=print) -> DemoResu
         return value
 
     t_start = time.perf_counter()
+    started = {"started_utc": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+               "machine": {**machine(), "load_at_start": load_average()}}
     # spawn, not fork: the caller may already hold GL contexts and threads (a second run in one
     # process, a test session) that a forked child would inherit half-locked.
     # One numba thread per worker: the pool already uses the cores, and threaded LUT batches
@@ -101,12 +106,13 @@ def run_demo(cfg: DemoConfig, show_progress: bool = True, log=print) -> DemoResu
         timed("orientation", steps.step_orientation, cfg, layout)
         timed("head-camera", steps.step_head_camera, cfg, layout)
         timed("pipeline", steps.step_pipeline, cfg, layout, show_progress)
-        timed("throughput", steps.step_throughput, cfg, layout)
+        # the distortion run is the demo's own load on the other core while it lasts
+        timed("throughput", steps.step_throughput, cfg, layout, lambda: 1 + (not flag.done()))
         flag_done = _Pending(flag)
         timed("trust", steps.step_trust, cfg, layout, flag_done)
         times["distortion run (beside the steps after correction)"] = flag_done.seconds
     result.notes["camera"] = PIPELINE_RIG_NOTE
-    summary = {"config": asdict(cfg), "seeds": cfg.seeds(), "times_s": times, "notes": result.notes}
+    summary = {"config": asdict(cfg), "seeds": cfg.seeds(), **started, "times_s": times, "notes": result.notes}
     write_json(layout.demo_json, summary)
     report = timed("report", build_report, layout.root, show_progress)
     times["total"] = time.perf_counter() - t_start

@@ -157,12 +157,29 @@ def _pipeline_config(cfg: DemoConfig, layout: RunLayout, variants: list[str], n_
                                     seed=cfg.seeds()["pipeline"], fixture=cfg.fixture, **kw)
 
 
-def step_throughput(cfg: DemoConfig, layout: RunLayout) -> dict:
-    """``lut+vision`` alone (rendering and measurement, no recording): the throughput the report judges."""
+def step_throughput(cfg: DemoConfig, layout: RunLayout, own_processes=lambda: 1) -> dict:
+    """``lut+vision`` alone (rendering and measurement, no recording): the throughput the report judges.
+
+    The load average before and after goes to ``throughput/load.json``; a measurement on a busy
+    machine (:func:`arreg.app.demo.load.busy`) that falls short of the target is made once more.
+    ``own_processes()``: how many of the demo's processes run meanwhile (this one included)."""
+    from arreg.app.demo.load import load_average, load_record
     from arreg.app.pipeline.run import run_pipeline
+    from arreg.app.report.targets import REALTIME_RATIO_TARGET
 
     config = _pipeline_config(cfg, layout, ["lut+vision"], min(THROUGHPUT_FRAMES, cfg.frames), record=False)
-    return run_pipeline(config, layout.throughput, show_progress=False)
+    attempts = []
+    for _ in range(2):
+        before = load_average()
+        result = run_pipeline(config, layout.throughput, show_progress=False)
+        record = load_record(before, load_average(), own_processes())
+        attempts.append({**record, "fps": result["fps"], "realtime_ratio": result["realtime_ratio"]})
+        if not record["busy"] or result["realtime_ratio"] >= REALTIME_RATIO_TARGET:
+            break
+        _note(f"throughput {result['realtime_ratio']:.2f}x real time on a busy machine (1-minute load "
+              f"{record['load_1min']:.2f} on {record['cores']} cores): measuring once more")
+    write_json(layout.throughput_load_json, {**attempts[-1], "attempts": attempts})
+    return result
 
 
 def step_pipeline(cfg: DemoConfig, layout: RunLayout, show_progress: bool = True) -> dict:

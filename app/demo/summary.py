@@ -44,7 +44,8 @@ def print_summary(result, out=None) -> None:
     print("\ntargets:", file=out)
     for name, t in m.get("targets", {}).items():
         value = f"{t['value']:.2f}" if isinstance(t["value"], float) else str(t["value"])
-        print(f"  {name:<40}{value:>10}  wanted {t['target']:<36} {'met' if t['met'] else 'NOT MET'}", file=out)
+        verdict = t.get("verdict", "not judged") if t["met"] is None else ("met" if t["met"] else "NOT MET")
+        print(f"  {name:<40}{value:>10}  wanted {t['target']:<36} {verdict}", file=out)
     print("\nstep times (s): " + ", ".join(f"{k} {v:.1f}" for k, v in result.times_s.items()), file=out)
     for name, why in result.notes.items():
         print(f"note ({name}): {why}", file=out)

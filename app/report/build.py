@@ -65,10 +65,17 @@ class Report:
                        + (f"; flagged: {kinds}" if kinds else ""))
         for name, t in m["targets"].items():
             value = f"{t['value']:.2f}" if isinstance(t["value"], float) else t["value"]
-            out.append(f"target {name}: {value} (wanted {t['target']}) {'met' if t['met'] else 'NOT met'}")
+            out.append(f"target {name}: {value} (wanted {t['target']}) {_verdict(t)}")
         out += [f"missing {name}: {reason}" for name, reason in m["missing"].items()]
         out.append(f"report: {self.html_path}\nmetrics: {self.metrics_path}")
         return out
+
+
+def _verdict(target: dict) -> str:
+    """``met``, ``NOT met`` or the target's own ``not judged: ...`` (a run before verdicts: from ``met``)."""
+    if target.get("met") is None:
+        return target.get("verdict", "not judged")
+    return "met" if target["met"] else "NOT met"
 
 
 def _optional_json(path: Path, inputs: list[Path]) -> dict | None:
@@ -113,8 +120,11 @@ def build_report(run_dir: str | os.PathLike, show_progress: bool = False) -> Rep
             throughput = layout.throughput / "registration.json"
             if throughput.is_file():
                 alone = load_summary(throughput)
-                metrics["pipeline"]["throughput"] = {",".join(alone["variants"]): {
-                    k: alone[k] for k in ("fps", "realtime_ratio", "latency_ms", "timing_ms") if k in alone}}
+                figures_alone = {k: alone[k] for k in ("fps", "realtime_ratio", "latency_ms", "timing_ms") if k in alone}
+                if layout.throughput_load_json.is_file():  # the machine's load beside the figure
+                    figures_alone["load"] = load_json(layout.throughput_load_json)
+                    inputs.append(layout.throughput_load_json)
+                metrics["pipeline"]["throughput"] = {",".join(alone["variants"]): figures_alone}
                 inputs.append(throughput)
         trusted = trust_metrics(trust)
         if trusted:

@@ -89,6 +89,11 @@ class RunLayout:
         return self.root / "throughput"
 
     @property
+    def throughput_load_json(self) -> Path:
+        """The machine's load around each throughput attempt (:mod:`arreg.app.demo.load`)."""
+        return self.throughput / "load.json"
+
+    @property
     def registration_json(self) -> Path:
         return self.pipeline / "registration.json"
 

@@ -29,6 +29,25 @@ def versions() -> dict[str, str]:
     return out
 
 
+def cpu_model() -> str | None:
+    """The CPU's model name from /proc/cpuinfo (Linux); None elsewhere."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return None
+
+
+def machine() -> dict:
+    """What the numbers ran on: ``cpu`` (model), ``cores`` (usable by this process), ``platform``."""
+    from arreg.app.demo.load import cores
+
+    return {"cpu": cpu_model(), "cores": cores(), "platform": platform.platform()}
+
+
 def input_files(paths: list[Path], root: Path) -> list[dict]:
     """Each input as ``{"path" (relative to the run), "bytes", "sha256"}``, in the given order."""
     out = []

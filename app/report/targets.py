@@ -8,6 +8,9 @@ from __future__ import annotations
 from arreg.app.report.metrics import get
 
 MEDIAN_PX = "pixels.median"
+REALTIME_RATIO_TARGET = 2.0  # lut+vision at twice a 30 fps camera: room for the display and the OS
+# targets whose figure is a speed: on a busy machine a shortfall is the machine's, not the code's
+LOAD_SENSITIVE = {"pipeline_realtime_ratio": "pipeline.throughput.lut+vision.load"}
 
 # metrics.json key -> what the target measures (the report's targets table)
 MEASURES = {
@@ -47,7 +50,11 @@ def _percent(v):
 
 
 def check_targets(metrics: dict) -> dict[str, dict]:
-    """``{name: {"value", "target", "met"}}`` for every target whose inputs exist."""
+    """``{name: {"value", "target", "met", "verdict"}}`` for every target whose inputs exist.
+
+    ``met`` is None and ``verdict`` ``"not judged: machine busy (load L on N cores)"`` for a
+    load-sensitive target short of its goal on a machine the demo found busy twice
+    (:mod:`arreg.app.demo.load`); such a target also carries ``load`` (the 1-minute load judged)."""
     reg = metrics.get("registration", {})
     hybrid = get(reg, f"lut+vision.{MEDIAN_PX}")
     raw = get(reg, f"raw.{MEDIAN_PX}")
@@ -71,7 +78,7 @@ def check_targets(metrics: dict) -> dict[str, dict]:
         # path's speed; a run without that step is judged by its own pipeline run
         "pipeline_realtime_ratio": (_first(get(metrics, "pipeline.throughput.lut+vision.realtime_ratio"),
                                            get(metrics, "pipeline.realtime_ratio")),
-                                    ">= 2 x 30 fps (lut+vision alone)", lambda v: v >= 2),
+                                    ">= 2 x 30 fps (lut+vision alone)", lambda v: v >= REALTIME_RATIO_TARGET),
         # the demo's trust step: the lut model's bound, drift check and distortion flag
         "bound_coverage_position_percent": (_percent(get(metrics, "trust.coverage.pooled.position.coverage")),
                                             "93-97 %", lambda v: 93 <= v <= 97),
@@ -92,5 +99,14 @@ def check_targets(metrics: dict) -> dict[str, dict]:
         "distortion_flag_frames_late_max": (get(metrics, "trust.distortion_flag.truth.frames_late_max"),
                                             "<= 1 frame", lambda v: v <= 1),
     }
-    return {name: {"value": value, "target": target, "met": bool(test(value))}
-            for name, (value, target, test) in rows.items() if value is not None}
+    out = {name: {"value": value, "target": target, "met": bool(test(value))}
+           for name, (value, target, test) in rows.items() if value is not None}
+    for name, t in out.items():
+        t["verdict"] = "met" if t["met"] else "not met"
+        load = get(metrics, LOAD_SENSITIVE[name]) if name in LOAD_SENSITIVE else None
+        if isinstance(load, dict):
+            t["load"] = load.get("load_1min")
+            if load.get("busy") and not t["met"]:  # a met target stays met: a busy machine only slows
+                t["met"] = None
+                t["verdict"] = f"not judged: machine busy (load {load['load_1min']:.2f} on {load['cores']} cores)"
+    return out
