@@ -16,6 +16,7 @@ from arreg.calib.atomic_write import atomic_write
 from arreg.calib.errors import InputError
 from arreg.app.progress import progress
 from arreg.app.report import html as h
+from arreg.app.report.abstract import abstract
 from arreg.app.report.calibration import calibration_metrics, load_calibration
 from arreg.app.report.calibration_sections import correction_results, data_views, methods_table
 from arreg.app.report.layout import RunLayout
@@ -139,7 +140,8 @@ def build_report(run_dir: str | os.PathLike, show_progress: bool = False) -> Rep
         results = correction_results(data, metrics, fig_dir)
         bar.update(task, advance=1, status="orientation and registration figures")
         orientation = orientation_section(study, metrics, fig_dir)
-        registration = registration_section(summary, frames, stills, fig_dir)
+        registration = registration_section(summary, frames, stills, fig_dir, get(metrics, "pipeline.throughput"),
+                                            layout.root)
         trusted_html = trust_section(trust, fig_dir)
         bar.update(task, advance=1, status="provenance (hashing inputs)")
         prov = provenance(inputs, layout.root, config)
@@ -157,7 +159,9 @@ def build_report(run_dir: str | os.PathLike, show_progress: bool = False) -> Rep
             ("provenance", "Provenance", provenance_section(prov)),
         ]
         stamp = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-        page = h.page("arreg registration report", f"{layout.root.resolve()} — generated {stamp}", sections)
+        page = h.page("Correcting a magnetic tracker for AR registration: a simulated replication",
+                      f"arreg report of {layout.root.resolve()}, written {stamp}", sections,
+                      abstract(metrics, config, prov, stamp))
         write_metrics(layout.metrics_json, metrics)
         with atomic_write(layout.report_html, "w", encoding="utf-8") as handle:
             handle.write(page)

@@ -72,6 +72,6 @@ def head_camera_body(result: dict) -> str:
                               for name, v in closed.items()], digits=3))
     cam2receiver = get(result, "cam2receiver.position_m"), get(result, "cam2receiver.euler_zyx_deg")
     if all(isinstance(v, list) for v in cam2receiver):
-        parts.append(h.table(["cam2receiver", "value"], [["position (m)", str(cam2receiver[0])],
-                                                         ["ZYX angles (deg)", str(cam2receiver[1])]], digits=4))
+        parts.append(h.table(["cam2receiver", "value"], [["position (m)", h.fmt(cam2receiver[0], 4)],
+                                                         ["ZYX angles (deg)", h.fmt(cam2receiver[1], 2)]]))
     return "".join(parts)

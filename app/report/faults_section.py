@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from arreg.app.report import html as h
+from arreg.app.report.json_table import human_key
 from arreg.app.pipeline.frames_csv import FrameTable
 
 MEANING = {
@@ -31,15 +32,15 @@ def faults_section(summary: dict, frames: dict[str, FrameTable] | None) -> str:
         return h.missing("no faults in registration.json (a run written before fault marking)")
     flagged = faults.get("frames_flagged", {})
     rows = [[kind, flagged.get(kind), _frames_with_flag(frames, kind), MEANING.get(kind, "")] for kind in flagged]
-    parts = [h.note(f"Faults and gaps: {faults.get('frames_in')} frames in, {faults.get('frames_clean')} clean, "
+    parts = [h.note(f"{faults.get('frames_in')} frames in, {faults.get('frames_clean')} clean, "
                     f"about {faults.get('frames_dropped')} dropped before reaching the pipeline. Frames without "
                     "a pose or without measured features are excluded from the statistics above and counted here."),
-             h.table(["fault", "frames", "which (first 10)", "meaning"], rows)]
+             h.table(["fault", "frames", "which (first 10)", "meaning"], rows, text_columns=(3,))]
     extra = []
     for group in ("tracker", "video"):
         node = faults.get(group)
         if isinstance(node, dict):
-            extra += [[f"{group}.{k}", v] for k, v in node.items()]
+            extra += [[human_key(f"{group}.{k}"), v] for k, v in node.items()]
     excluded = [[f"{name}: frames measured / in", f"{v.get('frames_measured')} / {sum(v.get('frames', {}).values())}"]
                 for name, v in summary["variants"].items() if "frames_measured" in v]
     if extra or excluded:

@@ -40,7 +40,10 @@ def error_vectors(training: SampleSet, path: Path) -> Path:
     fig = plt.figure(figsize=(7, 6))
     ax = fig.add_subplot(projection="3d")
     mag = 1000 * np.linalg.norm(d, axis=1)
-    ax.quiver(*p.T, *(5 * d).T, colors=plt.cm.viridis(mag / max(mag.max(), 1e-9)), linewidth=0.6)
+    scale = plt.Normalize(0, max(mag.max(), 1e-9))
+    ax.quiver(*p.T, *(5 * d).T, colors=plt.cm.viridis(scale(mag)), linewidth=0.6)
+    fig.colorbar(plt.cm.ScalarMappable(norm=scale, cmap="viridis"), ax=ax, shrink=0.6, pad=0.1,
+                 label="|position error| (mm)")
     ax.scatter([0], [0], [0], color="red", s=30, label="transmitter")
     ax.invert_zaxis()  # the transmitter frame's Z points down: show the floor at the bottom
     ax.set(xlabel="x (m)", ylabel="y (m)", zlabel="z (m, down)",

@@ -26,7 +26,22 @@ def flatten(value, prefix: str = "") -> list[tuple[str, object]]:
     return [(prefix, value)]
 
 
+UNITS = {"mm": "mm", "m": "m", "deg": "deg", "px": "px", "s": "s", "ms": "ms", "pct": "%", "percent": "%",
+         "hz": "Hz", "m2": "m²", "litres": "l"}
+
+
+def human_key(dotted: str) -> str:
+    """``"errors_vs_truth.receiver2tip.position_mm"`` -> ``"errors vs truth › receiver2tip › position (mm)"``:
+    a JSON path as a column or row name, the unit suffix as a unit."""
+    words = []
+    for part in dotted.split("."):
+        stem, _, suffix = part.rpartition("_")
+        unit = UNITS.get(suffix) if stem else None
+        words.append((stem.replace("_", " ") + f" ({unit})") if unit else part.replace("_", " "))
+    return " › ".join(words)
+
+
 def key_values(result: dict, digits: int = 4) -> str:
-    """A two-column table of every scalar leaf of ``result``."""
-    return h.table(["quantity", "value"], [[k, v] for k, v in flatten(result)], digits=digits)
+    """A two-column table of every scalar leaf of ``result``, named in words."""
+    return h.table(["quantity", "value"], [[human_key(k), v] for k, v in flatten(result)], digits=digits)
 

@@ -147,12 +147,49 @@ def mapped_positions(positions: list[PositionStudy]) -> list[int]:
     return list(dict.fromkeys([0, int(np.argmin(ranges)), int(np.argmax(ranges))]))
 
 
+def coil_triad_rotation_deg(lab_name: str) -> float | None:
+    """The angle (deg) of the rotation in the simulated receiver's coil matrix (its polar factor):
+    how far the coil triad sits turned in its housing; None for a lab not packaged with arreg."""
+    from arreg.tracking.resources import lab_path
+    from arreg.tracking.sim.lab import Lab
+
+    try:
+        coils = np.asarray(Lab.from_toml(lab_path(lab_name)).receiver.coil_matrix, float)
+    except (OSError, ValueError, KeyError, InputError):
+        return None
+    u, _, vt = np.linalg.svd(coils)
+    rotation = u @ vt
+    return float(np.degrees(np.arccos(np.clip((np.trace(rotation) - 1) / 2, -1.0, 1.0))))
+
+
+def left_by_3d_note(study: OrientationStudy, rows: list[dict]) -> str:
+    """Why the orientation error a position-only table leaves is (nearly) the same at every position."""
+    left = [p["orientation_deg_rms_left_by_position_model"] for p in rows]
+    left = [v for v in left if v is not None]
+    if len(left) < 2:
+        return ""
+    lo, hi = min(left), max(left)
+    triad = coil_triad_rotation_deg(study.lab)
+    text = (f"The orientation error a position-only table leaves is {lo:.2f}-{hi:.2f} deg RMS at every position. "
+            if hi - lo < 0.1 * hi else f"The orientation error a position-only table leaves ranges {lo:.2f}-{hi:.2f} "
+                                       "deg RMS over the positions. ")
+    if hi - lo < 0.1 * hi:
+        text += ("That is real, not a fault of the table: most of it is a fixed rotation of the receiver's coil triad "
+                 "in its housing" + (f" ({triad:.2f} deg in {study.lab}'s receiver)" if triad is not None else "")
+                 + ". A rotation fixed in the receiver's frame turns with the receiver in the transmitter's frame, so "
+                   "over the same sweep of orientations it leaves the same RMS about its mean wherever the sweep is "
+                   "made (a little less than the rotation itself, since the sweep does not cover every direction); "
+                   "the field's distortion adds little to it. A table indexed by position cannot remove it; the "
+                   "orientation-aware corrections can.")
+    return h.note(text)
+
+
 def orientation_section(study: OrientationStudy | None, metrics: dict, fig_dir: Path) -> str:
     """§4.7 at several positions: the table of explained variance, Figure 11 maps, error vs angles."""
     if study is None:
         return h.missing("no orientation/study.json (the §4.7 experiment at several positions; demo step "
                          "'orientation')")
-    rows = [[i, str(np.round(p["position_m"], 3).tolist()), p["orientation_deg_mean"],
+    rows = [[i, np.round(p["position_m"], 2).tolist(), p["orientation_deg_mean"],
              p["orientation_deg_rms_left_by_position_model"], _percent(p["explained_fraction_orientation"]),
              p["position_mm_mean"], p["position_mm_rms_left_by_position_model"],
              _percent(p["explained_fraction_position"])] for i, p in enumerate(metrics["orientation"]["positions"])]
@@ -165,15 +202,19 @@ def orientation_section(study: OrientationStudy | None, metrics: dict, fig_dir: 
                     "orientation features explains on held-out orientations (cross-validated, so reading noise does "
                     "not count). The paper found orientation error depends on orientation and left open whether "
                     "position error does."),
-             h.table(["#", "position (m)", "ori err mean deg", "left by 3D deg (RMS)", "ori explained %",
-                      "pos err mean mm", "left by 3D mm (RMS)", "pos explained %"], rows)]
+             h.table(["#", "position (m)", "orientation error, mean (deg)",
+                      "orientation error left by a position-only table (deg RMS)",
+                      "of which explained by orientation (%)", "position error, mean (mm)",
+                      "position error left by a position-only table (mm RMS)", "of which explained by orientation (%)"],
+                     rows),
+             left_by_3d_note(study, metrics["orientation"]["positions"])]
     method_rows, why_not = aware_method_rows(metrics)
     if method_rows:
         parts.append(h.note("Orientation-aware corrections on the same held-out samples as the methods table "
                             "(targets: orientation ≤ 0.5 x lut and ≤ 25 % of uncorrected; "
                             "position ≤ 0.6 x lut)."))
-        parts.append(h.table(["method", "ori mean deg", "x lut", "x uncorrected", "pos mean mm", "x lut"],
-                             method_rows))
+        parts.append(h.table(["method", "orientation error, mean (deg)", "x the table's", "x uncorrected",
+                              "position error, mean (mm)", "x the table's"], method_rows))
     else:
         parts.append(h.missing(why_not))
     for path in orientation_plots.plot_error_maps(study.positions, fig_dir, mapped_positions(study.positions)):

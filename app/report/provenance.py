@@ -58,5 +58,10 @@ def input_files(paths: list[Path], root: Path) -> list[dict]:
 
 
 def provenance(inputs: list[Path], root: Path, config: dict | None) -> dict:
-    """``{"versions", "config" (the run's demo.json settings, seeds included), "inputs"}``."""
-    return {"versions": versions(), "config": config or {}, "inputs": input_files(inputs, root)}
+    """``{"versions", "machine" (the one writing the report, its 1-minute ``load_now``), "config" (the
+    run's demo.json settings, seeds included), "inputs"}``."""
+    from arreg.app.demo.load import load_average
+
+    now = load_average()
+    return {"versions": versions(), "machine": {**machine(), "load_now": now[0] if now else None},
+            "config": config or {}, "inputs": input_files(inputs, root)}

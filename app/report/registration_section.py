@@ -2,7 +2,6 @@
 faults, the per-frame figures and example stills (the paper's Figure 2 analogue)."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +10,6 @@ from arreg.calib.errors import InputError
 from arreg.app.report import figures
 from arreg.app.report import html as h
 from arreg.app.report.faults_section import faults_section
-from arreg.app.report.json_table import flatten
 from arreg.app.pipeline.frames_csv import FrameTable
 
 STILL_WIDTH_PX = 960
@@ -22,42 +20,142 @@ def _stat(v: dict, group: str, key: str):
     return node.get(key) if isinstance(node, dict) else None
 
 
+# what each variant draws with (the pipeline's names, :mod:`arreg.app.pipeline.config`)
+VARIANT_MEANING = {
+    "raw": "the tracker's pose as measured",
+    "raw+vision": "tracker position, landmark orientation (the paper's Figure 2a)",
+    "lut": "the tracker's pose corrected by the paper's table",
+    "lut+vision": "table-corrected position, landmark orientation (the paper's Figure 2b)",
+    "vision": "the landmarks' pose alone (PnP)",
+    "truth": "the simulator's true pose: what rendering and measuring alone leave",
+}
+ORIENTATION_AWARE = "orientation-aware table"
+
+STAGE_NAMES = {"source": "camera frame and tracker reading (simulated)", "detect": "landmark detection",
+               "detect_wait": "waiting for detection (overlapped)", "correct": "pose correction",
+               "render": "rendering the overlay", "readback": "GPU read-back", "composite": "compositing",
+               "measure": "measuring misregistration", "record": "writing the recordings",
+               "total": "total per frame (median)", "total_mean": "total per frame (mean)"}
+
+
+def variant_meaning(name: str) -> str:
+    if name in VARIANT_MEANING:
+        return VARIANT_MEANING[name]
+    base, _, vision = name.partition("+")
+    return (f"the {ORIENTATION_AWARE} ({base})" if base.startswith("orientation-") else base) + (
+        ", landmark orientation" if vision else "")
+
+
+def _stat(v: dict, group: str, key: str):
+    node = v.get(group, {})
+    return node.get(key) if isinstance(node, dict) else None
+
+
+def _pose_rows(variants: dict) -> list[list]:
+    rows = []
+    for name, v in variants.items():
+        pose = v.get("pose")
+        if not isinstance(pose, dict):
+            continue
+        p, o = pose.get("position_mm") or {}, pose.get("orientation_deg") or {}
+        rows.append([h.name(name), p.get("mean"), p.get("median"), p.get("max"), o.get("mean"), o.get("median"), o.get("max"),
+                     p.get("count")])
+    return rows
+
+
+def speed_part(summary: dict, throughput: dict | None) -> str:
+    """The measurement run's speed beside the throughput step's, with the sentence that tells them apart."""
+    n = len(summary["variants"])
+    rows = [[f"this run: all {n} variants on every frame, plus the recordings", summary.get("fps"),
+             summary.get("realtime_ratio"), summary.get("latency_ms"), "—"]]
+    alone = (throughput or {}).get("lut+vision")
+    text = (f"This run drew all {n} variants on every frame and wrote the recordings, so its "
+            f"{h.fmt(summary.get('fps'), 1)} fps is not the live path's speed.")
+    if isinstance(alone, dict):
+        load = alone.get("load") or {}
+        judged = load.get("load_1min")
+        rows.append(["throughput step: lut+vision alone, no recording", alone.get("fps"), alone.get("realtime_ratio"),
+                     alone.get("latency_ms"), "—" if judged is None else f"{judged:.2f} on {load.get('cores')} cores"
+                     + (" (busy)" if load.get("busy") else "")])
+        attempts = load.get("attempts") or []
+        text += (f" The throughput step ran lut+vision alone, as a headset would: its {h.fmt(alone.get('fps'), 1)} fps "
+                 f"({h.fmt(alone.get('realtime_ratio'))} x real time) is the figure the real-time target judges"
+                 + (f", measured twice because the machine was busy the first time" if len(attempts) > 1 else "")
+                 + ".")
+    parts = [h.note(text), h.table(["run", "frames per second", "x real time (30 fps)", "latency (ms, median)",
+                                    "1-minute load (judged)"], rows, digits=2)]
+    timing = summary.get("timing_ms")
+    if isinstance(timing, dict):
+        alone_t = alone.get("timing_ms", {}) if isinstance(alone, dict) else {}
+        parts.append(h.table(["stage", "this run (ms per frame)", "throughput step (ms per frame)"],
+                             [[STAGE_NAMES.get(k, k.replace("_", " ")), v, alone_t.get(k)] for k, v in timing.items()
+                              if isinstance(v, (int, float))], digits=1))
+    return "".join(parts)
+
+
+def recording_part(root: Path, summary: dict, poster: bytes | None) -> str:
+    """The comparison MP4 in a player (a file beside the report) and a link to the lossless MKV."""
+    mp4, mkv = root / "pipeline" / "comparison.mp4", root / "pipeline" / "comparison.mkv"
+    if not mp4.is_file():
+        return h.missing("no pipeline/comparison.mp4 (the run was made without recordings)")
+    lossless = (summary.get("recording") or {}).get("lossless")
+    what = {"grid": "the same grid", None: None}.get(lossless, f"the {lossless} variant alone")
+    caption = ("The comparison recording: every variant side by side over the head trajectory (H.264, for viewing; "
+               "opens beside report.html in the run folder)")
+    return h.video("pipeline/comparison.mp4", caption, "pipeline/comparison.mkv" if mkv.is_file() else None,
+                   poster=poster) + (h.note(f"The lossless FFV1 recording holds {what}, frame-exact for measuring.")
+                                     if mkv.is_file() and what else "")
+
+
 def registration_section(summary: dict | None, frames: dict[str, FrameTable] | None, stills: list[Path],
-                         fig_dir: Path) -> str:
+                         fig_dir: Path, throughput: dict | None = None, root: Path | None = None) -> str:
     if summary is None:
         return h.missing("no pipeline/registration.json: the see-through pipeline has not run in this directory")
     variants = summary["variants"]
-    rows = [[name, *(_stat(v, "pixels", k) for k in ("mean", "median", "max")), _stat(v, "mm", "mean"),
-             _stat(v, "mm", "median")] for name, v in variants.items()]
-    parts = [h.note("Misregistration (Bajura & Neumann): displacement between drawn virtual features and their real "
-                    "counterparts in the frame, at grid intersections and tag corners not used for the correction. "
-                    "Targets: lut+vision median <= 2 px at 640x480, raw an order of magnitude worse, lut between."),
-             h.table(["variant", "px mean", "px median", "px max", "mm mean", "mm median"], rows)]
+    rows = [[h.name(name), h.Raw(h.esc(variant_meaning(name))), *(_stat(v, "pixels", k) for k in ("mean", "median", "max")),
+             _stat(v, "mm", "mean"), _stat(v, "mm", "median"), _stat(v, "pixels", "count")]
+            for name, v in variants.items()]
+    size = summary.get("size")
+    parts = [h.note("Misregistration (Bajura & Neumann): the displacement between drawn virtual features and their "
+                    "real counterparts in the frame, at grid intersections and tag corners not used for the "
+                    "correction" + (f", at {size[0]}x{size[1]} pixels" if isinstance(size, list) else "") + "."),
+             h.note("Two kinds of median appear below. The table's medians are pooled: the median of every measured "
+                    "feature of every frame. The figures' are per frame: each frame's own median, then their "
+                    "distribution. The two differ when some frames have more features or larger errors than others."),
+             h.table(["variant", "draws with", "mean (px)", "median (px, pooled)", "max (px)", "mean (mm)",
+                      "median (mm, pooled)", "features measured"], rows, text_columns=(1,))]
     fixture = summary.get("fixture")  # registration.json before fixtures were recorded: the packaged board
     if isinstance(fixture, dict):
-        parts.append(h.note(f"Fixture: {fixture.get('file')} (sha256 {str(fixture.get('sha256'))[:12]}…, "
-                            f"holdout tags {summary.get('config', {}).get('holdout_tags')})"))
-    pose = {name: dict(flatten(v["pose"])) for name, v in variants.items() if isinstance(v.get("pose"), dict)}
-    keys = list(dict.fromkeys(k for p in pose.values() for k in p))
-    if keys:
-        parts.append(h.note("Camera pose error against the simulator's truth:"))
-        parts.append(h.table(["variant", *keys], [[name, *(p.get(k) for k in keys)] for name, p in pose.items()]))
-    perf = [[k, summary[k]] for k in ("fps", "realtime_ratio", "latency_ms") if k in summary]
-    if perf:
-        parts.append(h.table(["throughput", "value"], perf))
-    if "timing_ms" in summary:
-        parts.append(h.table(["stage (ms per frame)", "value"], [[k, v] for k, v in flatten(summary["timing_ms"])]))
-    parts.append(faults_section(summary, frames))
+        tags = summary.get("config", {}).get("holdout_tags")
+        held = ", ".join(map(str, tags)) if isinstance(tags, list) else "none"
+        parts.append(h.note(f"Fixture: {fixture.get('file')} (sha256 {str(fixture.get('sha256'))[:12]}…); tags held "
+                            f"out of the correction and measured: {held}."))
+    pose = _pose_rows(variants)
+    if pose:
+        parts.append(h.note("The camera's pose error against the simulator's truth, per frame:"))
+        parts.append(h.table(["variant", "position mean (mm)", "position median (mm)", "position max (mm)",
+                              "orientation mean (deg)", "orientation median (deg)", "orientation max (deg)", "frames"],
+                             pose))
+    parts.append("<h3>Speed</h3>" + speed_part(summary, throughput))
+    parts.append("<h3>Faults and gaps</h3>" + faults_section(summary, frames))
+    stills_shown = example_stills(stills)
+    poster = thumbnail(stills_shown[0]) if stills_shown else None
+    if root is not None:
+        parts.append("<h3>Recording and example frames</h3>" + recording_part(root, summary, poster))
     if frames:
-        statuses = {v: {s: int(n) for s, n in zip(*np.unique(t.status, return_counts=True))} for v, t in frames.items()}
-        parts.append(h.note("Frame status counts: " + json.dumps(statuses)))
+        statuses = {v: {str(s): int(n) for s, n in zip(*np.unique(t.status, return_counts=True))}
+                    for v, t in frames.items()}
+        kinds = list(dict.fromkeys(k for c in statuses.values() for k in c))
+        parts.append(h.note("Frames by status (ok: pose and features measured):"))
+        parts.append(h.table(["variant", *kinds], [[h.name(v), *(c.get(k, 0) for k in kinds)] for v, c in statuses.items()]))
         parts.append(h.image(figures.misregistration_histogram(frames, fig_dir / "misregistration_hist.png"),
-                             "Per-frame median misregistration by variant"))
+                             "Per-frame median misregistration by variant (each frame's median; the legend's "
+                             "median is the median of those, not the pooled median of the table)"))
         parts.append(h.image(figures.misregistration_over_time(frames, fig_dir / "misregistration_time.png"),
-                             "Median misregistration over the head trajectory"))
+                             "Per-frame median misregistration over the head trajectory"))
     else:
         parts.append(h.missing("no pipeline/registration_frames.csv (per-frame errors)"))
-    for still in example_stills(stills):
+    for still in stills_shown:
         parts.append(h.image_data(thumbnail(still), f"example frame: {still.name} (the paper's Figure 2 analogue)"))
     if not stills:
         parts.append(h.missing("no pipeline/stills/*.png"))
