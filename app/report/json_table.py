@@ -41,7 +41,17 @@ def human_key(dotted: str) -> str:
     return " › ".join(words)
 
 
-def key_values(result: dict, digits: int = 4) -> str:
+SIGNIFICANT = 4  # a step's JSON holds figures of every size (m, mm, counts): four significant digits each
+
+
+def significant(value, digits: int = SIGNIFICANT):
+    """A float as text with ``digits`` significant digits (no exponent for everyday sizes); others as they are."""
+    if isinstance(value, float) and not isinstance(value, bool) and value == value and abs(value) < 1e15:
+        return f"{value:.{digits}g}" if value == 0 or 1e-4 <= abs(value) < 10 ** digits else h.rounded(value, 0)
+    return value
+
+
+def key_values(result: dict) -> str:
     """A two-column table of every scalar leaf of ``result``, named in words."""
-    return h.table(["quantity", "value"], [[human_key(k), v] for k, v in flatten(result)], digits=digits)
+    return h.table(["quantity", "value"], [[human_key(k), significant(v)] for k, v in flatten(result)])
 

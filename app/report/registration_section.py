@@ -96,8 +96,8 @@ def speed_part(summary: dict, throughput: dict | None) -> str:
 def recording_part(root: Path, summary: dict, poster: bytes | None) -> str:
     """The comparison MP4 in a player (a file beside the report) and a link to the lossless MKV."""
     mp4, mkv = root / "pipeline" / "comparison.mp4", root / "pipeline" / "comparison.mkv"
-    if not mp4.is_file():
-        return h.missing("no pipeline/comparison.mp4 (the run was made without recordings)")
+    if not mp4.is_file():  # said only when the pipeline wrote one (a run may be made without recordings)
+        return h.missing("no pipeline/comparison.mp4") if mp4.name in (summary.get("files") or {}) else ""
     lossless = (summary.get("recording") or {}).get("lossless")
     what = {"grid": "the same grid", None: None}.get(lossless, f"the {lossless} variant alone")
     caption = ("The comparison recording: every variant side by side over the head trajectory (H.264, for viewing; "

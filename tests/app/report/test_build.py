@@ -70,9 +70,9 @@ def test_full_report_numbers_and_self_contained_page(run_copy, fake_pipeline):
     assert "Not available: no loop/loop.json" in page
     assert "78.6" in page and "6.1" in page  # the paper's numbers beside ours
     assert m["pipeline"]["faults"] == summary["faults"]
-    assert "Faults and gaps: 31 frames in, 29 clean" in page
+    assert "31 frames in, 29 clean" in page
     assert "<td>no_landmarks</td><td>1</td><td>3</td>" in page and "<td>dropout</td><td>1</td><td>30</td>" in page
-    assert "<td>tracker.duplicate_timestamps</td><td>2</td>" in page
+    assert "<td>tracker › duplicate timestamps</td><td>2</td>" in page
     assert "pipeline faults: 31 frames in, 29 clean; flagged: dropout 1, no_landmarks 1" in printed
 
 
@@ -161,7 +161,7 @@ def test_loop_and_camera_results_are_shown_and_checked(run_copy, fake_pipeline, 
     assert m["targets"]["head_camera_translation_error_mm"]["met"] is False
     page = report.html_path.read_text()
     assert "<td>fx</td><td>554.000</td><td>1.500</td><td>554.000</td>" in page
-    assert "errors_vs_truth.receiver2tip.position_mm" in page
+    assert "errors vs truth › receiver2tip › position (mm)" in page
     # the one gap left: this small run built no orientation-aware model (the full demo does)
     assert [t.split(" (")[0] for t in re.findall(r"Not available: [^<]*", page)] == [
         "Not available: no orientation-aware model"]

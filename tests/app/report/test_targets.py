@@ -23,7 +23,7 @@ def test_every_target_is_named_by_what_it_measures():
     assert all(t["met"] for t in targets.values())
     page = targets_section(targets)
     for key, measures in MEASURES.items():
-        assert f"<td>{measures}</td><td>{key}</td>" in page.replace("&#x27;", "'")
+        assert f'title="metrics.json: targets.{key}">{measures}</td>' in page.replace("&#x27;", "'")
     assert not re.search(r"issue", page + str(targets), re.IGNORECASE)
 
 
@@ -41,3 +41,19 @@ def test_bound_coverage_must_be_neither_loose_nor_tight_and_drift_verdicts_exact
     assert judged(0.95) == (True, True, True)
     assert judged(0.98)[0] is False and judged(0.92)[0] is False  # too loose a bound fails as a too tight one
     assert judged(0.95, cart="valid", lab="recalibrate") == (True, False, False)
+
+
+def _realtime(ratio, busy, load_1min=3.6):
+    return check_targets({"pipeline": {"throughput": {"lut+vision": {
+        "realtime_ratio": ratio, "load": {"load_1min": load_1min, "cores": 2, "busy": busy}}}}})["pipeline_realtime_ratio"]
+
+
+def test_realtime_target_on_a_busy_machine_is_not_judged_unless_met():
+    short = _realtime(1.2, busy=True)
+    assert short["met"] is None and short["verdict"] == "not judged: machine busy (load 3.60 on 2 cores)"
+    assert short["load"] == 3.6
+    assert _realtime(2.5, busy=True)["met"] is True  # a busy machine only slows: met stays met
+    quiet = _realtime(1.2, busy=False, load_1min=0.8)
+    assert quiet["met"] is False and quiet["verdict"] == "not met" and quiet["load"] == 0.8
+    page = targets_section({"pipeline_realtime_ratio": short})
+    assert "not judged: machine busy (load 3.60 on 2 cores)" in page and "1-minute load 3.60" in page
