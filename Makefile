@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: install demo test test-fast bench reliability lock egl clean help
+.PHONY: install demo test test-fast bench reliability lock egl screenshots clean help
 
 help:
 	@echo "make demo         run the main job on the simulated lab"
@@ -13,6 +13,7 @@ help:
 	@echo "make install      create .venv and install the pinned dependencies"
 	@echo "make bench        run benchmarks/ and print ratios"
 	@echo "make reliability  run the long reliability campaigns (10^6 fuzz cases, 100 kills)"
+	@echo "make screenshots RUN=runs/demo  the run's report in headless Chromium, 900 and 1280 px wide"
 
 $(STAMP): requirements.lock pyproject.toml setup.py
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info[:2] == (3, 11) else "arreg needs Python 3.11, found " + sys.version.split()[0])'
@@ -53,6 +54,21 @@ test-fast: install
 # size; figures land in runs/reliability/figures.json and the README's reliability section.
 reliability: install
 	OPENBLAS_NUM_THREADS=1 ARREG_CAMPAIGN=full ARREG_FIGURES_DIR=runs/reliability $(BIN)/python -m pytest -m reliability --timeout 7200
+
+# The report as a browser lays it out: RUN/screenshots/report-900.png and report-1280.png, whole
+# pages, to look at for cut-off tables and unreadable plots. Needs Debian's chromium (installed
+# when we are root, like egl's packages); not part of make test or CI (it takes a minute).
+screenshots: $(STAMP)
+	@test -n "$(RUN)" || { echo "usage: make screenshots RUN=runs/demo" >&2; exit 2; }
+	@if ! command -v chromium >/dev/null; then \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    echo "installing chromium"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
+	  else \
+	    echo "chromium is missing: run  sudo apt-get install -y chromium" >&2; exit 1; \
+	  fi; \
+	fi
+	$(BIN)/python -m arreg.app.report.screenshots $(RUN)
 
 bench: install
 	$(BIN)/python -m benchmarks.run

@@ -37,7 +37,7 @@ in the summary):
 Run directory layout (``runs/demo`` by default; :class:`arreg.app.report.layout.RunLayout`)::
 
     RUN_DIR/
-      demo.json               settings, seeds, per-step wall times, notes (what was skipped and why)
+      demo.json               settings, seeds, start time and machine, per-step wall times, notes
       report.html             self-contained report (figures embedded)
       metrics.json            stable keys, see arreg.app.report.metrics
       figures/*.png           the report's figures
@@ -51,6 +51,7 @@ Run directory layout (``runs/demo`` by default; :class:`arreg.app.report.layout.
       camera/intrinsics.json, camera/head_camera.json     (when the camera step ran)
       pipeline/registration_frames.csv, registration.json, comparison.mkv, comparison.mp4, stills/*.png
       throughput/registration.json   lut+vision alone, for the throughput figure
+      throughput/load.json    the load average before and after each throughput attempt (busy: retried once)
       trust/coverage.json, drift.json (+ drift-<lab>.csv), volume.nrrd, volume.json, volume_slice.png
       trust/distortion/registration.json, registration_frames.csv, provenance.json   the flag's run
 

@@ -52,7 +52,10 @@ Top-level keys (each present only when its input exists; ``missing`` lists the o
     ``complete``; null otherwise). ``throughput.lut+vision.{fps, realtime_ratio, latency_ms,
     timing_ms}``: ``lut+vision`` alone with rendering and measurement and no recording (the
     demo's throughput step: the live path's speed — the pipeline run's own ``fps`` covers every
-    variant plus the recordings).
+    variant plus the recordings); ``throughput.lut+vision.load`` (``throughput/load.json``):
+    ``cores``, ``own_processes``, ``load_before``/``load_after`` (1-, 5-, 15-minute load averages),
+    ``load_1min`` (the larger 1-minute figure, the one judged), ``busy``, ``attempts`` (each
+    measurement's load, ``fps`` and ``realtime_ratio``; two when the first was busy and short).
 ``trust``
     The demo's ``trust`` step (``trust/``; :mod:`arreg.app.report.trust_section`), each part only
     when its file exists: ``coverage.{method, pooled, sets}`` — the ``lut`` model's 95 % bound on
@@ -66,10 +69,14 @@ Top-level keys (each present only when its input exists; ``missing`` lists the o
     ``distortion_flag``: the flag run's ``registration.json`` ``distortion_flag`` (``truth``:
     sensitivity, specificity, delays) with ``lab``, ``n_frames``, ``size``.
 ``targets``
-    ``<name>`` -> ``{value, target, met}``: the project's targets checked on this run
-    (:mod:`arreg.app.report.targets` says what each measures).
+    ``<name>`` -> ``{value, target, met, verdict}``: the project's targets checked on this run
+    (:mod:`arreg.app.report.targets` says what each measures); ``verdict`` is ``"met"``, ``"not met"``
+    or, with ``met`` null, ``"not judged: machine busy (load L on N cores)"`` for a load-sensitive
+    target (the real-time ratio) short of its goal on a busy machine; such targets add ``load``.
 ``provenance``
-    ``versions``, ``config`` (settings and seeds), ``inputs`` (``path``, ``bytes``, ``sha256``).
+    ``versions``, ``machine`` (``cpu``, ``cores``, ``platform``, ``load_now`` of the machine writing
+    the report), ``config`` (demo.json: settings, seeds, ``started_utc``, ``machine`` the run was
+    made on with ``load_at_start``), ``inputs`` (``path``, ``bytes``, ``sha256``).
 ``missing``
     ``{section: reason}`` for every section whose input is absent.
 """
