@@ -44,6 +44,8 @@ def print_summary(result, out=None) -> None:
     print("\ntargets:", file=out)
     for name, t in m.get("targets", {}).items():
         value = f"{t['value']:.2f}" if isinstance(t["value"], float) else str(t["value"])
+        if t.get("load") is not None:
+            value += f" (load {t['load']:.1f})"
         verdict = t.get("verdict", "not judged") if t["met"] is None else ("met" if t["met"] else "NOT MET")
         print(f"  {name:<40}{value:>10}  wanted {t['target']:<36} {verdict}", file=out)
     print("\nstep times (s): " + ", ".join(f"{k} {v:.1f}" for k, v in result.times_s.items()), file=out)

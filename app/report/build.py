@@ -66,6 +66,8 @@ class Report:
                        + (f"; flagged: {kinds}" if kinds else ""))
         for name, t in m["targets"].items():
             value = f"{t['value']:.2f}" if isinstance(t["value"], float) else t["value"]
+            if t.get("load") is not None:
+                value = f"{value} (1-minute load {t['load']:.2f})"
             out.append(f"target {name}: {value} (wanted {t['target']}) {_verdict(t)}")
         out += [f"missing {name}: {reason}" for name, reason in m["missing"].items()]
         out.append(f"report: {self.html_path}\nmetrics: {self.metrics_path}")

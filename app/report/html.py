@@ -100,9 +100,9 @@ def note(text: str) -> str:
 
 def video(src: str, caption: str, lossless: str | None = None, poster: bytes | None = None) -> str:
     """The run's MP4 at ``src`` (a path relative to the report) in a player, with a link to the
-    lossless recording ``lossless`` beside it; ``poster``: PNG bytes shown before it plays."""
+    lossless recording ``lossless`` beside it; ``poster``: JPEG bytes shown before it plays."""
     link = f' Lossless recording: <a href="{esc(lossless)}">{esc(lossless)}</a>.' if lossless else ""
-    still = f' poster="data:image/png;base64,{base64.b64encode(poster).decode("ascii")}"' if poster else ""
+    still = f' poster="data:image/jpeg;base64,{base64.b64encode(poster).decode("ascii")}"' if poster else ""
     return (f'<figure><video controls preload="metadata"{still} src="{esc(src)}"></video>'
             f'<figcaption>{esc(caption)}: <a href="{esc(src)}">{esc(src)}</a>.{link}</figcaption></figure>')
 

@@ -139,7 +139,7 @@ def registration_section(summary: dict | None, frames: dict[str, FrameTable] | N
     parts.append("<h3>Speed</h3>" + speed_part(summary, throughput))
     parts.append("<h3>Faults and gaps</h3>" + faults_section(summary, frames))
     stills_shown = example_stills(stills)
-    poster = thumbnail(stills_shown[0]) if stills_shown else None
+    poster = thumbnail(stills_shown[0], encoding=".jpg") if stills_shown else None
     if root is not None:
         parts.append("<h3>Recording and example frames</h3>" + recording_part(root, summary, poster))
     if frames:
@@ -168,8 +168,9 @@ def example_stills(stills: list[Path]) -> list[Path]:
     return grids or stills
 
 
-def thumbnail(path: Path, max_width: int = STILL_WIDTH_PX) -> bytes:
-    """The PNG at ``path``, shrunk to ``max_width`` (area averaging) so the report stays small."""
+def thumbnail(path: Path, max_width: int = STILL_WIDTH_PX, encoding: str = ".png") -> bytes:
+    """The PNG at ``path``, shrunk to ``max_width`` (area averaging) so the report stays small,
+    encoded as ``encoding`` (``.jpg`` for the video's poster: a tenth of the PNG, and only a preview)."""
     import cv2
 
     image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
@@ -178,5 +179,5 @@ def thumbnail(path: Path, max_width: int = STILL_WIDTH_PX) -> bytes:
     if image.shape[1] > max_width:
         scale = max_width / image.shape[1]
         image = cv2.resize(image, (max_width, round(image.shape[0] * scale)), interpolation=cv2.INTER_AREA)
-    ok, data = cv2.imencode(".png", image)
+    ok, data = cv2.imencode(encoding, image)
     return data.tobytes()
