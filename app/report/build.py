@@ -123,7 +123,8 @@ def build_report(run_dir: str | os.PathLike, show_progress: bool = False) -> Rep
             throughput = layout.throughput / "registration.json"
             if throughput.is_file():
                 alone = load_summary(throughput)
-                figures_alone = {k: alone[k] for k in ("fps", "realtime_ratio", "latency_ms", "timing_ms") if k in alone}
+                figures_alone = {k: alone[k] for k in ("fps", "realtime_ratio", "latency_ms", "timing_ms")
+                                 if k in alone}
                 if layout.throughput_load_json.is_file():  # the machine's load beside the figure
                     figures_alone["load"] = load_json(layout.throughput_load_json)
                     inputs.append(layout.throughput_load_json)

@@ -10,6 +10,7 @@ from arreg.calib.errors import InputError
 from arreg.app.report import figures
 from arreg.app.report import html as h
 from arreg.app.report.faults_section import faults_section
+from arreg.app.report.speed_section import speed_part
 from arreg.app.pipeline.frames_csv import FrameTable
 
 STILL_WIDTH_PX = 960
@@ -31,24 +32,12 @@ VARIANT_MEANING = {
 }
 ORIENTATION_AWARE = "orientation-aware table"
 
-STAGE_NAMES = {"source": "camera frame and tracker reading (simulated)", "detect": "landmark detection",
-               "detect_wait": "waiting for detection (overlapped)", "correct": "pose correction",
-               "render": "rendering the overlay", "readback": "GPU read-back", "composite": "compositing",
-               "measure": "measuring misregistration", "record": "writing the recordings",
-               "total": "total per frame (median)", "total_mean": "total per frame (mean)"}
-
-
 def variant_meaning(name: str) -> str:
     if name in VARIANT_MEANING:
         return VARIANT_MEANING[name]
     base, _, vision = name.partition("+")
     return (f"the {ORIENTATION_AWARE} ({base})" if base.startswith("orientation-") else base) + (
         ", landmark orientation" if vision else "")
-
-
-def _stat(v: dict, group: str, key: str):
-    node = v.get(group, {})
-    return node.get(key) if isinstance(node, dict) else None
 
 
 def _pose_rows(variants: dict) -> list[list]:
@@ -58,39 +47,9 @@ def _pose_rows(variants: dict) -> list[list]:
         if not isinstance(pose, dict):
             continue
         p, o = pose.get("position_mm") or {}, pose.get("orientation_deg") or {}
-        rows.append([h.name(name), p.get("mean"), p.get("median"), p.get("max"), o.get("mean"), o.get("median"), o.get("max"),
-                     p.get("count")])
+        rows.append([h.name(name), p.get("mean"), p.get("median"), p.get("max"), o.get("mean"), o.get("median"),
+                     o.get("max"), p.get("count")])
     return rows
-
-
-def speed_part(summary: dict, throughput: dict | None) -> str:
-    """The measurement run's speed beside the throughput step's, with the sentence that tells them apart."""
-    n = len(summary["variants"])
-    rows = [[f"this run: all {n} variants on every frame, plus the recordings", summary.get("fps"),
-             summary.get("realtime_ratio"), summary.get("latency_ms"), "—"]]
-    alone = (throughput or {}).get("lut+vision")
-    text = (f"This run drew all {n} variants on every frame and wrote the recordings, so its "
-            f"{h.fmt(summary.get('fps'), 1)} fps is not the live path's speed.")
-    if isinstance(alone, dict):
-        load = alone.get("load") or {}
-        judged = load.get("load_1min")
-        rows.append(["throughput step: lut+vision alone, no recording", alone.get("fps"), alone.get("realtime_ratio"),
-                     alone.get("latency_ms"), "—" if judged is None else f"{judged:.2f} on {load.get('cores')} cores"
-                     + (" (busy)" if load.get("busy") else "")])
-        attempts = load.get("attempts") or []
-        text += (f" The throughput step ran lut+vision alone, as a headset would: its {h.fmt(alone.get('fps'), 1)} fps "
-                 f"({h.fmt(alone.get('realtime_ratio'))} x real time) is the figure the real-time target judges"
-                 + (f", measured twice because the machine was busy the first time" if len(attempts) > 1 else "")
-                 + ".")
-    parts = [h.note(text), h.table(["run", "frames per second", "x real time (30 fps)", "latency (ms, median)",
-                                    "1-minute load (judged)"], rows, digits=2)]
-    timing = summary.get("timing_ms")
-    if isinstance(timing, dict):
-        alone_t = alone.get("timing_ms", {}) if isinstance(alone, dict) else {}
-        parts.append(h.table(["stage", "this run (ms per frame)", "throughput step (ms per frame)"],
-                             [[STAGE_NAMES.get(k, k.replace("_", " ")), v, alone_t.get(k)] for k, v in timing.items()
-                              if isinstance(v, (int, float))], digits=1))
-    return "".join(parts)
 
 
 def recording_part(root: Path, summary: dict, poster: bytes | None) -> str:
@@ -98,8 +57,8 @@ def recording_part(root: Path, summary: dict, poster: bytes | None) -> str:
     mp4, mkv = root / "pipeline" / "comparison.mp4", root / "pipeline" / "comparison.mkv"
     if not mp4.is_file():  # said only when the pipeline wrote one (a run may be made without recordings)
         return h.missing("no pipeline/comparison.mp4") if mp4.name in (summary.get("files") or {}) else ""
-    lossless = (summary.get("recording") or {}).get("lossless")
-    what = {"grid": "the same grid", None: None}.get(lossless, f"the {lossless} variant alone")
+    lossless = (summary.get("recording") or {}).get("lossless")  # a variant's name, "grid", or absent
+    what = None if lossless is None else "the same grid" if lossless == "grid" else f"the {lossless} variant alone"
     caption = ("The comparison recording: every variant side by side over the head trajectory (H.264, for viewing; "
                "opens beside report.html in the run folder)")
     return h.video("pipeline/comparison.mp4", caption, "pipeline/comparison.mkv" if mkv.is_file() else None,
@@ -112,8 +71,9 @@ def registration_section(summary: dict | None, frames: dict[str, FrameTable] | N
     if summary is None:
         return h.missing("no pipeline/registration.json: the see-through pipeline has not run in this directory")
     variants = summary["variants"]
-    rows = [[h.name(name), h.Raw(h.esc(variant_meaning(name))), *(_stat(v, "pixels", k) for k in ("mean", "median", "max")),
-             _stat(v, "mm", "mean"), _stat(v, "mm", "median"), _stat(v, "pixels", "count")]
+    rows = [[h.name(name), h.Raw(h.esc(variant_meaning(name))),
+             *(_stat(v, "pixels", k) for k in ("mean", "median", "max")), _stat(v, "mm", "mean"),
+             _stat(v, "mm", "median"), _stat(v, "pixels", "count")]
             for name, v in variants.items()]
     size = summary.get("size")
     parts = [h.note("Misregistration (Bajura & Neumann): the displacement between drawn virtual features and their "
@@ -147,7 +107,8 @@ def registration_section(summary: dict | None, frames: dict[str, FrameTable] | N
                     for v, t in frames.items()}
         kinds = list(dict.fromkeys(k for c in statuses.values() for k in c))
         parts.append(h.note("Frames by status (ok: pose and features measured):"))
-        parts.append(h.table(["variant", *kinds], [[h.name(v), *(c.get(k, 0) for k in kinds)] for v, c in statuses.items()]))
+        parts.append(h.table(["variant", *kinds],
+                             [[h.name(v), *(c.get(k, 0) for k in kinds)] for v, c in statuses.items()]))
         parts.append(h.image(figures.misregistration_histogram(frames, fig_dir / "misregistration_hist.png"),
                              "Per-frame median misregistration by variant (each frame's median; the legend's "
                              "median is the median of those, not the pooled median of the table)"))
@@ -179,5 +140,7 @@ def thumbnail(path: Path, max_width: int = STILL_WIDTH_PX, encoding: str = ".png
     if image.shape[1] > max_width:
         scale = max_width / image.shape[1]
         image = cv2.resize(image, (max_width, round(image.shape[0] * scale)), interpolation=cv2.INTER_AREA)
+    if encoding == ".jpg" and image.ndim == 3 and image.shape[2] == 4:
+        image = cv2.cvtColor(image, cv2.COLOR_BGRA2BGR)  # JPEG has no alpha
     ok, data = cv2.imencode(encoding, image)
     return data.tobytes()

@@ -7,6 +7,7 @@ def test_the_fixture_line(tmp_path):
                "fixture": {"file": "board-a4.toml", "path": "/x/board-a4.toml", "sha256": "ab" * 32},
                "config": {"holdout_tags": [12]}}
     html = registration_section(summary, None, [], tmp_path)
-    assert "Fixture: board-a4.toml (sha256 abababababab" in html and "held out of the correction and measured: 12." in html
+    assert "Fixture: board-a4.toml (sha256 abababababab" in html
+    assert "held out of the correction and measured: 12." in html
     del summary["fixture"]
     assert "Fixture:" not in registration_section(summary, None, [], tmp_path)

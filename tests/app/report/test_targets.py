@@ -44,8 +44,8 @@ def test_bound_coverage_must_be_neither_loose_nor_tight_and_drift_verdicts_exact
 
 
 def _realtime(ratio, busy, load_1min=3.6):
-    return check_targets({"pipeline": {"throughput": {"lut+vision": {
-        "realtime_ratio": ratio, "load": {"load_1min": load_1min, "cores": 2, "busy": busy}}}}})["pipeline_realtime_ratio"]
+    alone = {"realtime_ratio": ratio, "load": {"load_1min": load_1min, "cores": 2, "busy": busy}}
+    return check_targets({"pipeline": {"throughput": {"lut+vision": alone}}})["pipeline_realtime_ratio"]
 
 
 def test_realtime_target_on_a_busy_machine_is_not_judged_unless_met():
