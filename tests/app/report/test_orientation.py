@@ -103,3 +103,18 @@ def test_demo_step_is_deterministic_and_round_trips(tmp_path):
     study = load_study(RunLayout.at(tmp_path / "a").orientation_study_json)
     assert study.lab == cfg.lab and len(study.positions) == 1
     assert len(study.positions[0].angles_deg) == len(st.orientation_grid(45.0, 30.0))
+
+
+def test_constant_left_by_3d_is_explained_as_the_receivers_rotated_coil_triad(studies):
+    from arreg.app.report.orientation import OrientationStudy, coil_triad_rotation_deg, left_by_3d_note
+
+    lab, sweeps = studies
+    study = OrientationStudy(lab.name, lab.receiver_serial, 4, {}, sweeps)
+    rows = [{"orientation_deg_rms_left_by_position_model": s.stats["orientation_left_by_3d_deg"]} for s in sweeps]
+    # the unc-lab receiver's coil triad is turned 1.77 deg in its housing (assets/labs/unc-lab.toml)
+    assert coil_triad_rotation_deg("unc-lab") == pytest.approx(1.77, abs=0.01)
+    note = left_by_3d_note(study, rows)
+    assert "at every position" in note and "(1.77 deg in unc-lab&#x27;s receiver)" in note
+    # left-overs that differ from position to position are only reported, not explained away
+    varied = left_by_3d_note(study, [{"orientation_deg_rms_left_by_position_model": v} for v in (0.5, 1.6)])
+    assert "ranges 0.50-1.60" in varied and "coil triad" not in varied
