@@ -170,9 +170,10 @@ def step_throughput(cfg: DemoConfig, layout: RunLayout, own_processes=lambda: 1)
     config = _pipeline_config(cfg, layout, ["lut+vision"], min(THROUGHPUT_FRAMES, cfg.frames), record=False)
     attempts = []
     for _ in range(2):
-        before = load_average()
+        before, own_before = load_average(), own_processes()
         result = run_pipeline(config, layout.throughput, show_progress=False)
-        record = load_record(before, load_average(), own_processes())
+        # the side process counts as ours if it ran for any of the measurement
+        record = load_record(before, load_average(), max(own_before, own_processes()))
         attempts.append({**record, "fps": result["fps"], "realtime_ratio": result["realtime_ratio"]})
         if not record["busy"] or result["realtime_ratio"] >= REALTIME_RATIO_TARGET:
             break
