@@ -39,8 +39,8 @@ def intrinsics_body(result: dict) -> str:
 
 
 HEAD_CAMERA_ROWS = (
-    ("rotation error vs truth (deg; target <= 0.3)", "truth.rotation_error_deg", "uncorrected.truth.rotation_error_deg"),
-    ("translation error vs truth (mm; target <= 2)", "truth.translation_error_mm", "uncorrected.truth.translation_error_mm"),
+    ("rotation error vs truth (deg; target ≤ 0.3)", "truth.rotation_error_deg", "uncorrected.truth.rotation_error_deg"),
+    ("translation error vs truth (mm; target ≤ 2)", "truth.translation_error_mm", "uncorrected.truth.translation_error_mm"),
     ("reprojection RMS (px)", "residuals.reprojection_rms_px", "uncorrected.residuals.reprojection_rms_px"),
     ("board consistency T·X·C spread, rotation RMS (deg)", "residuals.board_consistency.rotation_rms_deg",
      "uncorrected.residuals.board_consistency.rotation_rms_deg"),
