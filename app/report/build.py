@@ -16,6 +16,7 @@ from arreg.calib.atomic_write import atomic_write
 from arreg.calib.errors import InputError
 from arreg.app.progress import progress
 from arreg.app.report import html as h
+from arreg.app.report.abstract import abstract
 from arreg.app.report.calibration import calibration_metrics, load_calibration
 from arreg.app.report.calibration_sections import correction_results, data_views, methods_table
 from arreg.app.report.layout import RunLayout
@@ -65,10 +66,19 @@ class Report:
                        + (f"; flagged: {kinds}" if kinds else ""))
         for name, t in m["targets"].items():
             value = f"{t['value']:.2f}" if isinstance(t["value"], float) else t["value"]
-            out.append(f"target {name}: {value} (wanted {t['target']}) {'met' if t['met'] else 'NOT met'}")
+            if t.get("load") is not None:
+                value = f"{value} (1-minute load {t['load']:.2f})"
+            out.append(f"target {name}: {value} (wanted {t['target']}) {_verdict(t)}")
         out += [f"missing {name}: {reason}" for name, reason in m["missing"].items()]
         out.append(f"report: {self.html_path}\nmetrics: {self.metrics_path}")
         return out
+
+
+def _verdict(target: dict) -> str:
+    """``met``, ``NOT met`` or the target's own ``not judged: ...`` (a run before verdicts: from ``met``)."""
+    if target.get("met") is None:
+        return target.get("verdict", "not judged")
+    return "met" if target["met"] else "NOT met"
 
 
 def _optional_json(path: Path, inputs: list[Path]) -> dict | None:
@@ -113,8 +123,12 @@ def build_report(run_dir: str | os.PathLike, show_progress: bool = False) -> Rep
             throughput = layout.throughput / "registration.json"
             if throughput.is_file():
                 alone = load_summary(throughput)
-                metrics["pipeline"]["throughput"] = {",".join(alone["variants"]): {
-                    k: alone[k] for k in ("fps", "realtime_ratio", "latency_ms", "timing_ms") if k in alone}}
+                figures_alone = {k: alone[k] for k in ("fps", "realtime_ratio", "latency_ms", "timing_ms")
+                                 if k in alone}
+                if layout.throughput_load_json.is_file():  # the machine's load beside the figure
+                    figures_alone["load"] = load_json(layout.throughput_load_json)
+                    inputs.append(layout.throughput_load_json)
+                metrics["pipeline"]["throughput"] = {",".join(alone["variants"]): figures_alone}
                 inputs.append(throughput)
         trusted = trust_metrics(trust)
         if trusted:
@@ -129,7 +143,8 @@ def build_report(run_dir: str | os.PathLike, show_progress: bool = False) -> Rep
         results = correction_results(data, metrics, fig_dir)
         bar.update(task, advance=1, status="orientation and registration figures")
         orientation = orientation_section(study, metrics, fig_dir)
-        registration = registration_section(summary, frames, stills, fig_dir)
+        registration = registration_section(summary, frames, stills, fig_dir, get(metrics, "pipeline.throughput"),
+                                            layout.root)
         trusted_html = trust_section(trust, fig_dir)
         bar.update(task, advance=1, status="provenance (hashing inputs)")
         prov = provenance(inputs, layout.root, config)
@@ -147,7 +162,9 @@ def build_report(run_dir: str | os.PathLike, show_progress: bool = False) -> Rep
             ("provenance", "Provenance", provenance_section(prov)),
         ]
         stamp = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-        page = h.page("arreg registration report", f"{layout.root.resolve()} — generated {stamp}", sections)
+        page = h.page("Correcting a magnetic tracker for AR registration: a simulated replication",
+                      f"arreg report of {layout.root.resolve()}, written {stamp}", sections,
+                      abstract(metrics, config, prov, stamp))
         write_metrics(layout.metrics_json, metrics)
         with atomic_write(layout.report_html, "w", encoding="utf-8") as handle:
             handle.write(page)

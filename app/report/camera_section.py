@@ -39,8 +39,8 @@ def intrinsics_body(result: dict) -> str:
 
 
 HEAD_CAMERA_ROWS = (
-    ("rotation error vs truth (deg; target <= 0.3)", "truth.rotation_error_deg", "uncorrected.truth.rotation_error_deg"),
-    ("translation error vs truth (mm; target <= 2)", "truth.translation_error_mm", "uncorrected.truth.translation_error_mm"),
+    ("rotation error vs truth (deg; target ≤ 0.3)", "truth.rotation_error_deg", "uncorrected.truth.rotation_error_deg"),
+    ("translation error vs truth (mm; target ≤ 2)", "truth.translation_error_mm", "uncorrected.truth.translation_error_mm"),
     ("reprojection RMS (px)", "residuals.reprojection_rms_px", "uncorrected.residuals.reprojection_rms_px"),
     ("board consistency T·X·C spread, rotation RMS (deg)", "residuals.board_consistency.rotation_rms_deg",
      "uncorrected.residuals.board_consistency.rotation_rms_deg"),
@@ -72,6 +72,6 @@ def head_camera_body(result: dict) -> str:
                               for name, v in closed.items()], digits=3))
     cam2receiver = get(result, "cam2receiver.position_m"), get(result, "cam2receiver.euler_zyx_deg")
     if all(isinstance(v, list) for v in cam2receiver):
-        parts.append(h.table(["cam2receiver", "value"], [["position (m)", str(cam2receiver[0])],
-                                                         ["ZYX angles (deg)", str(cam2receiver[1])]], digits=4))
+        parts.append(h.table(["cam2receiver", "value"], [["position (m)", h.fmt(cam2receiver[0], 4)],
+                                                         ["ZYX angles (deg)", h.fmt(cam2receiver[1], 2)]]))
     return "".join(parts)
