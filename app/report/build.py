@@ -94,7 +94,7 @@ def build_report(run_dir: str | os.PathLike, show_progress: bool = False) -> Rep
     if not layout.root.is_dir():
         raise InputError(run_dir, None, "not a run directory (no such folder)")
     with progress(disable=not show_progress) as bar:
-        task = bar.add_task("report", total=6, status="loading calibration data")
+        task = bar.add_task("report", total=6, status="loading calibration data", unit="steps")
         data = load_calibration(layout)
         inputs = list(data.inputs)
         config = load_json(layout.demo_json) if layout.demo_json.is_file() else None  # settings, not data: not hashed
