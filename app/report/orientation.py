@@ -170,7 +170,8 @@ def left_by_3d_note(study: OrientationStudy, rows: list[dict]) -> str:
         return ""
     lo, hi = min(left), max(left)
     triad = coil_triad_rotation_deg(study.lab)
-    text = (f"The orientation error a position-only table leaves is {lo:.2f}-{hi:.2f} deg RMS at every position. "
+    spread = f"{lo:.2f}" if f"{lo:.2f}" == f"{hi:.2f}" else f"{lo:.2f}-{hi:.2f}"
+    text = (f"The orientation error a position-only table leaves is {spread} deg RMS at every position. "
             if hi - lo < 0.1 * hi else f"The orientation error a position-only table leaves ranges {lo:.2f}-{hi:.2f} "
                                        "deg RMS over the positions. ")
     if hi - lo < 0.1 * hi:
