@@ -8,6 +8,7 @@ from arreg.app.board.layout import PAPERS_MM
 from arreg.app.cli import main
 from arreg.app.commands.board import PAPER_NAMES
 from tests.app.board.conftest import write_board
+from .parse_errors import parse_error
 
 
 def test_paper_names_are_the_layouts():
@@ -89,10 +90,7 @@ def test_bad_options_are_one_line_errors(tmp_path, capsys, args, match):
 def test_numeric_options_are_bounded_at_parse_time(argv, message, capsys):
     """Issue 16 part 2: a count or number out of range is refused by argparse, naming the option,
     before any input is read (the inputs named here do not exist)."""
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-    assert exc.value.code == 2
-    assert message in capsys.readouterr().err.splitlines()[-1]
+    assert message in parse_error(argv, capsys)
 
 
 def test_the_command_s_dpi_range_is_the_printer_s():

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from arreg.app.cli import main
+from .parse_errors import parse_error
 
 pytestmark = pytest.mark.gl
 
@@ -103,7 +104,4 @@ def test_head_camera_simulated_on_the_a4_board(tmp_path, capsys):
 def test_numeric_options_are_bounded_at_parse_time(argv, message, capsys):
     """Issue 16 part 2: a count or number out of range is refused by argparse, naming the option,
     before any input is read (the inputs named here do not exist)."""
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-    assert exc.value.code == 2
-    assert message in capsys.readouterr().err.splitlines()[-1]
+    assert message in parse_error(argv, capsys)

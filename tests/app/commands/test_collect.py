@@ -15,6 +15,7 @@ from arreg.app.collection.journal import Journal
 from arreg.calib import rotations as rot
 from arreg.calib.readings_csv import comment_fields, read_readings
 from arreg.calib.samples import summarize_samples
+from .parse_errors import parse_error
 
 REPO = Path(__file__).resolve().parents[3]
 SAMPLES, SEED = 20, 3  # the pty session
@@ -253,7 +254,4 @@ def test_plan_files_and_bad_plans(tmp_path, capsys):
 def test_numeric_options_are_bounded_at_parse_time(argv, message, capsys):
     """Issue 16 part 2: a count or number out of range is refused by argparse, naming the option,
     before any input is read (the inputs named here do not exist)."""
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-    assert exc.value.code == 2
-    assert message in capsys.readouterr().err.splitlines()[-1]
+    assert message in parse_error(argv, capsys)

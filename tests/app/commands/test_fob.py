@@ -13,6 +13,7 @@ from numpy.testing import assert_allclose
 from arreg.app.cli import main
 from arreg.tracking.fob.driver import FobDriver, FobError
 from arreg.tracking.fob.log import read_log
+from .parse_errors import parse_error
 
 REPO = Path(__file__).resolve().parents[3]
 SIM = "sim://ideal?birds=2&ert=1&seed=3"
@@ -121,10 +122,7 @@ def test_stream_and_record_over_a_pty_without_flags(emulator_link, capsys, tmp_p
 def test_numeric_options_are_bounded_at_parse_time(argv, message, capsys):
     """Issue 16 part 2: a count or number out of range is refused by argparse, naming the option,
     before any input is read (the inputs named here do not exist)."""
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-    assert exc.value.code == 2
-    assert message in capsys.readouterr().err.splitlines()[-1]
+    assert message in parse_error(argv, capsys)
 
 
 def test_the_command_s_fob_names_are_the_driver_s():

@@ -8,6 +8,7 @@ from arreg.calib.importers.auxiliary_json import save_auxiliary
 from arreg.calib.importers.unc import write_unc
 from arreg.calib.readings_csv import read_readings
 from tests.calib.importers.conftest import ndi_tsv, unc_session
+from .parse_errors import parse_error
 
 
 def test_cli_import_unc_and_bad_file_leaves_no_output(tmp_path, rng, capsys):
@@ -42,7 +43,4 @@ def test_cli_import_ndi(tmp_path, rng, capsys):
 def test_numeric_options_are_bounded_at_parse_time(argv, message, capsys):
     """Issue 16 part 2: a count or number out of range is refused by argparse, naming the option,
     before any input is read (the inputs named here do not exist)."""
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-    assert exc.value.code == 2
-    assert message in capsys.readouterr().err.splitlines()[-1]
+    assert message in parse_error(argv, capsys)

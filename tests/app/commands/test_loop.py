@@ -5,6 +5,7 @@ import pytest
 
 from arreg.app.cli import main
 from arreg.calib.importers.auxiliary_json import load_auxiliary
+from .parse_errors import parse_error
 
 
 def test_cli_writes_aux_usable_by_import_and_collect(tmp_path, capsys):
@@ -42,7 +43,4 @@ def test_procedures_are_the_library_s():
 def test_numeric_options_are_bounded_at_parse_time(argv, message, capsys):
     """Issue 16 part 2: a count or number out of range is refused by argparse, naming the option,
     before any input is read (the inputs named here do not exist)."""
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-    assert exc.value.code == 2
-    assert message in capsys.readouterr().err.splitlines()[-1]
+    assert message in parse_error(argv, capsys)

@@ -14,6 +14,7 @@ from arreg.calib.readings_csv import read_readings, write_readings
 from arreg.tracking.resources import lab_path
 from arreg.tracking.sim.lab import Lab
 from tests.app.correction.conftest import write_samples_csv
+from .parse_errors import parse_error
 
 
 @pytest.fixture(scope="module")
@@ -108,7 +109,4 @@ def test_lut_commands_build_apply_and_warn_on_another_receiver(tmp_path, capsys)
 def test_numeric_options_are_bounded_at_parse_time(argv, message, capsys):
     """Issue 16 part 2: a count or number out of range is refused by argparse, naming the option,
     before any input is read (the inputs named here do not exist)."""
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-    assert exc.value.code == 2
-    assert message in capsys.readouterr().err.splitlines()[-1]
+    assert message in parse_error(argv, capsys)

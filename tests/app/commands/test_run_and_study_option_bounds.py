@@ -6,6 +6,7 @@ from __future__ import annotations
 import pytest
 
 from arreg.app.cli import main
+from .parse_errors import parse_error
 
 HUGE = "99999999999999999999"
 
@@ -60,11 +61,7 @@ CASES = [
 @pytest.mark.parametrize("argv,message", CASES, ids=[" ".join(a[:3]) for a, _ in CASES])
 def test_bad_numbers_are_refused_while_parsing(argv, message, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
-    with pytest.raises(SystemExit) as exit_:
-        main(argv)
-    err = capsys.readouterr().err
-    assert exit_.value.code == 2
-    assert f"argument {message}" in err, err
+    assert f"argument {message}" in parse_error(argv, capsys)
     assert list(tmp_path.iterdir()) == []  # nothing written
 
 

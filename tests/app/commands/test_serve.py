@@ -12,6 +12,7 @@ import pytest
 
 from arreg.app.cli import main
 from tests.app.serve.conftest import models  # noqa: F401 - the session fixture, shared
+from .parse_errors import parse_error
 
 SIM_B = "sim://unc-lab-receiver-b"  # another receiver (UNC-RX-0522) than the models' (UNC-RX-0417)
 
@@ -142,7 +143,4 @@ def test_sigterm_closes_clients_removes_the_pty_and_exits_0(models, tmp_path):
 def test_numeric_options_are_bounded_at_parse_time(argv, message, capsys):
     """Issue 16 part 2: a count or number out of range is refused by argparse, naming the option,
     before any input is read (the inputs named here do not exist)."""
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-    assert exc.value.code == 2
-    assert message in capsys.readouterr().err.splitlines()[-1]
+    assert message in parse_error(argv, capsys)

@@ -8,6 +8,7 @@ from arreg.app.cli import main
 from arreg.calib.readings_csv import comment_fields, read_readings
 from arreg.calib.samples import summarize_samples
 from arreg.tracking.sim.hmd_profile import HmdProfile
+from .parse_errors import parse_error
 
 
 def test_sim_collect_hmd(tmp_path, capsys):
@@ -74,7 +75,4 @@ def test_cli_survey_table_with_a_session(capsys):
 def test_numeric_options_are_bounded_at_parse_time(argv, message, capsys):
     """Issue 16 part 2: a count or number out of range is refused by argparse, naming the option,
     before any input is read (the inputs named here do not exist)."""
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-    assert exc.value.code == 2
-    assert message in capsys.readouterr().err.splitlines()[-1]
+    assert message in parse_error(argv, capsys)

@@ -10,6 +10,7 @@ import pytest
 from arreg.app.cli import main
 from arreg.tracking.fob.log import FORMAT_ID, FORMAT_ID_SENDER, read_log
 from tests.igtl_servers import LoopbackSender
+from .parse_errors import parse_error
 
 pytestmark = pytest.mark.timeout(60)
 
@@ -123,7 +124,4 @@ def test_a_device_that_never_arrives_exits_2_naming_the_others(capsys):
 def test_numeric_options_are_bounded_at_parse_time(argv, message, capsys):
     """Issue 16 part 2: a count or number out of range is refused by argparse, naming the option,
     before any input is read (the inputs named here do not exist)."""
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-    assert exc.value.code == 2
-    assert message in capsys.readouterr().err.splitlines()[-1]
+    assert message in parse_error(argv, capsys)
