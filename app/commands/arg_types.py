@@ -53,3 +53,20 @@ def real(minimum: float | None = None, maximum: float | None = None, *, open_min
 positive = real(0.0, open_minimum=True)           # > 0: lengths, rates, durations, tolerances
 non_negative = real(0.0)                           # >= 0
 fraction = real(0.0, 1.0)                          # [0, 1]
+
+
+MAX_FRAME_SIZE = (7680, 4320)  # 8K UHD: the largest frame a camera or a GL framebuffer here is asked for
+
+
+def frame_size(minimum: tuple[int, int] = (1, 1), maximum: tuple[int, int] = MAX_FRAME_SIZE) -> Callable[[str], tuple[int, int]]:
+    """``WIDTHxHEIGHT`` in pixels -> ``(width, height)``, each within ``minimum`` .. ``maximum``."""
+    def parse(text: str) -> tuple[int, int]:
+        try:
+            w, h = (int(v) for v in text.lower().split("x"))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT in pixels, e.g. 640x480, got {text!r}") from None
+        if not (minimum[0] <= w <= maximum[0] and minimum[1] <= h <= maximum[1]):
+            raise argparse.ArgumentTypeError(f"must be {minimum[0]}x{minimum[1]} .. {maximum[0]}x{maximum[1]}, got {text!r}")
+        return w, h
+    parse.__name__ = "frame size"
+    return parse

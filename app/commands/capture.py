@@ -5,28 +5,15 @@ calls it with a progress display and prints its summary.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import signal
 
-from arreg.app.commands.arg_types import count, real
+from arreg.app.commands.arg_types import count, frame_size, real
 
 # A day at 30 fps: more is a typo. The frames stream to disk; the tracker readings are held in memory.
 MAX_FRAMES = 2_592_000
-MAX_SIZE = (7680, 4320)  # 8K UHD
 MAX_FPS_HZ = 1000.0
 MAX_TIMEOUT_S = 3600.0
-
-
-def _size(text: str) -> tuple[int, int]:
-    """``--size``: WIDTHxHEIGHT in pixels, each within 1 .. MAX_SIZE."""
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT in pixels, e.g. 640x480, got {text!r}") from None
-    if not (1 <= w <= MAX_SIZE[0] and 1 <= h <= MAX_SIZE[1]):
-        raise argparse.ArgumentTypeError(f"must be 1x1 .. {MAX_SIZE[0]}x{MAX_SIZE[1]}, got {text!r}")
-    return w, h
 
 
 def run_capture(args) -> int:
@@ -62,7 +49,7 @@ def configure(p) -> None:
                    help="new (or empty) folder to write, in an existing folder")
     p.add_argument("--frames", type=count(1, MAX_FRAMES), default=None,
                    help=f"frames to record, 1-{MAX_FRAMES} (default: until Ctrl-C)")
-    p.add_argument("--size", type=_size, default=(640, 480), metavar="WxH",
+    p.add_argument("--size", type=frame_size(), default=(640, 480), metavar="WxH",
                    help="frame size WIDTHxHEIGHT, px (default 640x480)")
     p.add_argument("--fps", type=real(0, MAX_FPS_HZ, open_minimum=True), default=30.0,
                    help="frame rate the video declares, Hz (default 30; frame_times.csv holds the true times)")

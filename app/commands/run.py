@@ -7,13 +7,12 @@ import math
 import sys
 from pathlib import Path
 
-from arreg.app.commands.arg_types import count, positive, real
+from arreg.app.commands.arg_types import count, frame_size, positive, real
 from arreg.calib.errors import InputError
 
 # One hour at 30 fps: every frame's rows (one per variant) are kept for the summary, and a
 # simulated run records the tracker for the whole duration up front.
 MAX_FRAMES = 108_000
-MAX_SIZE = (7680, 4320)  # 8K UHD: the largest frame a GL framebuffer here is asked for
 MAX_FPS_HZ = 1000.0
 MAX_LATENCY_S = 10.0     # a tracker-to-video latency beyond this is a wrong unit (ms), not a latency
 
@@ -23,17 +22,6 @@ def _latency(text: str):
     if text == "auto":
         return "auto"
     return real(-MAX_LATENCY_S, MAX_LATENCY_S)(text)
-
-
-def _size(text: str) -> str:
-    """``--size``: WIDTHxHEIGHT within 64x48 .. MAX_SIZE pixels (the text is kept: config parses it)."""
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT in pixels, e.g. 640x480, got {text!r}") from None
-    if not (64 <= w <= MAX_SIZE[0] and 48 <= h <= MAX_SIZE[1]):
-        raise argparse.ArgumentTypeError(f"must be 64x48 .. {MAX_SIZE[0]}x{MAX_SIZE[1]}, got {text!r}")
-    return text
 
 
 def _window(text: str) -> tuple[float, float]:
@@ -95,7 +83,7 @@ def configure(p) -> None:
                                       "the simulation's set; for a recording raw, each model and its +vision)")
     p.add_argument("--frames", type=count(1, MAX_FRAMES),
                    help=f"frames to process, 1-{MAX_FRAMES} (default 300, or the configuration's)")
-    p.add_argument("--size", type=_size, metavar="WxH",
+    p.add_argument("--size", type=frame_size((64, 48)), metavar="WxH",
                    help="frame size in px, 640x480 or 1280x720 (default 640x480)")
     p.add_argument("--fps", type=real(0, MAX_FPS_HZ, open_minimum=True), metavar="HZ",
                    help="frame rate, Hz (default 30)")
@@ -142,15 +130,13 @@ def _models(items: list[str]) -> dict:
 
 
 def _overrides(args) -> dict:
-    from arreg.app.pipeline.config import parse_size
-
     o = {}
     if args.variants:
         o["variants"] = [v.strip() for v in args.variants.split(",") if v.strip()]
     if args.frames is not None:
         o["n_frames"] = args.frames
     if args.size:
-        o["size"] = parse_size(args.size, "--size")
+        o["size"] = args.size
     for key, attr in (("fps", "fps"), ("seed", "seed"), ("rig", "rig"), ("overlay_samples", "msaa"), ("sim_latency_s", "sim_latency"),
                       ("motion_blur_samples", "motion_blur")):
         if getattr(args, attr) is not None:
