@@ -48,19 +48,29 @@ class OrientationPlan:
     Sample ``k`` is the ``k``-th (azimuth, elevation, roll) of
     :func:`arreg.app.studies.orientation_dependence.orientation_grid` (azimuth -180..180 by ``az_step_deg``,
     elevation ±60 by ``el_step_deg``, each roll), at ``position_m`` in the transmitter frame
-    (None: the centre of the lab's ``[volume]``, fixed when the session opens).
+    (None: the centre of the lab's ``[volume]``, fixed when the session opens). With ``region``
+    (``[!]CENTER:RADIUS_DEG``, :class:`~arreg.tracking.sim.orientation_region.OrientationRegion`)
+    the grid keeps, in its order, only the orientations inside it: the operator is asked for no
+    other.
     """
 
     position_m: tuple[float, float, float] | None = None
     az_step_deg: float = 20.0
     el_step_deg: float = 20.0
     rolls_deg: tuple[float, ...] = (0.0,)
+    region: str | None = None
 
     def angles_deg(self) -> np.ndarray:
         """(K, 3) azimuth, elevation, roll in degrees, sample order."""
         from arreg.app.studies.orientation_dependence import orientation_grid
 
-        return orientation_grid(self.az_step_deg, self.el_step_deg, rolls_deg=self.rolls_deg)
+        angles = orientation_grid(self.az_step_deg, self.el_step_deg, rolls_deg=self.rolls_deg)
+        if self.region is None:
+            return angles
+        from arreg.tracking.sim.orientation_region import OrientationRegion
+
+        a = np.radians(angles)
+        return angles[OrientationRegion.parse(self.region).contains(rot.quat_from_euler_zyx(a[:, 0], a[:, 1], a[:, 2]))]
 
     def __len__(self) -> int:
         return len(self.angles_deg())
@@ -79,7 +89,7 @@ class OrientationPlan:
     def from_meta(cls, d: dict) -> "OrientationPlan":
         pos = d.get("position_m")
         return cls(None if pos is None else tuple(map(float, pos)), float(d["az_step_deg"]), float(d["el_step_deg"]),
-                   tuple(map(float, d["rolls_deg"])))
+                   tuple(map(float, d["rolls_deg"])), d.get("region"))
 
 
 def still_sessions(lab, plan: OrientationPlan, n_samples: int, seed: int, first_sample: int) -> list[Session]:

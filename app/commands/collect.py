@@ -7,6 +7,7 @@ them and prints their summary.
 """
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import sys
@@ -39,6 +40,8 @@ def _numbers(text: str, option: str) -> tuple[float, ...]:
 def _orientation_grid(args):
     """``--orientations`` as an OrientationPlan, or None; the options are checked first."""
     if not args.orientations:
+        if args.orientation_region is not None:
+            raise InputError(None, "--orientation-region", "filters the --orientations grid: pass --orientations too")
         return None
     position = None if args.position is None else _numbers(args.position, "--position")
     if position is not None and len(position) != 3:
@@ -46,7 +49,20 @@ def _orientation_grid(args):
     rolls = _numbers(args.rolls, "--rolls")
     from arreg.app.collection.sim_placement import OrientationPlan
 
-    return OrientationPlan(position, args.az_step, args.el_step, rolls)
+    plan = OrientationPlan(position, args.az_step, args.el_step, rolls, args.orientation_region)
+    if args.orientation_region is not None and not len(plan):
+        raise InputError(None, "--orientation-region", f"no orientation of the grid lies in {args.orientation_region}")
+    return plan
+
+
+def _region(text: str) -> str:
+    """``--orientation-region``: checked as ``[!]CENTER:RADIUS_DEG``, kept as text (the journal's meta)."""
+    from arreg.tracking.sim.orientation_region import OrientationRegion
+
+    try:
+        return str(OrientationRegion.parse(text))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _duration_s(text: str | None, option: str) -> float | None:
@@ -184,6 +200,11 @@ def configure(p) -> None:
     o.add_argument("--el-step", dest="el_step", type=real(0.0, 120.0, open_minimum=True), default=20.0,
                    help="elevation step over ±60 deg, deg (0 < step <= 120; default %(default)s)")
     o.add_argument("--rolls", default="0", help="roll angles, deg, comma-separated (default %(default)s); --rolls=-40,0,40")
+    o.add_argument("--orientation-region", dest="orientation_region", type=_region, metavar="[!]CENTER:RADIUS_DEG",
+                   help="keep only the grid's orientations within RADIUS_DEG deg (geodesic) of CENTER (roll,pitch,yaw "
+                        "deg, or 'level': the receiver's axes along the transmitter's), or with a leading '!' at "
+                        "least that far; e.g. 'level:70' for a training set, '!level:110' for its test set "
+                        "(default: the whole grid)")
     r = p.add_argument_group("a FOB on a serial port replaying a plan (arreg collect plan)")
     r.add_argument("--plan", help="plan.json: read each sample while the emulator on --port holds it; the plan's "
                                   "truth.csv is the truth replay and its lab/seed/samples the defaults")

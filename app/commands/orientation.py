@@ -20,6 +20,11 @@ DEFAULT_BUDGETS = "1000,2000,4000,8000,12801,25000"
 # ~80x the paper's 12801: every sample (and, for a budget, every model) is held in memory
 MAX_SAMPLES = 1_000_000
 MAX_PER_AXIS = 10  # 1 + 10**3 positions, each a full orientation sweep
+SPLIT_CHOICES = ("random", "orientation")  # arreg.app.studies.orientation_results.SPLITS, without numpy
+DEFAULT_TRAIN_REGION = "level:70"  # orientation_results.DEFAULT_TRAIN_REGION (tests pin they agree)
+SPLIT_HELP = ("random: training and test sessions draw the operator's orientations alike; orientation: train "
+              "within --train-region, test only at least 40 deg beyond it (every test orientation >= 40 deg from "
+              "every training one)")
 
 
 def _rolls(text: str) -> list[float]:
@@ -70,7 +75,10 @@ def configure(top) -> None:
 
     c = sub.add_parser("compare", help="every method on independent test data, against the 3D table and no correction",
                        description="Build lut and the orientation-aware methods on --train samples from --lab; "
-                                   "score them on --test independent samples from --test-lab (default: --lab).")
+                                   "score them on --test independent samples from --test-lab (default: --lab), on "
+                                   "a random split, an orientation split or both side by side. Errors are mean "
+                                   "position (mm) and orientation (deg) after correction; 'x lut' is the ratio to "
+                                   "the 3D table's on the same test samples, 'x raw' to no correction.")
     _common(c)
     c.add_argument("--train", type=count(10, MAX_SAMPLES), default=12801,
                    help=f"training samples, 10-{MAX_SAMPLES} (default 12801, the paper's)")
@@ -79,6 +87,9 @@ def configure(top) -> None:
     c.add_argument("--test-lab", help="lab for the test samples, e.g. unc-lab-receiver-b (default: --lab)")
     c.add_argument("--methods", default=",".join(NEW_METHODS),
                    help="methods besides lut, comma-separated (default %(default)s)")
+    c.add_argument("--split", choices=("random", "orientation", "both"), default="both",
+                   help=SPLIT_HELP + "; both: one then the other (default both)")
+    _train_region(c)
     _source(c)
     c.set_defaults(func=_compare)
 
@@ -95,6 +106,8 @@ def configure(top) -> None:
                    help="methods, comma-separated (default %(default)s)")
     b.add_argument("--out", metavar="DIR", help="folder for budget.json and sample_budget.png (default: none written)")
     b.add_argument("--quiet", "--no-progress", dest="quiet", action="store_true", help="no progress bar")
+    b.add_argument("--split", choices=SPLIT_CHOICES, default="random", help=SPLIT_HELP + " (default random)")
+    _train_region(b)
     _source(b)
     b.set_defaults(func=_budget)
 
@@ -109,6 +122,29 @@ def _source(p) -> None:
     p.add_argument("--source", choices=("operator", "still"), default="operator",
                    help="operator: the simulated operator's collection sessions (default); still: still samples "
                         "uniform in the lab's volume")
+
+
+def _region(text: str) -> str:
+    """``--train-region``: an inside region ``CENTER:RADIUS_DEG`` (checked, kept as text)."""
+    from arreg.tracking.sim.orientation_region import OrientationRegion
+
+    try:
+        region = OrientationRegion.parse(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    if region.outside:
+        raise argparse.ArgumentTypeError(f"the training region is a ball CENTER:RADIUS_DEG, not a complement: {text!r}")
+    if region.radius_deg + 40.0 >= 180.0:
+        raise argparse.ArgumentTypeError(f"radius must be below 140 deg (the test side starts 40 deg beyond it), "
+                                         f"got {region.radius_deg:g}")
+    return text
+
+
+def _train_region(p) -> None:
+    p.add_argument("--train-region", type=_region, default=DEFAULT_TRAIN_REGION, metavar="CENTER:RADIUS_DEG",
+                   help="orientation split's training orientations: within RADIUS_DEG deg (geodesic) of CENTER, "
+                        "roll,pitch,yaw deg or 'level' (the receiver's axes along the transmitter's); tests at "
+                        "RADIUS_DEG + 40 deg or more (default %(default)s)")
 
 
 def _load_lab(name: str):
@@ -194,20 +230,37 @@ def _compare_lines(rows: list[dict]) -> list[str]:
     return lines
 
 
+def _split_title(c) -> str:
+    """One comparison's heading: its split and, for the orientation split, the two regions."""
+    if c.split == "random":
+        return "random split: training and test orientations drawn alike"
+    train, test = c.regions["train_region"], c.regions["test_region"]
+    return (f"orientation split: trained within {train['radius_deg']:g} deg of {train['region'].split(':')[0]}, "
+            f"tested at {test['radius_deg']:g} deg or more (every test orientation >= "
+            f"{test['radius_deg'] - train['radius_deg']:g} deg from every training one)")
+
+
 def _compare(args) -> int:
     methods = _methods(args.methods)
     lab = _load_lab(args.lab)
     test_lab = _load_lab(args.test_lab) if args.test_lab else lab
-    from arreg.app.studies.orientation_results import compare_on_test_lab
+    from arreg.app.studies.orientation_results import compare_splits
 
-    result = compare_on_test_lab(lab, test_lab, args.train, args.test, methods, args.seed, args.source)
-    if result.receiver_mismatch:
-        print(f"arreg: warning: test receiver {result.test_receiver} but the models were built for "
-              f"{result.train_receiver}", file=sys.stderr)
-    rows = result.rows
-    lines = [f"trained on {args.train} {args.source} samples from {lab.name} ({lab.receiver_serial}), tested on "
-             f"{rows[0]['evaluated']} quiet samples from {test_lab.name} ({test_lab.receiver_serial}) inside the lut table"]
-    _emit(args, result.to_json(), lines + _compare_lines(rows))
+    splits = SPLIT_CHOICES if args.split == "both" else (args.split,)
+    result = compare_splits(lab, test_lab, args.train, args.test, methods, args.seed, args.source, splits,
+                            args.train_region)
+    first = result.comparisons[0]
+    if first.receiver_mismatch:
+        print(f"arreg: warning: test receiver {first.test_receiver} but the models were built for "
+              f"{first.train_receiver}", file=sys.stderr)
+    lines = []
+    for c in result.comparisons:
+        rows = c.rows
+        lines += ["" if lines else None, _split_title(c),
+                  f"trained on {args.train} {args.source} samples from {lab.name} ({lab.receiver_serial}), tested on "
+                  f"{rows[0]['evaluated']} quiet samples from {test_lab.name} ({test_lab.receiver_serial}) inside the "
+                  "lut table", *_compare_lines(rows)]
+    _emit(args, result.to_json(), [line for line in lines if line is not None])
     return 0
 
 
@@ -223,11 +276,16 @@ def _budget(args) -> int:
     with progress(disable=args.quiet) as bar:
         task = bar.add_task("budget", total=len(budgets) * len(methods), status="", unit="models")
         result = sample_budget(lab, budgets, args.test, methods, args.seed, args.source,
-                               on_step=lambda: bar.advance(task))
-    lines = [f"{'samples':>8} {'method':<18}{'pos mm':>9}{'ori deg':>9}{'worse pos':>10}{'worse ori':>10}"]
+                               on_step=lambda: bar.advance(task), split=args.split, train_region=args.train_region)
+    lines = [f"{args.split} split" + ("" if args.split == "random" else
+                                      f": trained within {args.train_region}, tested at >= 40 deg beyond it"),
+             f"{'samples':>8} {'method':<18}{'pos mm':>9}{'ori deg':>9}{'worse pos':>10}{'worse ori':>10}"
+             + ("  lut at the reference budget on the same samples: pos mm, ori deg" if result.reference else "")]
     for r in result.rows:
+        same = (f"{r['reference_position_mm']:9.2f}{r['reference_orientation_deg']:9.3f}"
+                if "reference_position_mm" in r else "")
         lines.append(f"{r['samples']:>8} {r['method']:<18}{r['position_mm']:9.2f}{r['orientation_deg']:9.3f}"
-                     f"{r['worse_position']:>10}{r['worse_orientation']:>10}")
+                     f"{r['worse_position']:>10}{r['worse_orientation']:>10}{same}")
     ref = result.reference
     if ref:
         lines.append(f"paper's 6D-table estimate: {PAPER_6D_FACTOR} x {PAPER_SAMPLES} = "
@@ -235,6 +293,10 @@ def _budget(args) -> int:
                      f"{ref['orientation_deg']:.3f} deg at {ref['samples']}: "
                      + ", ".join(f"{m} {n if n is not None else '>' + str(budgets[-1])}"
                                  for m, n in result.samples_to_match.items()))
+        lines.append(f"samples each method needs to be at most lut's error at {ref['samples']} in both position and "
+                     "orientation on the same test samples: "
+                     + ", ".join(f"{m} {n if n is not None else '>' + str(budgets[-1])}"
+                                 for m, n in result.samples_to_beat.items()))
     if out is not None:
         written = _save(result, out)
         lines.append(f"wrote {written[0]} and {written[1]}")

@@ -7,9 +7,26 @@ from __future__ import annotations
 import json
 import sys
 
+import argparse
+
 from arreg.app.commands.arg_types import count
 from arreg.app.commands.outputs import output_file
 from arreg.tracking.sim.orientation_profiles import ORIENTATION_PROFILES
+from arreg.tracking.sim.orientation_region import OrientationRegion
+
+REGION_HELP = ("only receiver orientations within RADIUS_DEG deg (geodesic) of CENTER, or with a leading '!' at least "
+               "that far from it; CENTER is roll,pitch,yaw deg or 'level' (the receiver's axes along the "
+               "transmitter's) or 'level-back' (yaw 180). Train on 'level:70' and test on '!level:110' and every "
+               "test orientation is >= 40 deg from every training one; quote the '!' in a shell "
+               "(default: unrestricted)")
+
+
+def orientation_region(text: str) -> OrientationRegion:
+    """``--orientation-region``: ``[!]CENTER:RADIUS_DEG`` as an OrientationRegion (an argparse type)."""
+    try:
+        return OrientationRegion.parse(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 # A session is held in memory until its atomic write (14 readings, ~1.6 kB a sample: 20000 samples
 # peaked at 180 MB in 9 s): 10**5 samples, eight times the paper's 12801, stays near 300 MB and a
@@ -32,7 +49,7 @@ def sim_collect(args) -> int:
 
     session = collect_session_csv(args.output, args.samples, lab=args.lab, seed=args.seed,
                                   first_sample=args.first_sample, orientations=args.orientations,
-                                  show_progress=not args.quiet)
+                                  show_progress=not args.quiet, region=args.orientation_region)
     if args.json:
         print(json.dumps(session.to_json()))
     else:
@@ -68,6 +85,8 @@ def configure(sim) -> None:
     collect.add_argument("--orientations", choices=ORIENTATION_PROFILES, default="human",
                          help="receiver orientations: human (held level, any azimuth) or hmd (restricted to the head "
                               "rig's views of the board, outside-looking-in); default human")
+    collect.add_argument("--orientation-region", dest="orientation_region", type=orientation_region,
+                         metavar="[!]CENTER:RADIUS_DEG", help=REGION_HELP)
     collect.add_argument("-o", "--output", required=True, help="interchange CSV to write")
     collect.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     collect.add_argument("--quiet", "--no-progress", dest="quiet", action="store_true", help="no progress bar")

@@ -13,7 +13,9 @@ in the summary):
                   table from the same samples (two at a time in a process pool).
 4. ``orientation`` the paper's §4.7 experiment (one position, many orientations) at the volume's
                   centre and a 2x2x2 grid, on the run's simulated lab: orientation and position
-                  error against azimuth, elevation and roll, and how much of it orientation explains.
+                  error against azimuth, elevation and roll, and how much of it orientation explains;
+                  then lut and the orientation-aware methods on a random and an orientation split
+                  (trained within 70° of level, tested ≥ 40° from every training orientation).
 5. ``head-camera`` head-to-camera calibration of the simulated HMD rig from stations whose
                   tracker poses are corrected by the orientation-aware table (the paper's point:
                   a better tracker gives a better auxiliary calibration).
@@ -48,6 +50,7 @@ Run directory layout (``runs/demo`` by default; :class:`arreg.app.report.layout.
       correction/<method>.npz one model per method (lut, polynomial, rbf-thin-plate, orientation-lut)
       evaluation/test-1.csv .. test-3.csv, outdoors.csv   held-out interchange CSVs
       orientation/study.json  the §4.7 sweeps at several positions (arreg.app.report.orientation)
+      orientation/splits.json the methods on a random and an orientation split (arreg orientation compare)
       camera/intrinsics.json, camera/head_camera.json     (when the camera step ran)
       pipeline/registration_frames.csv, registration.json, comparison.mkv, comparison.mp4, stills/*.png
       throughput/registration.json   lut+vision alone, for the throughput figure

@@ -7,6 +7,9 @@ from arreg.app.report.layout import OUTDOORS, TEST_SETS
 
 FULL_METHODS = ("lut", "polynomial", "rbf-thin-plate", "orientation-lut", "orientation-poly")
 QUICK_METHODS = ("lut", "polynomial")
+# Position-only methods: the orientation split compares lut with every other method the run builds
+# (a new one, e.g. physics, is included the day it is in FULL_METHODS).
+POSITION_ONLY_METHODS = ("lut", "polynomial", "rbf-thin-plate")
 # The best orientation-aware method on held-out data (arreg orientation compare) and on the HMD's
 # orientations, which a person holding the Faro arm rarely takes: the head-camera stations' tracker
 # error after each method is in benchmarks/RESULTS.md.
@@ -40,6 +43,10 @@ class DemoConfig:
     orientation_per_axis: int = 2
     orientation_az_step_deg: float = 30.0
     orientation_el_step_deg: float = 20.0
+    # the orientation split beside the random one (arreg orientation compare): training and test
+    # sessions per split; the full size is the paper's budget, about 30 s on two shared cores
+    split_train_samples: int = 12801
+    split_test_samples: int = 1000
     # the trust step: a fresh session per lab for the drift check (the issue's 20 readings) and the
     # distortion flag's run in the lab where the cart is wheeled in (>= 600 frames: the issue's)
     drift_samples: int = 20
@@ -51,6 +58,7 @@ class DemoConfig:
         base = {"samples": 1500, "test_samples": 80, "outdoor_samples": 60, "frames": 12,
                 "methods": QUICK_METHODS, "camera_views": 8, "stations": 6,
                 "orientation_az_step_deg": 45.0, "orientation_el_step_deg": 30.0, "distortion_frames": 30,
+                "split_train_samples": 600, "split_test_samples": 200,
                 "quick": True}
         return cls(**{**base, **changes})
 

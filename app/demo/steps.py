@@ -8,7 +8,7 @@ from __future__ import annotations
 import sys
 from concurrent.futures import ProcessPoolExecutor
 
-from arreg.app.demo.config import ORIENTATION_METHOD, THROUGHPUT_FRAMES, DemoConfig
+from arreg.app.demo.config import ORIENTATION_METHOD, POSITION_ONLY_METHODS, THROUGHPUT_FRAMES, DemoConfig
 from arreg.app.report.layout import OUTDOORS, TEST_SETS, RunLayout
 from arreg.calib.json_output import write_json
 
@@ -94,9 +94,10 @@ def step_correction(cfg: DemoConfig, layout: RunLayout, pool: ProcessPoolExecuto
 
 
 def step_orientation(cfg: DemoConfig, layout: RunLayout) -> None:
-    """The §4.7 sweeps at several positions on the run's simulated lab, to ``orientation/study.json``."""
-    from arreg.app.report.orientation import write_study
-    from arreg.app.studies.orientation_results import sweep_positions
+    """The §4.7 sweeps at several positions on the run's simulated lab, to ``orientation/study.json``,
+    and the methods on the random and the orientation split, to ``orientation/splits.json`` beside it."""
+    from arreg.app.report.orientation import splits_json_path, write_study
+    from arreg.app.studies.orientation_results import compare_splits, sweep_positions
     from arreg.tracking.resources import lab_path
     from arreg.tracking.sim.lab import Lab
 
@@ -108,6 +109,10 @@ def step_orientation(cfg: DemoConfig, layout: RunLayout) -> None:
                 "el_step_deg": cfg.orientation_el_step_deg,
                 "rolls_deg": sorted(set(sweeps.studies[0].angles_deg[:, 2].tolist()))}
     write_study(layout.orientation_study_json, lab, sweeps.studies, seed, settings)
+    # the run's methods beyond position-only ones (--quick builds none: the best orientation-aware one)
+    aware = [m for m in cfg.methods if m not in POSITION_ONLY_METHODS] or [ORIENTATION_METHOD]
+    splits = compare_splits(lab, lab, cfg.split_train_samples, cfg.split_test_samples, aware, seed=seed)
+    write_json(splits_json_path(layout.orientation_study_json), {"seed": seed, **splits.to_json()})
 
 
 def step_intrinsics(cfg: DemoConfig, layout: RunLayout) -> None:

@@ -14,6 +14,10 @@ at each position a model of orientation explains.
      "positions": [{"stats": {...},                              # PositionStudy.stats
                     "position_error_mm": [...],                  # (K,)
                     "orientation_error_deg": [...]}, ...]}       # (K,)
+
+Beside it the demo writes ``splits.json`` (:func:`splits_json_path`): ``{"seed", "splits": {split:
+comparison}}`` as ``arreg orientation compare --json`` prints it (random and orientation split);
+the section adds a small table of it when present.
 """
 from __future__ import annotations
 
@@ -45,6 +49,7 @@ class OrientationStudy:
     seed: int | None
     settings: dict
     positions: list[PositionStudy]
+    splits: dict | None = None  # splits.json beside study.json (None: not written)
 
 
 def write_study(path: Path, lab, studies: list[PositionStudy], seed: int, settings: dict) -> Path:
@@ -55,6 +60,30 @@ def write_study(path: Path, lab, studies: list[PositionStudy], seed: int, settin
         "positions": [{"stats": s.stats, "position_error_mm": s.position_error_mm.tolist(),
                        "orientation_error_deg": s.orientation_error_deg.tolist()} for s in studies]})
     return path
+
+
+SPLIT_ROW_KEYS = ("evaluated", "position_mm", "position_vs_reference", "orientation_deg", "orientation_vs_reference")
+
+
+def splits_json_path(study_json: Path) -> Path:
+    """Where the demo writes the split comparison: ``splits.json`` beside ``study.json``."""
+    return Path(study_json).parent / "splits.json"
+
+
+def _load_splits(path: Path) -> dict | None:
+    """``splits.json`` (None when absent); InputError naming the field when malformed."""
+    if not path.is_file():
+        return None
+    data = load_json(path)
+    splits = data.get("splits")
+    if not isinstance(splits, dict) or not splits:
+        raise InputError(path, "splits", "missing or empty (expected {split: comparison})")
+    for name, c in splits.items():
+        rows = c.get("methods") if isinstance(c, dict) else None
+        if not isinstance(rows, list) or not rows or not all(
+                isinstance(r, dict) and all(isinstance(r.get(k), (int, float)) for k in SPLIT_ROW_KEYS) for r in rows):
+            raise InputError(path, f"splits.{name}.methods", f"expected rows with {', '.join(SPLIT_ROW_KEYS)}")
+    return splits
 
 
 def _array(path: Path, where: str, value, shape: tuple) -> np.ndarray:
@@ -94,7 +123,8 @@ def load_study(path: Path) -> OrientationStudy:
                                  stats))
     seed = data.get("seed")
     return OrientationStudy(str(data.get("lab")), str(data.get("receiver_serial")),
-                            seed if isinstance(seed, int) else None, data.get("settings") or {}, out)
+                            seed if isinstance(seed, int) else None, data.get("settings") or {}, out,
+                            _load_splits(splits_json_path(path)))
 
 
 def _number(value) -> float | None:
@@ -137,6 +167,25 @@ def aware_method_rows(metrics: dict) -> tuple[list[list], str | None]:
         rows.append([name, o, o / ref["orientation_deg"]["after"]["mean"], o / m["orientation_deg"]["before"]["mean"],
                      p, p / ref["position_mm"]["after"]["mean"]])
     return rows, None
+
+
+def split_parts(splits: dict) -> list[str]:
+    """The random and the orientation split side by side: a note and one small table."""
+    rows = []
+    for name, c in splits.items():
+        for r in c["methods"]:
+            rows.append([name, r["method"], r["evaluated"], r["position_mm"], r["position_vs_reference"],
+                         r["orientation_deg"], r["orientation_vs_reference"]])
+    region = (splits.get("orientation") or {}).get("train_region") or {}
+    test = (splits.get("orientation") or {}).get("test_region") or {}
+    where = (f"trained within {region['radius_deg']:g}° of {region['region'].split(':')[0]}, tested at "
+             f"{test['radius_deg']:g}° or more from it" if region and test else "")
+    return [h.note("Each method on two splits of independent operator sessions (arreg orientation compare): "
+                   "random — training and test orientations drawn alike — and orientation — "
+                   f"{where or 'training and test orientation regions apart'}, so every test orientation is at "
+                   "least 40° from every training one. 'x lut' is the ratio to the 3D table on the same test "
+                   "samples (issue 17 targets on the orientation split: position ≤ 0.5 x, orientation ≤ 0.3 x)."),
+            h.table(["split", "method", "test samples", "pos mean mm", "x lut", "ori mean deg", "x lut"], rows)]
 
 
 def mapped_positions(positions: list[PositionStudy]) -> list[int]:
@@ -218,6 +267,8 @@ def orientation_section(study: OrientationStudy | None, metrics: dict, fig_dir: 
                               "position error, mean (mm)", "x the table's"], method_rows))
     else:
         parts.append(h.missing(why_not))
+    if study.splits:
+        parts += split_parts(study.splits)
     for path in orientation_plots.plot_error_maps(study.positions, fig_dir, mapped_positions(study.positions)):
         i = int(path.stem.rsplit("_", 1)[1])
         parts.append(h.image(path, f"Figure 11 analogue at position {i} "

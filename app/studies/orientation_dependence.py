@@ -29,7 +29,8 @@ from arreg.calib.correction.evaluate import evaluate
 from arreg.calib.orientation_features import orientation_design
 from arreg.calib.readings_csv import Readings
 from arreg.calib.samples import SampleSet, summarize_samples
-from arreg.tracking.sim.operator import Session, human_orientations, session_readings
+from arreg.tracking.sim.operator import (REGION_TRIES, Session, human_orientations, region_orientations,
+                                         session_readings)
 
 PAPER_SAMPLES = 12801  # the paper's table (§4.1)
 PAPER_6D_FACTOR = 26  # §4.7: samples every 45° at each point multiply the budget by 26
@@ -57,32 +58,38 @@ def measure_samples(lab, position_m: np.ndarray, quat_wxyz: np.ndarray, seed: in
     return summarize_samples(still_readings(lab, position_m, quat_wxyz, seed))
 
 
-def random_poses(lab, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+def random_poses(lab, n: int, seed: int, region=None) -> tuple[np.ndarray, np.ndarray]:
     """``n`` true poses uniform in the lab's ``[volume]`` box, held as the lab's operator holds the
-    receiver (azimuth uniform, elevation and roll normal)."""
+    receiver (azimuth uniform, elevation and roll normal; only inside the
+    :class:`~arreg.tracking.sim.orientation_region.OrientationRegion` ``region`` if given)."""
     rng = np.random.default_rng([seed, 0])
     lo, hi = (np.asarray(lab.config["volume"][k], float) for k in ("min_m", "max_m"))
-    return lo + rng.random((n, 3)) * (hi - lo), human_orientations(rng.random((n, 3)), lab.config["operator"])
+    position = lo + rng.random((n, 3)) * (hi - lo)
+    cfg = lab.config["operator"]
+    if region is None:
+        return position, human_orientations(rng.random((n, 3)), cfg)
+    return position, region_orientations(rng.random((n, REGION_TRIES, 3)), cfg, "human", region)
 
 
-def random_samples(lab, n: int, seed: int) -> SampleSet:
+def random_samples(lab, n: int, seed: int, region=None) -> SampleSet:
     """``n`` still samples at :func:`random_poses`."""
-    return measure_samples(lab, *random_poses(lab, n, seed), seed)
+    return measure_samples(lab, *random_poses(lab, n, seed, region), seed)
 
 
 SOURCES = ("operator", "still")
 
 
-def collected_samples(lab, n: int, seed: int, source: str = "operator") -> SampleSet:
+def collected_samples(lab, n: int, seed: int, source: str = "operator", region=None) -> SampleSet:
     """``n`` samples of session ``seed``: ``operator`` — the simulated operator's collection
     (:mod:`arreg.tracking.sim.operator`: arm reach, hand motion; noisy samples are there to be
-    rejected) — or ``still`` — :func:`random_samples`."""
+    rejected) — or ``still`` — :func:`random_samples`; receiver orientations only inside
+    ``region`` (an :class:`~arreg.tracking.sim.orientation_region.OrientationRegion`) if given."""
     if source == "still":
-        return random_samples(lab, n, seed)
+        return random_samples(lab, n, seed, region)
     if source != "operator":
         raise ValueError(f"sample source must be one of {', '.join(SOURCES)}, got {source!r}")
     from arreg.tracking.sim.operator import collect_readings
-    return summarize_samples(collect_readings(lab, n, seed))
+    return summarize_samples(collect_readings(lab, n, seed, region=region))
 
 
 # --- §4.7 at several positions --------------------------------------------------------------
@@ -207,22 +214,44 @@ def compare_methods(train: SampleSet, test: SampleSet, methods: list[str], prove
 
 
 def budget_curve(train: SampleSet, test: SampleSet, budgets: list[int], methods: list[str],
-                 on_step=None) -> list[dict]:
+                 on_step=None, reference_samples: int | None = None) -> list[dict]:
     """For each budget N, every method built on the first N samples of ``train`` (as if collection
-    stopped there), scored on the ``test`` samples inside the largest budget's 3D table."""
+    stopped there), scored on the ``test`` samples inside the largest budget's 3D table (and
+    inside its own model).
+
+    With ``reference_samples`` each row also holds ``reference_position_mm`` and
+    ``reference_orientation_deg``: the 3D table built from that many samples scored on the
+    row's own test samples, so a small model is compared with the table where both have data.
+    """
     if max(budgets) > len(train):
         raise ValueError(f"largest budget {max(budgets)} exceeds the {len(train)} training samples")
     biggest = build_model("lut", train.subset(np.arange(max(budgets))), bound=False)
     test = test.subset(test.quiet_mask())
     common = test.subset(biggest.inside(test.tracker_position_m))
+    reference = None if reference_samples is None else build_model(
+        "lut", train.subset(np.arange(reference_samples)), bound=False)
     rows = []
     for n in sorted(budgets):
         part = train.subset(np.arange(n))
         for m in methods:
-            rows.append({"samples": int(n), **score(build_model(m, part, bound=False), common)})
+            model = build_model(m, part, bound=False)
+            row = {"samples": int(n), **score(model, common)}
+            if reference is not None:
+                mine = common.subset(model.inside(common.tracker_position_m) & reference.inside(common.tracker_position_m))
+                ref = score(reference, mine)
+                row.update(reference_position_mm=ref["position_mm"], reference_orientation_deg=ref["orientation_deg"])
+            rows.append(row)
             if on_step is not None:
                 on_step()
     return rows
+
+
+def samples_to_beat(rows: list[dict], method: str) -> int | None:
+    """Smallest budget at which ``method`` is at most the reference table's error in both position
+    and orientation on the same test samples (rows from :func:`budget_curve` with a reference)."""
+    ok = [r["samples"] for r in rows if r["method"] == method and "reference_position_mm" in r
+          and r["position_mm"] <= r["reference_position_mm"] and r["orientation_deg"] <= r["reference_orientation_deg"]]
+    return min(ok) if ok else None
 
 
 def samples_to_match(rows: list[dict], method: str, target_deg: float) -> int | None:

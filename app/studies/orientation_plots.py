@@ -76,8 +76,10 @@ def plot_error_vs_angles(studies, out_dir: str | os.PathLike) -> Path:
     return path
 
 
-def plot_budget(rows: list[dict], out_dir: str | os.PathLike) -> Path:
-    """Mean error after correction against the number of samples, one line per method."""
+def plot_budget(rows: list[dict], out_dir: str | os.PathLike, reference: dict | None = None,
+                split: str | None = None) -> Path:
+    """Mean error after correction against the number of samples, one line per method; the
+    ``reference`` row (the 3D table at the paper's 12801 samples) as a dashed horizontal line."""
     plt = figure()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
     for method in dict.fromkeys(r["method"] for r in rows):
@@ -90,6 +92,12 @@ def plot_budget(rows: list[dict], out_dir: str | os.PathLike) -> Path:
         ax.set_xlabel("collection samples")
         ax.set_ylabel(f"mean {label} after correction")
         ax.grid(True, which="both", alpha=0.3)
+    if reference is not None:
+        ref_label = f"lut at {reference['samples']} samples"
+        axes[0].axhline(reference["orientation_deg"], color="k", ls="--", lw=1, label=ref_label)
+        axes[1].axhline(reference["position_mm"], color="k", ls="--", lw=1, label=ref_label)
+    if split is not None:
+        fig.suptitle(f"{split} split")
     axes[0].legend()
     path = Path(out_dir) / "sample_budget.png"
     save(fig, path)

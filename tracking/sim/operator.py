@@ -10,6 +10,12 @@ roughly level and turned freely in azimuth; the true poses at the times of the
 Faro readings (spread over the same window at the arm's rate). Most samples are still
 apart from hand tremor; a ``moving_fraction`` drift with a log-normal speed, which is what
 the paper's noise metric is there to reject.
+
+With an :class:`~arreg.tracking.sim.orientation_region.OrientationRegion` the operator holds
+the receiver only at orientations inside it: the profile's orientations conditioned on the
+region (rejection sampling from the sample's own generator, after its noise draws, so the
+unrestricted sessions are unchanged), one orientation per sample tried at every candidate
+position.
 """
 from __future__ import annotations
 
@@ -24,6 +30,9 @@ from arreg.tracking.sim.orientation_profiles import ORIENTATION_PROFILES
 
 _CANDIDATES = 48  # rejection-sampling tries per sample; P(all fail) < 1e-12 in the labs here
 _PER_SAMPLE_DRAWS = _CANDIDATES * 6 + 16  # uniforms drawn per sample before the noise normals
+# orientation tries per sample inside a region: a region holding 10 % of the profile's
+# orientations fails one sample in 10**12 (the orientation split's hold 33 % and 41 %)
+REGION_TRIES = 256
 
 
 @dataclass
@@ -72,14 +81,26 @@ def sample_orientations(uniforms: np.ndarray, cfg: dict, profile: str = "human")
     raise ValueError(f"unknown orientation profile {profile!r}: expected one of {', '.join(ORIENTATION_PROFILES)}")
 
 
-def _candidates(lab, u: np.ndarray, cfg: dict, profile: str = "human") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def region_orientations(uniforms: np.ndarray, cfg: dict, profile: str, region) -> np.ndarray:
+    """Per sample the first of its tries (S, R, 3 uniforms) whose orientation lies in ``region``:
+    quaternions (S, 4); ValueError when a sample has none (the region is too small)."""
+    q = sample_orientations(uniforms, cfg, profile)
+    inside = region.contains(q)
+    if not np.all(inside.any(axis=1)):
+        raise ValueError(f"orientation region {region} holds too few of the {profile!r} profile's orientations: "
+                         f"no sample in {uniforms.shape[1]} tries")
+    return q[np.arange(len(q)), np.argmax(inside, axis=1)]
+
+
+def _candidates(lab, u: np.ndarray, cfg: dict, profile: str = "human",
+                q: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Candidate receiver poses from uniforms (..., 6) and which of them the operator can take.
 
-    The orientation is drawn as a person holds the rod, the Faro tip uniformly in the arm's
-    reach shell around its base; the receiver sits on the rod. A candidate is kept if it is
-    within the operator's range from the ERT and clearly below it.
+    The orientation is drawn as a person holds the rod (or given, ``q`` (..., 4)), the Faro
+    tip uniformly in the arm's reach shell around its base; the receiver sits on the rod. A
+    candidate is kept if it is within the operator's range from the ERT and clearly below it.
     """
-    q = sample_orientations(u[..., 3:], cfg, profile)
+    q = sample_orientations(u[..., 3:], cfg, profile) if q is None else np.broadcast_to(q, u.shape[:-1] + (4,))
     faro = lab.faro
     r0, r1 = faro.min_reach_m, faro.reach_m
     reach = (r0 ** 3 + u[..., 0] * (r1 ** 3 - r0 ** 3)) ** (1.0 / 3.0)
@@ -97,28 +118,35 @@ def _candidates(lab, u: np.ndarray, cfg: dict, profile: str = "human") -> tuple[
     return p, q, ok
 
 
-def _sample_uniforms(seed: int, ids: np.ndarray, n_tracker: int, n_truth: int):
-    """Each sample's own draws: uniforms for pose and motion, then FOB and arm noise normals."""
+def _sample_uniforms(seed: int, ids: np.ndarray, n_tracker: int, n_truth: int, region_tries: int = 0):
+    """Each sample's own draws: uniforms for pose and motion, FOB and arm noise normals, then
+    ``region_tries`` orientation tries (S, R, 3)."""
     u = np.empty((len(ids), _PER_SAMPLE_DRAWS))
     zt = np.empty((len(ids), n_tracker, 3, 3))
     zf = np.empty((len(ids), n_truth, 6))
+    ur = np.empty((len(ids), region_tries, 3))
     for i, k in enumerate(ids):
         g = np.random.default_rng([seed, int(k)])
         u[i] = g.random(_PER_SAMPLE_DRAWS)
         zt[i] = g.standard_normal((n_tracker, 3, 3))
         zf[i] = g.standard_normal((n_truth, 6))
-    return u, zt, zf
+        if region_tries:
+            ur[i] = g.random((region_tries, 3))
+    return u, zt, zf, ur
 
 
-def generate_session(lab, n_samples: int, seed: int, first_sample: int = 0, profile: str = "human") -> Session:
+def generate_session(lab, n_samples: int, seed: int, first_sample: int = 0, profile: str = "human",
+                     region=None) -> Session:
     """Samples ``first_sample .. first_sample + n_samples - 1`` of the session ``seed`` in ``lab``
-    (receiver orientations from ``profile``, see :func:`sample_orientations`)."""
+    (receiver orientations from ``profile``, see :func:`sample_orientations`, restricted to the
+    :class:`~arreg.tracking.sim.orientation_region.OrientationRegion` ``region`` if given)."""
     cfg = lab.config["operator"]
     ids = np.arange(first_sample, first_sample + n_samples)
     n_t, n_u = cfg["tracker_readings"], cfg["truth_readings"]
-    u, z_tracker, z_truth = _sample_uniforms(seed, ids, n_t, n_u)
+    u, z_tracker, z_truth, u_region = _sample_uniforms(seed, ids, n_t, n_u, REGION_TRIES if region else 0)
     s = len(ids)
-    cand_p, cand_q, ok = _candidates(lab, u[:, :_CANDIDATES * 6].reshape(s, _CANDIDATES, 6), cfg, profile)
+    q_region = None if region is None else region_orientations(u_region, cfg, profile, region)[:, None]
+    cand_p, cand_q, ok = _candidates(lab, u[:, :_CANDIDATES * 6].reshape(s, _CANDIDATES, 6), cfg, profile, q_region)
     if not np.all(ok.any(axis=1)):
         raise ValueError("operator range and arm reach do not overlap: no reachable sample poses")
     first = np.argmax(ok, axis=1)
@@ -181,13 +209,14 @@ def session_readings(lab, session: Session, quantize: bool = True) -> Readings:
 
 
 def collect_readings(lab, n_samples: int, seed: int, first_sample: int = 0, chunk: int = 2048,
-                     on_chunk=None, profile: str = "human") -> Readings:
+                     on_chunk=None, profile: str = "human", region=None) -> Readings:
     """Generate and measure a session in chunks (``on_chunk(done)`` after each, for a progress bar);
-    ``profile`` picks the receiver orientations (:func:`sample_orientations`)."""
+    ``profile`` picks the receiver orientations (:func:`sample_orientations`), ``region`` restricts
+    them (:func:`generate_session`)."""
     parts = []
     for lo in range(first_sample, first_sample + n_samples, chunk):
         n = min(chunk, first_sample + n_samples - lo)
-        parts.append(session_readings(lab, generate_session(lab, n, seed, lo, profile)))
+        parts.append(session_readings(lab, generate_session(lab, n, seed, lo, profile, region)))
         if on_chunk is not None:
             on_chunk(n)
     return Readings.concatenate(parts) if parts else Readings([], [], np.zeros((0, 3)), np.zeros((0, 4)))

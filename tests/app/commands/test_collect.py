@@ -126,6 +126,29 @@ def test_orientations_hold_one_position_through_the_grid_and_resume(tmp_path, ca
     assert "orientation grid has 24 samples" in capsys.readouterr().err
 
 
+def test_orientation_region_keeps_only_the_grid_s_orientations_inside_it_and_resumes(tmp_path, capsys):
+    from arreg.tracking.sim.orientation_region import OrientationRegion
+
+    grid = ["--orientations", "--az-step", "45", "--el-step", "30", "--orientation-region", "level:50"]
+    assert main(["collect", "--lab", "unc-lab", "--journal", str(tmp_path / "r.sqlite"), "--no-progress", *grid]) == 0
+    s = summarize_samples(read_readings(_export_path(tmp_path / "r.sqlite", tmp_path / "r.csv")))
+    # 8 azimuths x 5 elevations, roll 0: within 50 deg of level only azimuth 0 and +-45 at elevation 0,
+    # elevation +-30 at azimuth 0 (azimuth 45 at elevation 30 is 53 deg away)
+    assert len(s) == 5 and OrientationRegion.parse("level:50.1").contains(s.truth_quat_wxyz).all()
+    with Journal.open(tmp_path / "r.sqlite", writable=False) as j:
+        assert j.meta()["orientations"]["region"] == "level:50"
+    capsys.readouterr()
+    part = tmp_path / "p.sqlite"  # resumed, the journal's region still applies
+    assert main(["collect", "--lab", "unc-lab", "--journal", str(part), "--no-progress", "--samples", "2", *grid]) == 0
+    assert main(["collect", "--journal", str(part), "--no-progress", "--resume", "--samples", "5"]) == 0
+    assert _export_path(part, tmp_path / "p.csv").read_bytes() == (tmp_path / "r.csv").read_bytes()
+    assert main(["collect", "--journal", str(tmp_path / "x.sqlite"), "--orientation-region", "level:50"]) == 2
+    assert "--orientation-region: filters the --orientations grid" in capsys.readouterr().err
+    assert main(["collect", "--lab", "unc-lab", "--journal", str(tmp_path / "y.sqlite"), "--orientations",
+                 "--orientation-region", "0,90,0:1", "--no-progress"]) == 2
+    assert "no orientation of the grid lies in 0,90,0:1" in capsys.readouterr().err
+
+
 def _export_path(journal, out):
     assert main(["collect", "export", str(journal), "-o", str(out)]) == 0
     return Path(out)

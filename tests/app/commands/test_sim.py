@@ -25,6 +25,36 @@ def test_sim_collect_hmd(tmp_path, capsys):
     assert prof.contains(r_human.quat_wxyz[np.asarray(r_human.source) == "truth"]).mean() < 0.5
 
 
+def test_sim_collect_orientation_region_and_its_complement(tmp_path, capsys):
+    from arreg.calib import rotations as rot
+    from arreg.tracking.sim.orientation_region import OrientationRegion
+
+    inside, outside = tmp_path / "in.csv", tmp_path / "out.csv"
+    assert main(["sim", "collect", "--samples", "60", "--seed", "3", "--orientation-region", "level:70",
+                 "-o", str(inside), "--quiet", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["orientation_region"] == "level:70"
+    assert main(["sim", "collect", "--samples", "60", "--seed", "4", "--orientation-region", "!level:110",
+                 "-o", str(outside), "--quiet"]) == 0
+    assert "# orientation_region: !level:110" in outside.read_text()
+    a, b = (summarize_samples(read_readings(p)) for p in (inside, outside))
+    a, b = a.subset(a.quiet_mask()), b.subset(b.quiet_mask())
+    assert OrientationRegion.parse("level:70.05").contains(a.truth_quat_wxyz).all()
+    assert rot.angle_between_deg(a.truth_quat_wxyz[:, None], b.truth_quat_wxyz[None]).min() >= 39.95
+
+
+@pytest.mark.parametrize("region, message", [
+    ("up:10", "argument --orientation-region: centre 'up' is neither"),
+    ("0,90,0:1", "arreg: error: --orientation-region: orientation region 0,90,0:1 holds too few"),
+])
+def test_sim_collect_bad_orientation_region(tmp_path, capsys, region, message):
+    argv = ["sim", "collect", "--samples", "5", "--orientation-region", region, "-o", str(tmp_path / "x.csv"), "--quiet"]
+    try:
+        rc = main(argv)
+    except SystemExit as exit_:
+        rc = exit_.code
+    assert rc == 2 and message in capsys.readouterr().err and not (tmp_path / "x.csv").exists()
+
+
 def test_cli_collect_writes_a_valid_interchange_csv(tmp_path, capsys):
     out = tmp_path / "session.csv"
     assert main(["sim", "collect", "--lab", "unc-lab", "--samples", "40", "--seed", "2", "-o", str(out),

@@ -16,7 +16,8 @@ from arreg.app.demo import DemoConfig
 from arreg.app.demo.steps import step_orientation
 from arreg.app.report.build import build_report
 from arreg.app.report.layout import RunLayout
-from arreg.app.report.orientation import aware_method_rows, load_study, mapped_positions
+from arreg.app.report.orientation import (_load_splits, aware_method_rows, load_study, mapped_positions, split_parts,
+                                          splits_json_path)
 
 @pytest.mark.slow
 def test_section_metrics_and_figures(run_copy, studies, add_study):
@@ -98,11 +99,17 @@ def test_demo_step_is_deterministic_and_round_trips(tmp_path):
     for name in ("a", "b"):
         layout = RunLayout.at(tmp_path / name)
         step_orientation(cfg, layout)
-        files.append(layout.orientation_study_json.read_bytes())
+        files.append((layout.orientation_study_json.read_bytes(),
+                      splits_json_path(layout.orientation_study_json).read_bytes()))
     assert files[0] == files[1]
     study = load_study(RunLayout.at(tmp_path / "a").orientation_study_json)
     assert study.lab == cfg.lab and len(study.positions) == 1
     assert len(study.positions[0].angles_deg) == len(st.orientation_grid(45.0, 30.0))
+    # the split comparison beside it: --quick builds no orientation-aware table, the step scores the best one
+    assert list(study.splits) == ["random", "orientation"]
+    assert [r["method"] for r in study.splits["orientation"]["methods"]] == ["lut", "orientation-poly"]
+    table = "".join(split_parts(study.splits))
+    assert table.count("<tr>") == 1 + 2 * 2 and "trained within 70° of level, tested at 110° or more" in table
 
 
 def test_constant_left_by_3d_is_explained_as_the_receivers_rotated_coil_triad(studies):
@@ -118,3 +125,11 @@ def test_constant_left_by_3d_is_explained_as_the_receivers_rotated_coil_triad(st
     # left-overs that differ from position to position are only reported, not explained away
     varied = left_by_3d_note(study, [{"orientation_deg_rms_left_by_position_model": v} for v in (0.5, 1.6)])
     assert "ranges 0.50-1.60" in varied and "coil triad" not in varied
+
+
+def test_malformed_splits_json_is_an_input_error(tmp_path):
+    path = tmp_path / "splits.json"
+    path.write_text(json.dumps({"splits": {"random": {"methods": [{"method": "lut", "evaluated": "many"}]}}}))
+    with pytest.raises(InputError, match="splits.random.methods"):
+        _load_splits(path)
+    assert _load_splits(tmp_path / "none.json") is None
