@@ -280,9 +280,11 @@ def _budget(args) -> int:
     lines = [f"{args.split} split" + ("" if args.split == "random" else
                                       f": trained within {args.train_region}, tested at >= 40 deg beyond it"),
              f"{'samples':>8} {'method':<18}{'pos mm':>9}{'ori deg':>9}{'worse pos':>10}{'worse ori':>10}"
-             + ("  lut at the reference budget on the same samples: pos mm, ori deg" if result.reference else "")]
+             + (f" | on the samples inside it and lut at {result.reference['samples']}: n, pos mm, ori deg, lut pos mm,"
+                " lut ori deg" if result.reference else "")]
     for r in result.rows:
-        same = (f"{r['reference_position_mm']:9.2f}{r['reference_orientation_deg']:9.3f}"
+        same = (f" | {r['same_samples_evaluated']:>5}{r['same_position_mm']:8.2f}{r['same_orientation_deg']:8.3f}"
+                f"{r['reference_position_mm']:8.2f}{r['reference_orientation_deg']:8.3f}"
                 if "reference_position_mm" in r else "")
         lines.append(f"{r['samples']:>8} {r['method']:<18}{r['position_mm']:9.2f}{r['orientation_deg']:9.3f}"
                      f"{r['worse_position']:>10}{r['worse_orientation']:>10}{same}")

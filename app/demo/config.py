@@ -44,7 +44,7 @@ class DemoConfig:
     orientation_az_step_deg: float = 30.0
     orientation_el_step_deg: float = 20.0
     # the orientation split beside the random one (arreg orientation compare): training and test
-    # sessions per split; the full size is the paper's budget, about 30 s on two shared cores
+    # sessions per split; the full size is the paper's budget, about 20 s on two shared cores
     split_train_samples: int = 12801
     split_test_samples: int = 1000
     # the trust step: a fresh session per lab for the drift check (the 20 readings) and the

@@ -219,9 +219,11 @@ def budget_curve(train: SampleSet, test: SampleSet, budgets: list[int], methods:
     stopped there), scored on the ``test`` samples inside the largest budget's 3D table (and
     inside its own model).
 
-    With ``reference_samples`` each row also holds ``reference_position_mm`` and
-    ``reference_orientation_deg``: the 3D table built from that many samples scored on the
-    row's own test samples, so a small model is compared with the table where both have data.
+    With ``reference_samples`` each row also holds the model and the 3D table built from that
+    many samples scored on the same test samples, those inside both (``same_samples_evaluated``,
+    ``same_position_mm``, ``same_orientation_deg``, ``reference_position_mm``,
+    ``reference_orientation_deg``): a small model covers a smaller volume, where the table is
+    better than its all-volume mean.
     """
     if max(budgets) > len(train):
         raise ValueError(f"largest budget {max(budgets)} exceeds the {len(train)} training samples")
@@ -237,9 +239,11 @@ def budget_curve(train: SampleSet, test: SampleSet, budgets: list[int], methods:
             model = build_model(m, part, bound=False)
             row = {"samples": int(n), **score(model, common)}
             if reference is not None:
-                mine = common.subset(model.inside(common.tracker_position_m) & reference.inside(common.tracker_position_m))
-                ref = score(reference, mine)
-                row.update(reference_position_mm=ref["position_mm"], reference_orientation_deg=ref["orientation_deg"])
+                both = common.subset(model.inside(common.tracker_position_m) & reference.inside(common.tracker_position_m))
+                own, ref = score(model, both), score(reference, both)
+                row.update(same_samples_evaluated=own["evaluated"], same_position_mm=own["position_mm"],
+                           same_orientation_deg=own["orientation_deg"], reference_position_mm=ref["position_mm"],
+                           reference_orientation_deg=ref["orientation_deg"])
             rows.append(row)
             if on_step is not None:
                 on_step()
@@ -250,7 +254,8 @@ def samples_to_beat(rows: list[dict], method: str) -> int | None:
     """Smallest budget at which ``method`` is at most the reference table's error in both position
     and orientation on the same test samples (rows from :func:`budget_curve` with a reference)."""
     ok = [r["samples"] for r in rows if r["method"] == method and "reference_position_mm" in r
-          and r["position_mm"] <= r["reference_position_mm"] and r["orientation_deg"] <= r["reference_orientation_deg"]]
+          and r["same_position_mm"] <= r["reference_position_mm"]
+          and r["same_orientation_deg"] <= r["reference_orientation_deg"]]
     return min(ok) if ok else None
 
 

@@ -67,7 +67,9 @@ def test_budget_on_the_orientation_split_compares_with_lut_on_the_same_samples(l
     assert doc["split"] == "orientation" and doc["test_region"]["region"] == "!level:110"
     assert all("reference_position_mm" in r for r in result.rows)
     ref_row = next(r for r in result.rows if r["method"] == "lut" and r["samples"] == 400)
-    assert ref_row["reference_position_mm"] == pytest.approx(ref_row["position_mm"])
+    assert ref_row["reference_position_mm"] == pytest.approx(ref_row["same_position_mm"])
+    small = next(r for r in result.rows if r["method"] == "orientation-poly" and r["samples"] == 200)
+    assert small["same_samples_evaluated"] <= small["evaluated"]
     assert set(doc["samples_to_beat_lut_in_both"]["by_method"]) == {"lut", "orientation-poly"}
     assert doc["samples_to_beat_lut_in_both"]["by_method"]["lut"] in (200, 400)
     written = result.save(tmp_path)
