@@ -183,9 +183,10 @@ def split_parts(splits: dict) -> list[str]:
     return [h.note("Each method on two splits of independent operator sessions (arreg orientation compare): "
                    "random — training and test orientations drawn alike — and orientation — "
                    f"{where or 'training and test orientation regions apart'}, so every test orientation is at "
-                   "least 40° from every training one. 'x lut' is the ratio to the 3D table on the same test "
-                   "samples (issue 17 targets on the orientation split: position ≤ 0.5 x, orientation ≤ 0.3 x)."),
-            h.table(["split", "method", "test samples", "pos mean mm", "x lut", "ori mean deg", "x lut"], rows)]
+                   "least 40° from every training one. 'x the table's' is the ratio to the 3D table (lut) on the same "
+                   "test samples (issue 17 targets on the orientation split: position ≤ 0.5 x, orientation ≤ 0.3 x)."),
+            h.table(["split", "method", "test samples", "position error, mean (mm)", "x the table's",
+                     "orientation error, mean (deg)", "x the table's"], rows)]
 
 
 def mapped_positions(positions: list[PositionStudy]) -> list[int]:
