@@ -10,7 +10,7 @@ reading with a LUT built from a simulated collection around the trajectory, and 
   ``vrpn_Tracker_Flock`` would be) streaming from the proxy pty.
 
 Figures: sustained rate (readings served / s, and the lowest one-second rate after the first
-2 s), the added latency after the first 2 s (the start-up's backlog left out) (the reading's bytes read -> its messages written and published;
+2 s), the added latency after the first 2 s (the start-up's backlog left out) (the reading's bytes read -> its OpenIGTLink messages written, and -> its FOB record written on the pty;
 p50/p99 over the whole run, from 10 us bins; the part after the driver handed the batch over
 beside it), drops (client queues, the source's own, the pty's), what the clients and the FOB
 host received. Targets (issue 14): >= 100 Hz per bird, p50 <= 0.5 ms, p99 <= 2 ms.
@@ -198,8 +198,15 @@ def run_once(model: Path, birds: int, seconds: float, work: Path, source: str = 
         "late_reads": service.source.health().get("late_reads"),
         "meets": {"rate": per_bird >= TARGETS["rate_hz_per_bird"],
                   "p50": summary.latency_ms["p50_ms"] <= TARGETS["p50_ms"],
-                  "p99": summary.latency_ms["p99_ms"] <= TARGETS["p99_ms"]},
+                  "p99": summary.latency_ms["p99_ms"] <= TARGETS["p99_ms"],
+                  # the pty's own: read -> FOB record written, over the proxy's last 4096 records
+                  "pty_p50": _pty(summary, "p50") <= TARGETS["p50_ms"],
+                  "pty_p99": _pty(summary, "p99") <= TARGETS["p99_ms"]},
     }
+
+
+def _pty(summary, key: str) -> float:
+    return summary.proxy["latency_ms"].get(key, float("inf"))
 
 
 def _print(r: dict) -> None:
@@ -209,7 +216,8 @@ def _print(r: dict) -> None:
           f"{r['rate_hz']:.1f}/s "
           f"({r['rate_hz_per_bird']:.1f} per bird; lowest 1 s {r['min_1s_rate_hz']}); added latency p50 "
           f"{lat['p50_ms']:.2f} ms p99 {lat['p99_ms']:.2f} ms max {lat['max_ms']:.2f} ms (after the driver: "
-          f"p50 {ins['p50_ms']:.2f} p99 {ins['p99_ms']:.2f}); dropped {r['igtl']['dropped']} (clients), "
+          f"p50 {ins['p50_ms']:.2f} p99 {ins['p99_ms']:.2f}); read -> FOB record written p50 "
+          f"{r['proxy']['latency_ms'].get('p50', float('nan')):.2f} ms p99 {r['proxy']['latency_ms'].get('p99', float('nan')):.2f} ms; dropped {r['igtl']['dropped']} (clients), "
           f"{sum(r['source_dropped'].values())} (source), {r['proxy']['bytes_dropped']} pty bytes; clients got "
           f"{[sum(c.values()) for c in got] if got else '?'} of {2 * r['readings']} messages each ({r['igtl']['connections']} connections); FOB host read "
           f"{r['fob_host']['readings'] if r['fob_host'] else '?'}; meets {r['meets']}", flush=True)

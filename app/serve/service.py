@@ -14,8 +14,11 @@ reading** as soon as its batch is read (one ``correct_one`` per reading: no batc
    (:class:`~arreg.tracking.igtl.server.IgtlServer`: never blocks, a slow client's queue
    drops and counts); the readings of one read (a flock's birds) go in one write per client;
 3. publishes the corrected pose to the proxy (``fob_link``), which answers the FOB host;
-4. records the added latency: the reading's bytes read -> the last of those returned
-   (:mod:`.latency`; :mod:`.source` for a ``sim://`` source, paced to real time).
+4. records the added latency of each output: the reading's bytes read -> its OpenIGTLink
+   messages written (:mod:`.latency`; :mod:`.source` for a ``sim://`` source, paced to real
+   time), and -> its FOB record written to the pty (the proxy's own ``latency_ms``: its serving
+   thread encodes and writes the record once woken). The OpenIGTLink figure is taken before the
+   proxy is woken, so it does not include the proxy thread's turn with the GIL.
 
 The caller's thread waits for the duration, its ``stop`` event, a source that failed for
 good, or Ctrl-C / SIGTERM (KeyboardInterrupt), then closes the clients, removes the pty and
@@ -100,9 +103,12 @@ class ServeSummary:
         latency = "no latency sample" if lat.get("p50_ms") is None else \
             f"added latency p50 {lat['p50_ms']:.2f} ms, p99 {lat['p99_ms']:.2f} ms, max {lat['max_ms']:.2f} ms"
         proxy = "" if self.proxy is None else f", proxy {self.proxy.get('published', 0)} poses published"
+        pty = {} if self.proxy is None else self.proxy.get("latency_ms", {})
+        if pty.get("p50") is not None:
+            proxy += f" (read -> FOB record written p50 {pty['p50']:.2f} ms, p99 {pty['p99']:.2f} ms)"
         return (f"arreg serve: served {self.readings} readings in {self.duration_s:.1f} s ({self.rate_hz:.1f}/s; "
                 f"{self.outside} outside the model) to {self.igtl.get('connections', 0)} OpenIGTLink connection(s), "
-                f"{self.igtl.get('dropped', 0)} messages dropped{proxy}; {latency}; "
+                f"{self.igtl.get('dropped', 0)} messages dropped{proxy}; OpenIGTLink {latency}; "
                 f"{self.source.get('events', 0)} source event(s); stopped by {self.stopped_by}")
 
 
@@ -199,13 +205,13 @@ class Service:
             messages += (pose_message(device.corrected, pc, qc, stamp), pose_message(device.raw, p, q, stamp))
             corrected.append((bird, pc, qc, source.read_time_s(t_read[i])))
         self.server.send_all(messages)
-        if self.proxy is not None:
-            for bird, pc, qc, t_read in corrected:
-                self.proxy.publish(bird, pc, qc, t_read)
-        done = time.monotonic()
+        written = time.monotonic()  # the OpenIGTLink messages are written (or queued for a slow client)
         for *_, t_read in corrected:
-            self.latency.add(done, done - t_read)
-            self.in_service.add(done, done - t_batch)
+            self.latency.add(written, written - t_read)
+            self.in_service.add(written, written - t_batch)
+        if self.proxy is not None:  # its own latency, read -> FOB record written: FobProxy.stats()
+            for bird, pc, qc, t_read in corrected:
+                self.proxy.publish(bird, pc, qc, t_read, latency_from_s=t_read)
         self.served += len(corrected)
 
     # --- status and the end --------------------------------------------------------------

@@ -22,7 +22,9 @@ class Status:
     t_s : seconds since serving started.
     readings_per_s : readings served in the last period, per second.
     readings : served since the start; ``outside``: of them, outside the model's support.
-    latency_ms : ``p50_ms``/``p99_ms`` (and ``n``) of the added latency over the recent window.
+    latency_ms : ``p50_ms``/``p99_ms`` (and ``n``) of the added latency over the recent window:
+        bytes read -> OpenIGTLink messages written (the proxy's, -> FOB record written, is its
+        ``proxy.latency_ms``).
     igtl : the OpenIGTLink server's counters (clients, dropped, ignored_messages ...).
     proxy : the Flock of Birds proxy's counters, or None without ``--fob-link``.
     source : ``state`` (``ok``; ``lost``: its last event is not recovered yet; ``waiting``:
@@ -55,7 +57,11 @@ class Status:
         if self.outside:
             parts.append(f"{self.outside} outside the model (served raw)")
         if self.proxy is not None:
-            parts.append("proxy host connected" if proxy_host_connected(self.proxy) else "proxy host not connected")
+            host = "proxy host connected" if proxy_host_connected(self.proxy) else "proxy host not connected"
+            pty = self.proxy.get("latency_ms", {})
+            if pty.get("p50") is not None:
+                host += f" (pty latency p50 {pty['p50']:.2f} ms p99 {pty['p99']:.2f} ms)"
+            parts.append(host)
         parts.append(source_text(self.source))
         return "arreg serve: " + ", ".join(parts)
 

@@ -381,10 +381,13 @@ class FobProxy:
         """The pseudo-terminal the link points to (``/dev/pts/N``)."""
         return self.link.slave_name
 
-    def publish(self, bird: int, position_m, quat_wxyz, t_s: float) -> None:
+    def publish(self, bird: int, position_m, quat_wxyz, t_s: float, latency_from_s: float | None = None) -> None:
         """The latest CORRECTED ``receiver2transmitter`` pose of ``bird`` (metres, scalar-first) at
         host time ``t_s``. Never blocks: stores the pose and wakes the serving thread. Ignored
-        after :meth:`close`; a pose with a NaN or infinity is not sent (counted in ``rejected``)."""
+        after :meth:`close`; a pose with a NaN or infinity is not sent (counted in ``rejected``).
+        The latency :meth:`stats` reports runs from ``latency_from_s`` (``time.monotonic``; e.g.
+        when the reading's bytes were read, as ``arreg serve`` passes) to its record written;
+        None: from this call."""
         if self._closed:
             return
         position_m, quat_wxyz = _floats(position_m), _floats(quat_wxyz)  # one reading: plain Python
@@ -393,7 +396,7 @@ class FobProxy:
             return
         self.source.publish(bird, position_m, quat_wxyz, t_s)
         p, q, _ = self.source.latest(int(bird))  # the copies stored (only this thread writes them)
-        self.emulator.published.append((int(bird), p, q, time.monotonic()))
+        self.emulator.published.append((int(bird), p, q, time.monotonic() if latency_from_s is None else latency_from_s))
         self.published += 1
         self._wake()
 
@@ -417,7 +420,7 @@ class FobProxy:
             log.error("FOB proxy on %s stopped: %s", self.link_path, self.error)
 
     def stats(self) -> dict:
-        """Counters since start; ``latency_ms``: publish -> stream record written (milliseconds, over
+        """Counters since start; ``latency_ms``: publish (or its ``latency_from_s``) -> stream record written (milliseconds, over
         the last :data:`LATENCY_WINDOW` records); ``hosts``: programs holding the link open (None
         where inotify is missing, then ``host_connected`` is False)."""
         emu = self.emulator

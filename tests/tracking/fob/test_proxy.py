@@ -196,6 +196,33 @@ def test_stream_follows_publications_one_record_each_with_small_delay(tmp_path):
     assert write_ms["p50"] < 2.0 and np.percentile(host_ms, 50) < 3.0  # the grid would give ~5 ms
 
 
+def test_the_latency_runs_from_the_time_the_caller_names(tmp_path):
+    """``arreg serve`` passes the reading's read time: stats() then report read -> record written."""
+    link = tmp_path / "fob"
+    before_s = 0.040  # the reading was read 40 ms before it was published
+    with FobProxy(link, [0], False, RATE_HZ) as proxy:
+        proxy.publish(0, [0.1, 0.0, 0.3], rot.IDENTITY_WXYZ, time.monotonic())
+        with FobDriver(str(link), fast_config()) as fob:
+            fob.initialize()
+
+            def publisher():
+                deadline = time.monotonic() + 5.0
+                while not proxy.stats()["streaming"] and time.monotonic() < deadline:
+                    time.sleep(0.005)
+                for k in range(20):
+                    time.sleep(0.01)
+                    t_read = time.monotonic() - before_s
+                    proxy.publish(0, [0.1 + 0.001 * k, 0.0, 0.3], rot.IDENTITY_WXYZ, t_read, latency_from_s=t_read)
+
+            pusher = threading.Thread(target=publisher, daemon=True)
+            pusher.start()
+            _stream(fob, 20)
+            pusher.join()
+        latency = proxy.stats()["latency_ms"]
+    assert latency["n"] >= 20
+    assert 1e3 * before_s <= latency["p50"] < 1e3 * before_s + 2.0
+
+
 def test_a_live_link_is_refused_and_close_removes_the_link(tmp_path):
     link = tmp_path / "fob"
     proxy = FobProxy(link, [1], False, RATE_HZ).start()
