@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from arreg.tracking.sim.dipole import dipole_tensor
+from arreg.calib.physics.dipole import dipole_tensor
 
 
 @dataclass(frozen=True)

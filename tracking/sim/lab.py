@@ -21,11 +21,11 @@ from numpy.typing import ArrayLike
 from arreg.calib import rotations as rot
 from arreg.tracking.fob.scaling import UNIT_FULL_SCALE, quantize, quantize_position_m
 from arreg.tracking.sim.config import load_lab_config
-from arreg.tracking.sim.dipole import field_of_sources
+from arreg.calib.physics.dipole import field_of_sources
 from arreg.tracking.sim.distorters import FloorImage, InducedLine, InducedSphere, MovingSphere, combined_sources
 from arreg.tracking.sim.faro import SimFaroArm, faro_from_config
 from arreg.tracking.sim.receiver import Receiver
-from arreg.tracking.sim.solver import solve_pose
+from arreg.calib.physics.ideal_solver import solve_pose
 
 
 @dataclass

@@ -30,7 +30,7 @@ from arreg.calib import rotations as rot
 class Receiver:
     """One physical receiver: its ``serial``, coil matrix ``coil_matrix`` (3, 3) and the
     standard deviation ``field_noise`` of each measured field element (module units of
-    :mod:`arreg.tracking.sim.dipole`, i.e. relative to the field 1 m from a unit dipole)."""
+    :mod:`arreg.calib.physics.dipole`, i.e. relative to the field 1 m from a unit dipole)."""
 
     serial: str
     coil_matrix: np.ndarray

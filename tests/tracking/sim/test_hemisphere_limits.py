@@ -13,7 +13,7 @@ from numpy.testing import assert_allclose
 from arreg.calib import rotations as rot
 from arreg.tracking.resources import lab_path
 from arreg.tracking.sim.lab import Lab
-from arreg.tracking.sim.solver import HEMISPHERES
+from arreg.calib.physics.ideal_solver import HEMISPHERES
 
 
 @pytest.fixture(scope="module")

@@ -71,7 +71,7 @@ def test_arriving_cart_leaves_readings_before_it_enters_identical_to_unc_lab(unc
         assert_array_equal(got[0], base[0])
         assert_array_equal(got[1], base[1])
     # A mixed batch: only the readings after it entered change. Equal to 1e-15 m, not bit for
-    # bit: the solver stops when EVERY reading of a batch has converged (tracking/sim/solver.py),
+    # bit: the solver stops when EVERY reading of a batch has converged (calib/physics/ideal_solver.py),
     # so a batch's other readings decide whether a reading gets one more (sub-femtometre) step.
     t_mixed = np.where(np.arange(60) % 2 == 0, 1.0, obj.enters_at_s + obj.duration_s)
     got = arrives_lab.measure_from_normals(p, q, normals, t_s=t_mixed, quantize=False)

@@ -3,8 +3,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from arreg.calib import rotations as rot
-from arreg.tracking.sim.dipole import dipole_tensor
-from arreg.tracking.sim.solver import HEMISPHERES, closed_form, refine, solve_pose
+from arreg.calib.physics.dipole import dipole_tensor
+from arreg.calib.physics.ideal_solver import HEMISPHERES, closed_form, refine, solve_pose
 
 
 def _random_poses(rng, n, hemisphere="lower"):

@@ -1,7 +1,7 @@
 import numpy as np
 from numpy.testing import assert_allclose
 
-from arreg.tracking.sim.dipole import dipole_tensor, dipole_tensor_derivative, field_of_sources
+from arreg.calib.physics.dipole import dipole_tensor, dipole_tensor_derivative, field_of_sources
 from arreg.tracking.sim.distorters import FloorImage, InducedLine, InducedSphere, combined_sources
 
 
