@@ -31,6 +31,7 @@ METHODS = {
     "rbf-multiquadric": "rbf",
     "orientation-lut": "orientation_lut",
     "orientation-poly": "orientation_global",
+    "physics": "physics",
 }
 
 _REGISTERED: dict[str, type["CorrectionModel"]] = {}

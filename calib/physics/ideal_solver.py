@@ -40,6 +40,9 @@ def _skew(v: np.ndarray) -> np.ndarray:
     return out
 
 
+_BASIS = _skew(np.eye(3))  # (3, 3, 3): [e_k]x
+
+
 def project_rotation(m: np.ndarray) -> np.ndarray:
     """Nearest rotation matrices (..., 3, 3) in the Frobenius sense (SVD, det +1)."""
     u, _, vt = np.linalg.svd(m)
@@ -64,6 +67,19 @@ def closed_form(measured: ArrayLike, hemisphere: str = "lower") -> tuple[np.ndar
     return position, rotation
 
 
+def ideal_jacobian(position_m: np.ndarray, rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The ideal model ``R^T T(p)`` (N, 3, 3) at poses (N, 3), (N, 3, 3) and its Jacobian (N, 9, 6):
+    rows the model's elements in row-major order, columns ``d/dp`` (3, per metre) then ``d/dδ``
+    (3, per radian) for the receiver-frame perturbation ``R <- R exp([δ]x)``."""
+    r_t = np.swapaxes(rotation, -1, -2)
+    model = r_t @ dipole_tensor(position_m)
+    jac = np.empty((len(position_m), 9, 6))
+    dt = dipole_tensor_derivative(position_m)  # (N, 3, 3, 3), last axis = d/dp_k
+    jac[:, :, :3] = (r_t @ dt.reshape(-1, 3, 9)).reshape(-1, 9, 3)
+    jac[:, :, 3:] = -np.moveaxis((_BASIS[None] @ model[:, None]).reshape(-1, 3, 9), 1, 2)
+    return model, jac
+
+
 def refine(measured: ArrayLike, position_m: np.ndarray, rotation: np.ndarray,
            iterations: int = 8, tolerance_m: float = 1e-10) -> tuple[np.ndarray, np.ndarray]:
     """Gauss-Newton refinement of (position (N, 3), rotation (N, 3, 3)) against the ideal model.
@@ -73,16 +89,9 @@ def refine(measured: ArrayLike, position_m: np.ndarray, rotation: np.ndarray,
     """
     m = np.asarray(measured, dtype=float).reshape(-1, 3, 3)
     p, rmat = position_m.copy(), rotation.copy()
-    basis = _skew(np.eye(3))  # (3, 3, 3): [e_k]x
     for _ in range(iterations):
-        r_t = np.swapaxes(rmat, -1, -2)
-        t = dipole_tensor(p)
-        model = r_t @ t
+        model, jac = ideal_jacobian(p, rmat)
         resid = (m - model).reshape(-1, 9)
-        jac = np.empty((len(p), 9, 6))
-        dt = dipole_tensor_derivative(p)  # (N, 3, 3, 3), last axis = d/dp_k
-        jac[:, :, :3] = (r_t @ dt.reshape(-1, 3, 9)).reshape(-1, 9, 3)
-        jac[:, :, 3:] = -np.moveaxis((basis[None] @ model[:, None]).reshape(-1, 3, 9), 1, 2)
         jt = np.swapaxes(jac, 1, 2)
         normal = jt @ jac
         normal += _DAMPING * np.trace(normal, axis1=1, axis2=2)[:, None, None] * np.eye(6)

@@ -1,0 +1,196 @@
+"""A parametric model of what an electromagnetic tracker measures, and its fit to paired samples.
+
+The device measures the 3×3 matrix ``M`` (receiver coil i × transmitter dipole j) and reports
+the ideal-dipole pose that explains it (:mod:`arreg.calib.physics.ideal_solver`). The model
+predicts ``M`` at a TRUE receiver2transmitter pose ``(p, R)`` (transmitter frame, metres):
+
+.. math:: M(θ; p, R) = C R^T \\left(T(p) + k\\,T(p - s)\\,D\\right) G
+
+* ``C`` (9 parameters): the receiver's coil matrix (gains, non-orthogonality, cross-talk,
+  the triad's rotation in its housing), acting in the receiver frame — the only part that
+  makes the error depend on the receiver's orientation;
+* ``G`` (8): the transmitter's coil matrix; its mean diagonal is fixed to 1 because only the
+  product of the receiver's and the transmitter's common gains is observable (``C`` takes it);
+* a permeable floor plane ``z = depth`` as one image dipole at ``s = (0, 0, 2·depth)`` with
+  moment ``k·diag(-1, -1, 1)·G`` (2: ``floor_depth_m``, ``floor_coefficient``), the largest
+  low-order distortion of a lab whose transmitter hangs above a metal floor.
+
+What the model leaves (other metal, higher-order field shape) depends on position and is
+left to a position table (:mod:`arreg.calib.correction.physics`).
+
+Fitting compares the model with what the device reported through the device's own solver,
+linearised: at the reported pose the solver's residual is orthogonal to the ideal model's
+tangent space, so ``A = (J^T J)^{-1} J^T`` (``J`` the ideal model's Jacobian there) maps a
+predicted matrix to the pose step the solver would take from the reported pose — a (3 m,
+3 rad) residual per sample, zero when the model explains the reading exactly.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from arreg.calib.physics.dipole import dipole_tensor
+from arreg.calib.physics.ideal_solver import ideal_jacobian
+
+RECEIVER_NAMES = tuple(f"receiver_C{i}{j}" for i in range(3) for j in range(3))
+# the transmitter's free entries; G22 = 3 - G00 - G11 (the common gain is C's)
+_G_FREE = ((0, 0), (1, 1), (0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1))
+TRANSMITTER_NAMES = tuple(f"transmitter_G{i}{j}" for i, j in _G_FREE)
+FLOOR_NAMES = ("floor_depth_m", "floor_coefficient")
+PARAM_NAMES = RECEIVER_NAMES + TRANSMITTER_NAMES + FLOOR_NAMES
+N_PARAMS = len(PARAM_NAMES)
+IMAGE_SIGNS = np.diag([-1.0, -1.0, 1.0])  # a permeable plane's image: tangential moment flipped
+
+# Bounds keep the floor physical: below the transmitter (Z down) and |k| < 1.
+_LOWER = np.r_[np.full(17, -np.inf), 0.3, -1.0]
+_UPPER = np.r_[np.full(17, np.inf), 20.0, 1.0]
+# Residual weights: pose errors from noise and from unmodelled field both grow with range, as
+# r^4 (position) and r^3 (orientation); scaled to 1 mm and 1 mrad at 1 m.
+POSITION_SCALE_M = 1e-3
+ROTATION_SCALE_RAD = 1e-3
+ROBUST_SCALE = 2.0  # soft-L1 knee, in those units: larger residuals count linearly
+
+
+@dataclass(frozen=True)
+class MeasurementParams:
+    """θ: receiver coil matrix ``C`` (3, 3), transmitter coil matrix ``G`` (3, 3, mean diagonal 1),
+    floor image depth (m, transmitter frame Z down) and coefficient."""
+
+    receiver_matrix: np.ndarray
+    transmitter_matrix: np.ndarray
+    floor_depth_m: float
+    floor_coefficient: float
+
+    @classmethod
+    def ideal(cls, floor_depth_m: float = 2.0) -> "MeasurementParams":
+        """Perfect coils, no floor (a floor of coefficient 0 at ``floor_depth_m``)."""
+        return cls(np.eye(3), np.eye(3), floor_depth_m, 0.0)
+
+    @classmethod
+    def from_vector(cls, theta: np.ndarray) -> "MeasurementParams":
+        theta = np.asarray(theta, float)
+        g = np.zeros((3, 3))
+        for v, (i, j) in zip(theta[9:17], _G_FREE):
+            g[i, j] = v
+        g[2, 2] = 3.0 - g[0, 0] - g[1, 1]
+        return cls(theta[:9].reshape(3, 3), g, float(theta[17]), float(theta[18]))
+
+    def to_vector(self) -> np.ndarray:
+        g = self.transmitter_matrix
+        return np.r_[np.asarray(self.receiver_matrix, float).reshape(9), [g[i, j] for i, j in _G_FREE],
+                     self.floor_depth_m, self.floor_coefficient]
+
+    def image_moment(self) -> np.ndarray:
+        """The floor image's moment matrix (3, 3): column j while transmitter dipole j is on."""
+        return self.floor_coefficient * IMAGE_SIGNS @ self.transmitter_matrix
+
+    def image_position_m(self) -> np.ndarray:
+        return np.array([0.0, 0.0, 2.0 * self.floor_depth_m])
+
+
+def field_matrix(params: MeasurementParams, position_m: np.ndarray) -> np.ndarray:
+    """Modelled field matrices (N, 3, 3) at positions (N, 3), transmitter frame."""
+    p = np.asarray(position_m, float).reshape(-1, 3)
+    return dipole_tensor(p) @ params.transmitter_matrix + dipole_tensor(p - params.image_position_m()) @ params.image_moment()
+
+
+def predicted_measurement(params: MeasurementParams, position_m: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+    """``M(θ; p, R)`` (N, 3, 3) at TRUE poses: positions (N, 3), receiver2transmitter rotations (N, 3, 3)."""
+    return params.receiver_matrix @ np.swapaxes(rotation, -1, -2) @ field_matrix(params, position_m)
+
+
+def solver_step_operator(position_m: np.ndarray, rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """At reported poses (N, 3), (N, 3, 3): the ideal matrices ``R^T T(p)`` (N, 9) and the
+    operators ``A = (J^T J)^{-1} J^T`` (N, 6, 9) mapping a matrix difference to the solver's
+    first-order pose step (3 m, then 3 rad about the receiver's axes)."""
+    model, jac = ideal_jacobian(np.asarray(position_m, float), np.asarray(rotation, float))
+    jt = np.swapaxes(jac, 1, 2)
+    return model.reshape(-1, 9), np.linalg.solve(jt @ jac, jt)
+
+
+@dataclass
+class PairedReadings:
+    """What a fit needs from the samples: true and reported receiver2transmitter poses."""
+
+    true_position_m: np.ndarray  # (S, 3)
+    true_rotation: np.ndarray  # (S, 3, 3)
+    reported_position_m: np.ndarray  # (S, 3)
+    reported_rotation: np.ndarray  # (S, 3, 3)
+
+    def __post_init__(self) -> None:
+        self.reported_matrix, self.step_operator = solver_step_operator(self.reported_position_m,
+                                                                        self.reported_rotation)
+        r = np.linalg.norm(self.true_position_m, axis=1)
+        self.weights = np.concatenate([np.repeat((1.0 / (POSITION_SCALE_M * r ** 4))[:, None], 3, 1),
+                                       np.repeat((1.0 / (ROTATION_SCALE_RAD * r ** 3))[:, None], 3, 1)], axis=1)
+        self._rt = np.swapaxes(self.true_rotation, -1, -2)
+        self._t = dipole_tensor(self.true_position_m)
+
+    def __len__(self) -> int:
+        return len(self.true_position_m)
+
+    def pose_residual(self, params: MeasurementParams) -> np.ndarray:
+        """(S, 6): the solver's first-order step from the reported pose towards the model's
+        prediction for the true pose (m, rad); 0 where the model explains the reading."""
+        field = self._t @ params.transmitter_matrix \
+            + dipole_tensor(self.true_position_m - params.image_position_m()) @ params.image_moment()
+        predicted = (params.receiver_matrix @ self._rt @ field).reshape(-1, 9)
+        return np.einsum("nkm,nm->nk", self.step_operator, predicted - self.reported_matrix)
+
+
+@dataclass
+class ModelFit:
+    """A fitted θ with its approximate covariance and how well it is determined."""
+
+    params: MeasurementParams
+    covariance: np.ndarray  # (19, 19), from the robust Jacobian at the solution
+    condition: float  # of the column-normalised Jacobian
+    weighted_rms: float  # of the weighted residuals at the solution (mm / mrad at 1 m)
+    evaluations: int
+
+    @property
+    def std(self) -> np.ndarray:
+        return np.sqrt(np.maximum(np.diag(self.covariance), 0.0))
+
+    def report(self) -> dict:
+        """Each parameter's value and standard deviation, by name, and the fit's figures."""
+        return {"params": {n: {"value": float(v), "std": float(s)} for n, v, s in
+                           zip(PARAM_NAMES, self.params.to_vector(), self.std)},
+                "condition": self.condition, "weighted_rms": self.weighted_rms, "evaluations": self.evaluations}
+
+
+def fit_measurement_model(data: PairedReadings, initial_depths_m=(1.5, 2.5, 4.0), max_nfev: int = 60) -> ModelFit:
+    """Robust (soft-L1) least squares of θ on the samples' pose residuals.
+
+    The floor's depth enters non-linearly (and is not determined while its coefficient is
+    0), so the fit starts from perfect coils and a weak floor at each of ``initial_depths_m``
+    and keeps the best.
+    """
+    if len(data) < N_PARAMS:
+        raise ValueError(f"{len(data)} samples cannot determine {N_PARAMS} parameters")
+    w = data.weights.reshape(-1)
+
+    def fun(theta):
+        return data.pose_residual(MeasurementParams.from_vector(theta)).reshape(-1) * w
+
+    best = None
+    for depth in initial_depths_m:
+        x0 = MeasurementParams(np.eye(3), np.eye(3), float(depth), 0.1).to_vector()
+        res = least_squares(fun, x0, bounds=(_LOWER, _UPPER), loss="soft_l1", f_scale=ROBUST_SCALE,
+                            x_scale=np.r_[np.full(17, 0.01), 0.5, 0.1], max_nfev=max_nfev, method="trf")
+        if best is None or res.cost < best.cost:
+            best = res
+    jac = best.jac
+    norms = np.linalg.norm(jac, axis=0)
+    sv = np.linalg.svd(jac / np.where(norms > 0, norms, 1.0), compute_uv=False)
+    condition = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
+    dof = max(len(best.fun) - N_PARAMS, 1)
+    sigma2 = 2.0 * best.cost / dof
+    try:
+        cov = np.linalg.inv(jac.T @ jac) * sigma2
+    except np.linalg.LinAlgError:
+        cov = np.full((N_PARAMS, N_PARAMS), np.inf)
+    return ModelFit(MeasurementParams.from_vector(best.x), cov, condition,
+                    float(np.sqrt(np.mean(best.fun ** 2))), int(best.nfev))
