@@ -5,9 +5,10 @@ The device reported ``(p_m, R_m)``, the stationary point of ``|M - R^T T(p)|²``
 is orthogonal to the ideal model's tangent space there, ``A (M - R_m^T T(p_m)) = 0`` with
 ``A = (J^T J)^{-1} J^T`` (:func:`~arreg.calib.physics.measurement_model.solver_step_operator`).
 The corrected pose ``(p, R)`` solves the same six equations with ``M = M(θ; p, R)``, the
-model's prediction. From ``(p_m, R_m)`` the chord method (the 6×6 Jacobian ``A J_M`` taken
-once, at the start) converges linearly at the rate of the Jacobian's change over the
-correction, about 1e-2 per step (``ITERATIONS`` steps leave < 1 µm; a test pins it).
+model's prediction: Newton's method from ``(p_m, R_m)`` (the 6×6 Jacobian ``A J_M``, the
+position columns by finite differences), each step limited like the device's own solver's and
+halved until the equations' residual decreases: corrections of 0.4 m at the edge of a badly
+distorted volume converge as well as the usual few millimetres (a test pins both).
 
 One reading is numba code (the 9×6 Jacobians and 6×6 solves in scalar loops): numpy's call
 overhead on 3×3 matrices would cost more than the arithmetic, and a reading must take ≤ 100 µs
@@ -20,7 +21,8 @@ import numpy as np
 
 from arreg.calib.physics.measurement_model import MeasurementParams
 
-ITERATIONS = 6
+ITERATIONS = 8
+TOLERANCE_M = 1e-9  # a step below this (m, and rad) has converged
 _FD_STEP = 1e-6  # relative finite-difference step for the field's position derivative
 _JIT = {"cache": True, "nogil": True, "fastmath": False}
 
@@ -148,7 +150,8 @@ def _solve6(a, b):
 
 @numba.njit(**_JIT)
 def invert_one(position_m, quat_wxyz, c, g, image, sz, iterations, out_p, out_q):
-    """The corrected pose (``out_p`` (3,) m, ``out_q`` (4,) wxyz) of one reported pose.
+    """The corrected pose (``out_p`` (3,) m, ``out_q`` (4,) wxyz) of one reported pose; True
+    when Newton's method converged within ``iterations`` steps.
 
     ``c``, ``g`` (3, 3) the receiver and transmitter coil matrices, ``image`` (3, 3) the floor
     image's moment matrix at ``(0, 0, sz)``.
@@ -214,24 +217,85 @@ def invert_one(position_m, quat_wxyz, c, g, image, sz, iterations, out_p, out_q)
         for m in range(9):
             amat[a, m] = jac[m, a]
     _solve6(jtj, amat)
-    # the model's Jacobian (9, 6) at the reported pose: position by finite differences, rotation exact
+    # Newton from the reported pose on g(x) = A (M(x) - M_m), each step limited like the
+    # device's own solver's (a quarter of the range, 0.3 rad) and halved until |g| decreases
+    p = pm.copy()
+    rr = rm.copy()
+    pred = np.empty(9)
     field = np.empty((3, 3))
-    base = np.empty(9)
-    shifted = np.empty(9)
-    jm = np.empty((9, 6))
-    _predict(pm, rm, c, g, image, sz, field, base)
-    h = _FD_STEP * r
+    _predict(p, rr, c, g, image, sz, field, pred)
+    gnorm = _g_norm(amat, pred, ideal)
+    trial_p = np.empty(3)
+    trial_r = np.empty((3, 3))
+    trial_pred = np.empty(9)
+    converged = False
+    for _ in range(iterations):
+        step = _newton_step(p, rr, c, g, image, sz, field, pred, amat, ideal)
+        sp = np.sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2)
+        sr = np.sqrt(step[3] ** 2 + step[4] ** 2 + step[5] ** 2)
+        shrink = min(1.0, 0.25 * np.sqrt(p[0] ** 2 + p[1] ** 2 + p[2] ** 2) / (sp + 1e-300), 0.3 / (sr + 1e-300))
+        for _half in range(8):
+            _apply_step(p, rr, step, shrink, trial_p, trial_r)
+            _predict(trial_p, trial_r, c, g, image, sz, field, trial_pred)
+            trial_norm = _g_norm(amat, trial_pred, ideal)
+            if trial_norm < gnorm or sp * shrink < TOLERANCE_M:
+                break
+            shrink *= 0.5
+        p[:] = trial_p
+        rr[:, :] = trial_r
+        pred[:] = trial_pred
+        gnorm = trial_norm
+        if sp * shrink < TOLERANCE_M and sr * shrink < TOLERANCE_M:
+            converged = True
+            break
+    out_p[:] = p
+    _quat_from_matrix(rr, out_q)
+    return converged or gnorm < TOLERANCE_M
+
+
+@numba.njit(**_JIT)
+def _g_norm(amat, pred, ideal):
+    """|A (M - M_m)| with position rows in m and rotation rows in rad."""
+    total = 0.0
+    for a in range(6):
+        acc = 0.0
+        for i in range(3):
+            for j in range(3):
+                acc += amat[a, 3 * i + j] * (pred[3 * i + j] - ideal[i, j])
+        total += acc * acc
+    return np.sqrt(total)
+
+
+@numba.njit(**_JIT)
+def _apply_step(p, rr, step, shrink, out_p, out_r):
+    """``p - shrink·step[:3]``, ``R exp(-shrink·[step[3:]]x)``."""
     for k in range(3):
-        pk = pm.copy()
+        out_p[k] = p[k] - shrink * step[k]
+    rot = np.empty((3, 3))
+    _rodrigues(-shrink * step[3], -shrink * step[4], -shrink * step[5], rot)
+    for i in range(3):
+        for j in range(3):
+            out_r[i, j] = rr[i, 0] * rot[0, j] + rr[i, 1] * rot[1, j] + rr[i, 2] * rot[2, j]
+
+
+@numba.njit(**_JIT)
+def _newton_step(p, rr, c, g, image, sz, field, pred, amat, ideal):
+    """``(A J_M)^-1 A (M(x) - M_m)`` (6,) at the pose (p, R) whose prediction is ``pred`` and field ``field``."""
+    jm = np.empty((9, 6))
+    shifted = np.empty(9)
+    scratch = np.empty((3, 3))
+    h = _FD_STEP * np.sqrt(p[0] ** 2 + p[1] ** 2 + p[2] ** 2)
+    for k in range(3):
+        pk = p.copy()
         pk[k] += h
-        _predict(pk, rm, c, g, image, sz, np.empty((3, 3)), shifted)
+        _predict(pk, rr, c, g, image, sz, scratch, shifted)
         for m in range(9):
-            jm[m, k] = (shifted[m] - base[m]) / h
-    # C R^T F rotated: d/dδ_k (C exp(-[δ]x) R^T F) = -C [e_k]x R^T F
+            jm[m, k] = (shifted[m] - pred[m]) / h
+    # d/dδ_k (C exp(-[δ]x) R^T F) = -C [e_k]x R^T F
     rtf = np.empty((3, 3))
     for i in range(3):
         for j in range(3):
-            rtf[i, j] = rm[0, i] * field[0, j] + rm[1, i] * field[1, j] + rm[2, i] * field[2, j]
+            rtf[i, j] = rr[0, i] * field[0, j] + rr[1, i] * field[1, j] + rr[2, i] * field[2, j]
     for k in range(3):
         ek = np.zeros((3, 3))
         if k == 0:
@@ -247,53 +311,39 @@ def invert_one(position_m, quat_wxyz, c, g, image, sz, iterations, out_p, out_q)
                     for b in range(3):
                         acc += c[i, a] * ek[a, b] * rtf[b, j]
                 jm[3 * i + j, 3 + k] = -acc
-    # chord matrix K = (A J_M)^-1 A  (6, 9)
     ajm = np.empty((6, 6))
-    kmat = amat.copy()
     for a in range(6):
         for b in range(6):
             acc = 0.0
             for m in range(9):
                 acc += amat[a, m] * jm[m, b]
             ajm[a, b] = acc
-    _solve6(ajm, kmat)
-    # iterate x <- x - K (M(x) - M_m), from the reported pose
-    p = pm.copy()
-    rr = rm.copy()
-    pred = base.copy()
-    rot = np.empty((3, 3))
-    for it in range(iterations):
-        if it > 0:
-            _predict(p, rr, c, g, image, sz, field, pred)
-        step = np.zeros(6)
-        for a in range(6):
-            acc = 0.0
-            for i in range(3):
-                for j in range(3):
-                    acc += kmat[a, 3 * i + j] * (pred[3 * i + j] - ideal[i, j])
-            step[a] = acc
-        p[0] -= step[0]
-        p[1] -= step[1]
-        p[2] -= step[2]
-        _rodrigues(-step[3], -step[4], -step[5], rot)
-        nr = np.empty((3, 3))
+    rhs = np.empty((6, 1))
+    for a in range(6):
+        acc = 0.0
         for i in range(3):
             for j in range(3):
-                nr[i, j] = rr[i, 0] * rot[0, j] + rr[i, 1] * rot[1, j] + rr[i, 2] * rot[2, j]
-        rr = nr
-    out_p[:] = p
-    _quat_from_matrix(rr, out_q)
+                acc += amat[a, 3 * i + j] * (pred[3 * i + j] - ideal[i, j])
+        rhs[a, 0] = acc
+    _solve6(ajm, rhs)
+    return rhs[:, 0].copy()
 
 
 @numba.njit(**_JIT)
-def invert_batch(position_m, quat_wxyz, c, g, image, sz, iterations, out_p, out_q):
-    """:func:`invert_one` for (N, 3), (N, 4) readings."""
+def invert_batch(position_m, quat_wxyz, c, g, image, sz, iterations, out_p, out_q, converged):
+    """:func:`invert_one` for (N, 3), (N, 4) readings; ``converged`` (N,) receives its flags."""
     for n in range(position_m.shape[0]):
-        invert_one(position_m[n], quat_wxyz[n], c, g, image, sz, iterations, out_p[n], out_q[n])
+        converged[n] = invert_one(position_m[n], quat_wxyz[n], c, g, image, sz, iterations, out_p[n], out_q[n])
 
 
 class PoseInverter:
-    """θ in the kernels' form, and the corrected poses of readings under it."""
+    """θ in the kernels' form, and the corrected poses of readings under it.
+
+    A reading whose inversion does not converge (far outside where the model holds: the
+    equations then have no solution near the reading) keeps its reported pose, so the
+    physics stage never moves a reading somewhere arbitrary; :attr:`last_unconverged`
+    counts them for the last batch.
+    """
 
     def __init__(self, params: MeasurementParams, iterations: int = ITERATIONS):
         self.c = np.ascontiguousarray(params.receiver_matrix, float)
@@ -301,16 +351,22 @@ class PoseInverter:
         self.image = np.ascontiguousarray(params.image_moment(), float)
         self.sz = float(params.image_position_m()[2])
         self.iterations = int(iterations)
+        self.last_unconverged = 0
 
     def invert(self, position_m: np.ndarray, quat_wxyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Corrected (N, 3) m, (N, 4) wxyz of reported poses (N, 3), (N, 4)."""
         p = np.ascontiguousarray(position_m, float).reshape(-1, 3)
         q = np.ascontiguousarray(quat_wxyz, float).reshape(-1, 4)
         out_p, out_q = np.empty_like(p), np.empty_like(q)
-        invert_batch(p, q, self.c, self.g, self.image, self.sz, self.iterations, out_p, out_q)
+        ok = np.empty(len(p), np.bool_)
+        invert_batch(p, q, self.c, self.g, self.image, self.sz, self.iterations, out_p, out_q, ok)
+        out_p[~ok], out_q[~ok] = p[~ok], q[~ok]
+        self.last_unconverged = int((~ok).sum())
         return out_p, out_q
 
     def invert_one(self, position_m: np.ndarray, quat_wxyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One reported pose (3,), (4,) -> corrected (3,), (4,)."""
         out_p, out_q = np.empty(3), np.empty(4)
-        invert_one(position_m, quat_wxyz, self.c, self.g, self.image, self.sz, self.iterations, out_p, out_q)
-        return out_p, out_q
+        if invert_one(position_m, quat_wxyz, self.c, self.g, self.image, self.sz, self.iterations, out_p, out_q):
+            return out_p, out_q
+        return np.array(position_m, float), np.array(quat_wxyz, float)
