@@ -73,14 +73,15 @@ def method_params(method: str, table: TableOptions, degree: int | None) -> dict:
 
     ``lut`` takes the table options; ``polynomial`` its degree (None: chosen by held-out
     error); the orientation-aware methods sit on a 3D table whose options they take prefixed
-    with ``lut_`` (and ``orientation-poly`` a degree when one is given); the RBFs take none.
+    with ``lut_`` (and ``orientation-poly`` a degree when one is given), and so does ``physics``
+    for the table under its measurement model; the RBFs take none.
     """
     options = asdict(table)
     if method == "lut":
         return options
     if method == "polynomial":
         return {"degree": degree}
-    if method.startswith("orientation-"):
+    if method.startswith("orientation-") or method == "physics":
         extra = {"degree": degree} if method == "orientation-poly" and degree is not None else {}
         return {**{f"lut_{k}": v for k, v in options.items()}, **extra}
     return {}

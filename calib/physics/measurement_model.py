@@ -50,7 +50,8 @@ _UPPER = np.r_[np.full(17, np.inf), 20.0, 1.0]
 # r^4 (position) and r^3 (orientation); scaled to 1 mm and 1 mrad at 1 m.
 POSITION_SCALE_M = 1e-3
 ROTATION_SCALE_RAD = 1e-3
-ROBUST_SCALE = 2.0  # soft-L1 knee, in those units: larger residuals count linearly
+ROBUST_SCALE = 2.0
+_SCOUT_NFEV = 5  # soft-L1 knee, in those units: larger residuals count linearly
 
 
 @dataclass(frozen=True)
@@ -165,8 +166,8 @@ def fit_measurement_model(data: PairedReadings, initial_depths_m=(1.5, 2.5, 4.0)
     """Robust (soft-L1) least squares of θ on the samples' pose residuals.
 
     The floor's depth enters non-linearly (and is not determined while its coefficient is
-    0), so the fit starts from perfect coils and a weak floor at each of ``initial_depths_m``
-    and keeps the best.
+    0), so the fit takes a few steps from perfect coils and a weak floor at each of
+    ``initial_depths_m`` and continues from the best.
     """
     if len(data) < N_PARAMS:
         raise ValueError(f"{len(data)} samples cannot determine {N_PARAMS} parameters")
@@ -175,13 +176,14 @@ def fit_measurement_model(data: PairedReadings, initial_depths_m=(1.5, 2.5, 4.0)
     def fun(theta):
         return data.pose_residual(MeasurementParams.from_vector(theta)).reshape(-1) * w
 
-    best = None
-    for depth in initial_depths_m:
-        x0 = MeasurementParams(np.eye(3), np.eye(3), float(depth), 0.1).to_vector()
-        res = least_squares(fun, x0, bounds=(_LOWER, _UPPER), loss="soft_l1", f_scale=ROBUST_SCALE,
-                            x_scale=np.r_[np.full(17, 0.01), 0.5, 0.1], max_nfev=max_nfev, method="trf")
-        if best is None or res.cost < best.cost:
-            best = res
+    def run(x0, nfev):
+        return least_squares(fun, x0, bounds=(_LOWER, _UPPER), loss="soft_l1", f_scale=ROBUST_SCALE,
+                             x_scale=np.r_[np.full(17, 0.01), 0.5, 0.1], max_nfev=nfev, method="trf")
+
+    starts = [MeasurementParams(np.eye(3), np.eye(3), float(depth), 0.1).to_vector() for depth in initial_depths_m]
+    if len(starts) > 1:  # a few steps from each start tell which basin the floor is in
+        starts = [min((run(x0, _SCOUT_NFEV) for x0 in starts), key=lambda r: r.cost).x]
+    best = run(starts[0], max_nfev)
     jac = best.jac
     norms = np.linalg.norm(jac, axis=0)
     sv = np.linalg.svd(jac / np.where(norms > 0, norms, 1.0), compute_uv=False)

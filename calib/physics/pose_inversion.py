@@ -24,7 +24,9 @@ from arreg.calib.physics.measurement_model import MeasurementParams
 ITERATIONS = 8
 TOLERANCE_M = 1e-9  # a step below this (m, and rad) has converged
 _FD_STEP = 1e-6  # relative finite-difference step for the field's position derivative
-_JIT = {"cache": True, "nogil": True, "fastmath": False}
+# numpy's error model: a division by zero (a reading at the floor image's point) gives inf/NaN,
+# which the caller sees as not converged, instead of raising
+_JIT = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
 
 
 @numba.njit(inline="always", **_JIT)
@@ -250,7 +252,8 @@ def invert_one(position_m, quat_wxyz, c, g, image, sz, iterations, out_p, out_q)
             break
     out_p[:] = p
     _quat_from_matrix(rr, out_q)
-    return converged or gnorm < TOLERANCE_M
+    finite = np.isfinite(gnorm) and np.all(np.isfinite(out_p)) and np.all(np.isfinite(out_q))
+    return finite and (converged or gnorm < TOLERANCE_M)
 
 
 @numba.njit(**_JIT)

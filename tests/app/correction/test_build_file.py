@@ -18,8 +18,9 @@ def test_each_method_takes_its_own_parameters():
     assert method_params("orientation-poly", TABLE, None) == lut_prefixed
     assert method_params("orientation-poly", TABLE, 2) == {**lut_prefixed, "degree": 2}
     assert method_params("rbf-thin-plate", TABLE, 3) == {}
+    assert method_params("physics", TABLE, 3) == lut_prefixed
     assert set(method_names()) == {"lut", "polynomial", "rbf-thin-plate", "rbf-multiquadric", "orientation-lut",
-                                   "orientation-poly"}  # a new method needs a line in method_params
+                                   "orientation-poly", "physics"}  # a new method needs a line in method_params
 
 
 def test_build_writes_the_model_and_says_what_it_used(csvs, tmp_path):
