@@ -23,8 +23,9 @@ each stage removes) are in ``metadata["physics"]``; ``benchmarks/RESULTS.md`` ("
 the evaluation.
 
 Parameters: ``residual``, ``fallback`` (method names), ``validate`` (False skips the held-out
-check and always keeps the model), and the 3D table's options spelled ``lut_<name>``, given to
-the residual and fallback methods.
+check and always keeps the model), ``background`` (True / False: with or without the model's
+affine background field; None, the default: whichever predicts the held-out fold better), and
+the 3D table's options spelled ``lut_<name>``, given to the residual and fallback methods.
 """
 from __future__ import annotations
 
@@ -39,7 +40,7 @@ from arreg.calib.physics.measurement_model import (N_PARAMS, MeasurementParams, 
                                                   fit_measurement_model)
 from arreg.calib.physics.pose_inversion import PoseInverter
 
-DEFAULTS = {"residual": "lut", "fallback": "orientation-poly", "validate": True}
+DEFAULTS = {"residual": "lut", "fallback": "orientation-poly", "validate": True, "background": None}
 MIN_RANGE_M = 0.1  # closer to the transmitter the dipole model's r^-3 is no model of a real coil
 MAX_CONDITION = 1e6  # of the column-normalised Jacobian: above it some parameter is not identified
 MAX_RECEIVER_STD = 0.01  # a coil-matrix entry known worse than 1 % does not correct anything
@@ -96,9 +97,8 @@ def _errors(p, q, true_p, true_q) -> dict:
             "orientation_deg": float(rot.angle_between_deg(q, true_q).mean())}
 
 
-def _fit_physics(data: TrainingData, use: np.ndarray, start: MeasurementParams | None) -> ModelFit:
-    depths = (start.floor_depth_m,) if start is not None else (1.5, 2.5, 4.0)
-    return fit_measurement_model(_paired(data, use), initial_depths_m=depths)
+def _fit_physics(data: TrainingData, use: np.ndarray, start: MeasurementParams | None, background: bool) -> ModelFit:
+    return fit_measurement_model(_paired(data, use), initial=start, background=background)
 
 
 def _identified(fit: ModelFit) -> str | None:
@@ -144,12 +144,14 @@ class PhysicsModel(CorrectionModel):
         true_p, true_q = _true_poses(data)
         report: dict = {"samples_fitted": int(usable.sum())}
         reason, fit, start = None, None, None
+        background = True if own["background"] is None else bool(own["background"])
         if usable.sum() < 4 * N_PARAMS:
             reason = f"{int(usable.sum())} samples at >= {MIN_RANGE_M} m from the transmitter: too few for the model"
         elif own["validate"]:
-            reason, start, report["validation"] = cls._validate(data, usable, own, table, metadata)
+            reason, start, background, report["validation"] = cls._validate(data, usable, own, table, metadata)
+        report["background"] = background
         if reason is None:
-            fit = _fit_physics(data, usable, start)
+            fit = _fit_physics(data, usable, start, background)
             reason = _identified(fit)
             report["fit"] = fit.report()
         if reason is not None:
@@ -171,45 +173,59 @@ class PhysicsModel(CorrectionModel):
         return model
 
     @classmethod
-    def _validate(cls, data, usable, own, table, metadata) -> tuple[str | None, MeasurementParams | None, dict]:
-        """Fit on 4/5 of the samples, compare with the residual method alone on the other 1/5."""
+    def _validate(cls, data, usable, own, table, metadata) -> tuple[str | None, MeasurementParams | None, bool, dict]:
+        """Fit on 4/5 of the samples, compare with the residual method alone on the other 1/5.
+
+        With ``background`` None both variants (with and without the background field) are
+        fitted and the one with the smaller held-out error kept. Returns (why the model is
+        refused or None, the kept fit's parameters, its background choice, the figures).
+        """
         try:
             held = spatial_folds(data.measured_position_m, 5, 0.2) == 0
         except ValueError:
             held = np.arange(len(usable)) % 5 == 0
         train = ~held
+        choices = (True, False) if own["background"] is None else (bool(own["background"]),)
         if (usable & train).sum() < 4 * N_PARAMS or held.sum() < 1:
-            return None, None, {"skipped": "too few samples for a held-out fold"}
+            return None, None, choices[0], {"skipped": "too few samples for a held-out fold"}
         tdata, vdata = _subset(data, train), _subset(data, held)
-        fit = _fit_physics(tdata, usable[train], None)
-        why = _identified(fit)
-        if why is not None:
-            return why, None, {"fit": fit.report()}
-        inverter = PoseInverter(fit.params)
-        rdata, _, _ = _residual_data(tdata, inverter)
-        residual = _fit_data_driven(own["residual"], rdata, metadata, table)
-        trial = cls({**metadata, "physics": {"accepted": True}, "residual": residual.metadata},
-                    fit.params.to_vector(), fit.covariance, residual)
-        alone = _fit_data_driven(own["residual"], tdata, metadata, table)
         true_p, true_q = _true_poses(vdata)
-        p_phys, q_phys = inverter.invert(vdata.measured_position_m, vdata.measured_quat_wxyz)
-        scores = {
-            "raw": _errors(vdata.measured_position_m, vdata.measured_quat_wxyz, true_p, true_q),
-            "physics": _errors(p_phys, q_phys, true_p, true_q),
-            "physics_residual": _errors(*trial.correct(vdata.measured_position_m, vdata.measured_quat_wxyz),
-                                        true_p, true_q),
-            own["residual"] + "_alone": _errors(*alone.correct(vdata.measured_position_m, vdata.measured_quat_wxyz),
-                                                true_p, true_q),
-        }
-        ours, base = scores["physics_residual"], scores[own["residual"] + "_alone"]
-        out = {"held_out_samples": int(held.sum()), "mean_errors": scores,
-               "explained": _explained(scores["raw"], scores["physics"], ours)}
+        p_v, q_v = vdata.measured_position_m, vdata.measured_quat_wxyz
+        alone = _fit_data_driven(own["residual"], tdata, metadata, table)
+        base = _errors(*alone.correct(p_v, q_v), true_p, true_q)
+        candidates = []
+        for background in choices:
+            fit = _fit_physics(tdata, usable[train], None, background)
+            why = _identified(fit)
+            if why is not None:
+                candidates.append((np.inf, background, why, fit, None))
+                continue
+            inverter = PoseInverter(fit.params)
+            rdata, _, _ = _residual_data(tdata, inverter)
+            residual = _fit_data_driven(own["residual"], rdata, metadata, table)
+            trial = cls({**metadata, "physics": {"accepted": True}, "residual": residual.metadata},
+                        fit.params.to_vector(), fit.covariance, residual)
+            scores = {"raw": _errors(p_v, q_v, true_p, true_q),
+                      "physics": _errors(*inverter.invert(p_v, q_v), true_p, true_q),
+                      "physics_residual": _errors(*trial.correct(p_v, q_v), true_p, true_q),
+                      own["residual"] + "_alone": base}
+            # position and orientation relative to the residual method alone, summed
+            score = sum(scores["physics_residual"][k] / max(base[k], 1e-12) for k in base)
+            candidates.append((score, background, None, fit, scores))
+        score, background, why, fit, scores = min(candidates, key=lambda c: c[0])
+        out = {"held_out_samples": int(held.sum()),
+               "scores": {("background" if c[1] else "no_background"): (c[0] if np.isfinite(c[0]) else c[2])
+                          for c in candidates}}
+        if why is not None:
+            return why, None, background, {**out, "fit": fit.report()}
+        ours = scores["physics_residual"]
+        out.update(mean_errors=scores, explained=_explained(scores["raw"], scores["physics"], ours))
         worse = [k for k in ours if not ours[k] < base[k]]
         if worse:
             return (f"held-out {' and '.join(w.split('_')[0] for w in worse)} error not reduced: physics + "
                     f"{own['residual']} {', '.join(f'{ours[w]:.3g}' for w in worse)} vs {own['residual']} alone "
-                    f"{', '.join(f'{base[w]:.3g}' for w in worse)}"), None, out
-        return None, fit.params, out
+                    f"{', '.join(f'{base[w]:.3g}' for w in worse)}"), None, background, out
+        return None, fit.params, background, out
 
     # --- the interface --------------------------------------------------------------------
     def correct(self, position_m, quat_wxyz) -> tuple[np.ndarray, np.ndarray]:

@@ -4,7 +4,7 @@ The device measures the 3×3 matrix ``M`` (receiver coil i × transmitter dipole
 the ideal-dipole pose that explains it (:mod:`arreg.calib.physics.ideal_solver`). The model
 predicts ``M`` at a TRUE receiver2transmitter pose ``(p, R)`` (transmitter frame, metres):
 
-.. math:: M(θ; p, R) = C R^T \\left(T(p) + k\\,T(p - s)\\,D\\right) G
+.. math:: M(θ; p, R) = C R^T \\left(\\left(T(p) + k\\,T(p - s)\\,D\\right) G + B_0 + \\textstyle\\sum_i p_i B_i\\right)
 
 * ``C`` (9 parameters): the receiver's coil matrix (gains, non-orthogonality, cross-talk,
   the triad's rotation in its housing), acting in the receiver frame — the only part that
@@ -13,7 +13,10 @@ predicts ``M`` at a TRUE receiver2transmitter pose ``(p, R)`` (transmitter frame
   product of the receiver's and the transmitter's common gains is observable (``C`` takes it);
 * a permeable floor plane ``z = depth`` as one image dipole at ``s = (0, 0, 2·depth)`` with
   moment ``k·diag(-1, -1, 1)·G`` (2: ``floor_depth_m``, ``floor_coefficient``), the largest
-  low-order distortion of a lab whose transmitter hangs above a metal floor.
+  low-order distortion of a lab whose transmitter hangs above a metal floor;
+* an affine background field ``B_0 + Σ p_i B_i`` (36: ``background_B{0..3}{row}{col}``, column j
+  the field while transmitter dipole j is on): what metal farther away (conduits, monitors,
+  a cart) adds over the volume, to first order in position.
 
 What the model leaves (other metal, higher-order field shape) depends on position and is
 left to a position table (:mod:`arreg.calib.correction.physics`).
@@ -26,7 +29,7 @@ predicted matrix to the pose step the solver would take from the reported pose �
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field as dataclass_field
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -39,13 +42,16 @@ RECEIVER_NAMES = tuple(f"receiver_C{i}{j}" for i in range(3) for j in range(3))
 _G_FREE = ((0, 0), (1, 1), (0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1))
 TRANSMITTER_NAMES = tuple(f"transmitter_G{i}{j}" for i, j in _G_FREE)
 FLOOR_NAMES = ("floor_depth_m", "floor_coefficient")
-PARAM_NAMES = RECEIVER_NAMES + TRANSMITTER_NAMES + FLOOR_NAMES
+BACKGROUND_NAMES = tuple(f"background_B{k}{i}{j}" for k in range(4) for i in range(3) for j in range(3))
+PARAM_NAMES = RECEIVER_NAMES + TRANSMITTER_NAMES + FLOOR_NAMES + BACKGROUND_NAMES
 N_PARAMS = len(PARAM_NAMES)
 IMAGE_SIGNS = np.diag([-1.0, -1.0, 1.0])  # a permeable plane's image: tangential moment flipped
 
-# Bounds keep the floor physical: below the transmitter (Z down) and |k| < 1.
-_LOWER = np.r_[np.full(17, -np.inf), 0.3, -1.0]
-_UPPER = np.r_[np.full(17, np.inf), 20.0, 1.0]
+# Bounds keep the floor physical: below the transmitter (Z down) and 0 <= k <= 1 (a permeable,
+# not a diamagnetic, floor; a negative k also lets the fit fall into a far-away local minimum).
+_LOWER = np.r_[np.full(17, -np.inf), 0.3, 0.0, np.full(36, -np.inf)]
+_UPPER = np.r_[np.full(17, np.inf), 20.0, 1.0, np.full(36, np.inf)]
+_X_SCALE = np.r_[np.full(17, 0.01), 0.5, 0.1, np.full(36, 1e-3)]
 # Residual weights: pose errors from noise and from unmodelled field both grow with range, as
 # r^4 (position) and r^3 (orientation); scaled to 1 mm and 1 mrad at 1 m.
 POSITION_SCALE_M = 1e-3
@@ -57,17 +63,19 @@ _SCOUT_NFEV = 5  # soft-L1 knee, in those units: larger residuals count linearly
 @dataclass(frozen=True)
 class MeasurementParams:
     """θ: receiver coil matrix ``C`` (3, 3), transmitter coil matrix ``G`` (3, 3, mean diagonal 1),
-    floor image depth (m, transmitter frame Z down) and coefficient."""
+    floor image depth (m, transmitter frame Z down) and coefficient, background field
+    ``background`` (4, 3, 3): ``B_0`` then ``B_x, B_y, B_z`` per metre."""
 
     receiver_matrix: np.ndarray
     transmitter_matrix: np.ndarray
     floor_depth_m: float
     floor_coefficient: float
+    background: np.ndarray = dataclass_field(default_factory=lambda: np.zeros((4, 3, 3)))
 
     @classmethod
     def ideal(cls, floor_depth_m: float = 2.0) -> "MeasurementParams":
-        """Perfect coils, no floor (a floor of coefficient 0 at ``floor_depth_m``)."""
-        return cls(np.eye(3), np.eye(3), floor_depth_m, 0.0)
+        """Perfect coils, no floor (a floor of coefficient 0 at ``floor_depth_m``), no background."""
+        return cls(np.eye(3), np.eye(3), floor_depth_m, 0.0, np.zeros((4, 3, 3)))
 
     @classmethod
     def from_vector(cls, theta: np.ndarray) -> "MeasurementParams":
@@ -76,12 +84,12 @@ class MeasurementParams:
         for v, (i, j) in zip(theta[9:17], _G_FREE):
             g[i, j] = v
         g[2, 2] = 3.0 - g[0, 0] - g[1, 1]
-        return cls(theta[:9].reshape(3, 3), g, float(theta[17]), float(theta[18]))
+        return cls(theta[:9].reshape(3, 3), g, float(theta[17]), float(theta[18]), theta[19:55].reshape(4, 3, 3))
 
     def to_vector(self) -> np.ndarray:
         g = self.transmitter_matrix
         return np.r_[np.asarray(self.receiver_matrix, float).reshape(9), [g[i, j] for i, j in _G_FREE],
-                     self.floor_depth_m, self.floor_coefficient]
+                     self.floor_depth_m, self.floor_coefficient, np.asarray(self.background, float).reshape(36)]
 
     def image_moment(self) -> np.ndarray:
         """The floor image's moment matrix (3, 3): column j while transmitter dipole j is on."""
@@ -94,7 +102,9 @@ class MeasurementParams:
 def field_matrix(params: MeasurementParams, position_m: np.ndarray) -> np.ndarray:
     """Modelled field matrices (N, 3, 3) at positions (N, 3), transmitter frame."""
     p = np.asarray(position_m, float).reshape(-1, 3)
-    return dipole_tensor(p) @ params.transmitter_matrix + dipole_tensor(p - params.image_position_m()) @ params.image_moment()
+    b = np.asarray(params.background, float)
+    return (dipole_tensor(p) @ params.transmitter_matrix + dipole_tensor(p - params.image_position_m()) @ params.image_moment()
+            + b[0] + np.einsum("nk,kij->nij", p, b[1:]))
 
 
 def predicted_measurement(params: MeasurementParams, position_m: np.ndarray, rotation: np.ndarray) -> np.ndarray:
@@ -132,13 +142,49 @@ class PairedReadings:
     def __len__(self) -> int:
         return len(self.true_position_m)
 
+    def _parts(self, params: MeasurementParams):
+        """(C R^T (S, 3, 3), the dipole part T G + T_s K G (S, 3, 3), T_s (S, 3, 3), field (S, 3, 3))."""
+        t_s = dipole_tensor(self.true_position_m - params.image_position_m())
+        dipoles = self._t @ params.transmitter_matrix + t_s @ params.image_moment()
+        b = np.asarray(params.background, float)
+        field = dipoles + b[0] + np.einsum("nk,kij->nij", self.true_position_m, b[1:])
+        return params.receiver_matrix @ self._rt, dipoles, t_s, field
+
     def pose_residual(self, params: MeasurementParams) -> np.ndarray:
         """(S, 6): the solver's first-order step from the reported pose towards the model's
         prediction for the true pose (m, rad); 0 where the model explains the reading."""
-        field = self._t @ params.transmitter_matrix \
-            + dipole_tensor(self.true_position_m - params.image_position_m()) @ params.image_moment()
-        predicted = (params.receiver_matrix @ self._rt @ field).reshape(-1, 9)
+        crt, _, _, field = self._parts(params)
+        predicted = (crt @ field).reshape(-1, 9)
         return np.einsum("nkm,nm->nk", self.step_operator, predicted - self.reported_matrix)
+
+    def pose_jacobian(self, params: MeasurementParams) -> np.ndarray:
+        """(S, 6, 55): d pose_residual / dθ, analytic but for the floor's depth (central difference)."""
+        crt, dipoles, t_s, field = self._parts(params)
+        a = self.step_operator.reshape(-1, 6, 3, 3)  # (n, k, i, j): the element M_ij's column
+        n = len(self)
+        jac = np.empty((n, 6, N_PARAMS))
+        # M_ij = C_ia (R^T F)_aj: dM/dC_ab = δ_ia (R^T F)_bj
+        jac[:, :, :9] = np.einsum("nkaj,nbj->nkab", a, self._rt @ field).reshape(n, 6, 9)
+        # M = H G with H = C R^T (T + k T_s D): dM_ij/dG_ab = H_ia δ_jb; G22 = 3 - G00 - G11
+        h = crt @ (self._t + params.floor_coefficient * t_s @ IMAGE_SIGNS)
+        dg = np.einsum("nkib,nia->nkab", a, h)  # (n, 6, 3, 3)
+        for col, (i, j) in enumerate(_G_FREE):
+            jac[:, :, 9 + col] = dg[:, :, i, j] - (dg[:, :, 2, 2] if i == j else 0.0)
+        # the floor's coefficient: M linear in k
+        dk = crt @ t_s @ IMAGE_SIGNS @ params.transmitter_matrix
+        jac[:, :, 18] = np.einsum("nkij,nij->nk", a, dk)
+        step = 1e-5
+        for sign in (1.0, -1.0):
+            shifted = MeasurementParams(params.receiver_matrix, params.transmitter_matrix,
+                                        params.floor_depth_m + sign * step, params.floor_coefficient, params.background)
+            part = self.pose_residual(shifted)
+            jac[:, :, 17] = part if sign > 0 else (jac[:, :, 17] - part) / (2 * step)
+        # background: dM_ij/dB0_ab = (C R^T)_ia δ_jb, and p_k times that for B_k
+        db = np.einsum("nkib,nia->nkab", a, crt).reshape(n, 6, 9)
+        jac[:, :, 19:28] = db
+        for k in range(3):
+            jac[:, :, 28 + 9 * k:37 + 9 * k] = db * self.true_position_m[:, k, None, None]
+        return jac
 
 
 @dataclass
@@ -146,7 +192,7 @@ class ModelFit:
     """A fitted θ with its approximate covariance and how well it is determined."""
 
     params: MeasurementParams
-    covariance: np.ndarray  # (19, 19), from the robust Jacobian at the solution
+    covariance: np.ndarray  # (55, 55), from the robust Jacobian at the solution
     condition: float  # of the column-normalised Jacobian
     weighted_rms: float  # of the weighted residuals at the solution (mm / mrad at 1 m)
     evaluations: int
@@ -162,37 +208,55 @@ class ModelFit:
                 "condition": self.condition, "weighted_rms": self.weighted_rms, "evaluations": self.evaluations}
 
 
-def fit_measurement_model(data: PairedReadings, initial_depths_m=(1.5, 2.5, 4.0), max_nfev: int = 60) -> ModelFit:
+def fit_measurement_model(data: PairedReadings, initial_depths_m=(1.5, 2.5, 4.0), max_nfev: int = 60,
+                          initial: MeasurementParams | None = None, background: bool = True) -> ModelFit:
     """Robust (soft-L1) least squares of θ on the samples' pose residuals.
 
     The floor's depth enters non-linearly (and is not determined while its coefficient is
     0), so the fit takes a few steps from perfect coils and a weak floor at each of
-    ``initial_depths_m`` and continues from the best.
+    ``initial_depths_m`` and continues from the best; ``initial`` (a fit to part of these
+    samples, say) starts it there instead. ``background`` False holds the background field at
+    zero (its entries then have standard deviation 0 in the covariance).
     """
-    if len(data) < N_PARAMS:
-        raise ValueError(f"{len(data)} samples cannot determine {N_PARAMS} parameters")
+    free = np.ones(N_PARAMS, bool)
+    if not background:
+        free[19:] = False
+    k = int(free.sum())
+    if len(data) * 6 < 4 * k:
+        raise ValueError(f"{len(data)} samples cannot determine {k} parameters")
     w = data.weights.reshape(-1)
+    template = MeasurementParams.ideal().to_vector()
 
-    def fun(theta):
-        return data.pose_residual(MeasurementParams.from_vector(theta)).reshape(-1) * w
+    def full(x):
+        theta = template.copy()
+        theta[free] = x
+        return MeasurementParams.from_vector(theta)
+
+    def fun(x):
+        return data.pose_residual(full(x)).reshape(-1) * w
+
+    def jac(x):
+        return data.pose_jacobian(full(x)).reshape(-1, N_PARAMS)[:, free] * w[:, None]
 
     def run(x0, nfev):
-        return least_squares(fun, x0, bounds=(_LOWER, _UPPER), loss="soft_l1", f_scale=ROBUST_SCALE,
-                             x_scale=np.r_[np.full(17, 0.01), 0.5, 0.1], max_nfev=nfev, method="trf")
+        return least_squares(fun, x0[free], jac=jac, bounds=(_LOWER[free], _UPPER[free]), loss="soft_l1",
+                             f_scale=ROBUST_SCALE, x_scale=_X_SCALE[free], max_nfev=nfev, method="trf")
 
     starts = [MeasurementParams(np.eye(3), np.eye(3), float(depth), 0.1).to_vector() for depth in initial_depths_m]
+    if initial is not None:
+        starts = [np.clip(initial.to_vector(), _LOWER, _UPPER)]
     if len(starts) > 1:  # a few steps from each start tell which basin the floor is in
-        starts = [min((run(x0, _SCOUT_NFEV) for x0 in starts), key=lambda r: r.cost).x]
+        scout = min((run(x0, _SCOUT_NFEV) for x0 in starts), key=lambda r: r.cost)
+        starts = [full(scout.x).to_vector()]
     best = run(starts[0], max_nfev)
-    jac = best.jac
-    norms = np.linalg.norm(jac, axis=0)
-    sv = np.linalg.svd(jac / np.where(norms > 0, norms, 1.0), compute_uv=False)
+    jac_free = best.jac
+    norms = np.linalg.norm(jac_free, axis=0)
+    sv = np.linalg.svd(jac_free / np.where(norms > 0, norms, 1.0), compute_uv=False)
     condition = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
-    dof = max(len(best.fun) - N_PARAMS, 1)
-    sigma2 = 2.0 * best.cost / dof
+    sigma2 = 2.0 * best.cost / max(len(best.fun) - k, 1)
+    cov = np.zeros((N_PARAMS, N_PARAMS))
     try:
-        cov = np.linalg.inv(jac.T @ jac) * sigma2
+        cov[np.ix_(free, free)] = np.linalg.inv(jac_free.T @ jac_free) * sigma2
     except np.linalg.LinAlgError:
-        cov = np.full((N_PARAMS, N_PARAMS), np.inf)
-    return ModelFit(MeasurementParams.from_vector(best.x), cov, condition,
-                    float(np.sqrt(np.mean(best.fun ** 2))), int(best.nfev))
+        cov[np.ix_(free, free)] = np.inf
+    return ModelFit(full(best.x), cov, condition, float(np.sqrt(np.mean(best.fun ** 2))), int(best.nfev))

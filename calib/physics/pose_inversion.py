@@ -43,8 +43,8 @@ def _tensor(dx, dy, dz, out):
 
 
 @numba.njit(**_JIT)
-def _field(p0, p1, p2, g, image, sz, out):
-    """Modelled field matrix (3, 3) at one position: ``T(p) G + T(p - s) image``."""
+def _field(p0, p1, p2, g, image, sz, bg, out):
+    """Modelled field matrix (3, 3) at one position: ``T(p) G + T(p - s) image + B_0 + Σ p_k B_k``."""
     t = np.empty((3, 3))
     ts = np.empty((3, 3))
     _tensor(p0, p1, p2, t)
@@ -52,13 +52,14 @@ def _field(p0, p1, p2, g, image, sz, out):
     for i in range(3):
         for j in range(3):
             out[i, j] = (t[i, 0] * g[0, j] + t[i, 1] * g[1, j] + t[i, 2] * g[2, j]
-                         + ts[i, 0] * image[0, j] + ts[i, 1] * image[1, j] + ts[i, 2] * image[2, j])
+                         + ts[i, 0] * image[0, j] + ts[i, 1] * image[1, j] + ts[i, 2] * image[2, j]
+                         + bg[0, i, j] + p0 * bg[1, i, j] + p1 * bg[2, i, j] + p2 * bg[3, i, j])
 
 
 @numba.njit(**_JIT)
-def _predict(p, r, c, g, image, sz, field, out9):
+def _predict(p, r, c, g, image, sz, bg, field, out9):
     """``M = C R^T F(p)`` flattened row-major into ``out9``; ``field`` (3, 3) receives F(p)."""
-    _field(p[0], p[1], p[2], g, image, sz, field)
+    _field(p[0], p[1], p[2], g, image, sz, bg, field)
     for i in range(3):
         for j in range(3):
             acc = 0.0
@@ -151,12 +152,12 @@ def _solve6(a, b):
 
 
 @numba.njit(**_JIT)
-def invert_one(position_m, quat_wxyz, c, g, image, sz, iterations, out_p, out_q):
+def invert_one(position_m, quat_wxyz, c, g, image, sz, bg, iterations, out_p, out_q):
     """The corrected pose (``out_p`` (3,) m, ``out_q`` (4,) wxyz) of one reported pose; True
     when Newton's method converged within ``iterations`` steps.
 
     ``c``, ``g`` (3, 3) the receiver and transmitter coil matrices, ``image`` (3, 3) the floor
-    image's moment matrix at ``(0, 0, sz)``.
+    image's moment matrix at ``(0, 0, sz)``, ``bg`` (4, 3, 3) the background field's ``B_0, B_x, B_y, B_z``.
     """
     rm = np.empty((3, 3))
     _matrix_from_quat(quat_wxyz, rm)
@@ -225,20 +226,20 @@ def invert_one(position_m, quat_wxyz, c, g, image, sz, iterations, out_p, out_q)
     rr = rm.copy()
     pred = np.empty(9)
     field = np.empty((3, 3))
-    _predict(p, rr, c, g, image, sz, field, pred)
+    _predict(p, rr, c, g, image, sz, bg, field, pred)
     gnorm = _g_norm(amat, pred, ideal)
     trial_p = np.empty(3)
     trial_r = np.empty((3, 3))
     trial_pred = np.empty(9)
     converged = False
     for _ in range(iterations):
-        step = _newton_step(p, rr, c, g, image, sz, field, pred, amat, ideal)
+        step = _newton_step(p, rr, c, g, image, sz, bg, field, pred, amat, ideal)
         sp = np.sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2)
         sr = np.sqrt(step[3] ** 2 + step[4] ** 2 + step[5] ** 2)
         shrink = min(1.0, 0.25 * np.sqrt(p[0] ** 2 + p[1] ** 2 + p[2] ** 2) / (sp + 1e-300), 0.3 / (sr + 1e-300))
         for _half in range(8):
             _apply_step(p, rr, step, shrink, trial_p, trial_r)
-            _predict(trial_p, trial_r, c, g, image, sz, field, trial_pred)
+            _predict(trial_p, trial_r, c, g, image, sz, bg, field, trial_pred)
             trial_norm = _g_norm(amat, trial_pred, ideal)
             if trial_norm < gnorm or sp * shrink < TOLERANCE_M:
                 break
@@ -282,7 +283,7 @@ def _apply_step(p, rr, step, shrink, out_p, out_r):
 
 
 @numba.njit(**_JIT)
-def _newton_step(p, rr, c, g, image, sz, field, pred, amat, ideal):
+def _newton_step(p, rr, c, g, image, sz, bg, field, pred, amat, ideal):
     """``(A J_M)^-1 A (M(x) - M_m)`` (6,) at the pose (p, R) whose prediction is ``pred`` and field ``field``."""
     jm = np.empty((9, 6))
     shifted = np.empty(9)
@@ -291,7 +292,7 @@ def _newton_step(p, rr, c, g, image, sz, field, pred, amat, ideal):
     for k in range(3):
         pk = p.copy()
         pk[k] += h
-        _predict(pk, rr, c, g, image, sz, scratch, shifted)
+        _predict(pk, rr, c, g, image, sz, bg, scratch, shifted)
         for m in range(9):
             jm[m, k] = (shifted[m] - pred[m]) / h
     # d/dδ_k (C exp(-[δ]x) R^T F) = -C [e_k]x R^T F
@@ -333,10 +334,10 @@ def _newton_step(p, rr, c, g, image, sz, field, pred, amat, ideal):
 
 
 @numba.njit(**_JIT)
-def invert_batch(position_m, quat_wxyz, c, g, image, sz, iterations, out_p, out_q, converged):
+def invert_batch(position_m, quat_wxyz, c, g, image, sz, bg, iterations, out_p, out_q, converged):
     """:func:`invert_one` for (N, 3), (N, 4) readings; ``converged`` (N,) receives its flags."""
     for n in range(position_m.shape[0]):
-        converged[n] = invert_one(position_m[n], quat_wxyz[n], c, g, image, sz, iterations, out_p[n], out_q[n])
+        converged[n] = invert_one(position_m[n], quat_wxyz[n], c, g, image, sz, bg, iterations, out_p[n], out_q[n])
 
 
 class PoseInverter:
@@ -353,6 +354,7 @@ class PoseInverter:
         self.g = np.ascontiguousarray(params.transmitter_matrix, float)
         self.image = np.ascontiguousarray(params.image_moment(), float)
         self.sz = float(params.image_position_m()[2])
+        self.bg = np.ascontiguousarray(params.background, float).reshape(4, 3, 3)
         self.iterations = int(iterations)
         self.last_unconverged = 0
 
@@ -362,7 +364,7 @@ class PoseInverter:
         q = np.ascontiguousarray(quat_wxyz, float).reshape(-1, 4)
         out_p, out_q = np.empty_like(p), np.empty_like(q)
         ok = np.empty(len(p), np.bool_)
-        invert_batch(p, q, self.c, self.g, self.image, self.sz, self.iterations, out_p, out_q, ok)
+        invert_batch(p, q, self.c, self.g, self.image, self.sz, self.bg, self.iterations, out_p, out_q, ok)
         out_p[~ok], out_q[~ok] = p[~ok], q[~ok]
         self.last_unconverged = int((~ok).sum())
         return out_p, out_q
@@ -370,6 +372,6 @@ class PoseInverter:
     def invert_one(self, position_m: np.ndarray, quat_wxyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One reported pose (3,), (4,) -> corrected (3,), (4,)."""
         out_p, out_q = np.empty(3), np.empty(4)
-        if invert_one(position_m, quat_wxyz, self.c, self.g, self.image, self.sz, self.iterations, out_p, out_q):
+        if invert_one(position_m, quat_wxyz, self.c, self.g, self.image, self.sz, self.bg, self.iterations, out_p, out_q):
             return out_p, out_q
         return np.array(position_m, float), np.array(quat_wxyz, float)

@@ -15,7 +15,7 @@ def small(train_world):
     return train_world.subset(np.arange(800))
 
 
-@pytest.mark.parametrize("method", ["lut", "polynomial", "rbf-thin-plate", "rbf-multiquadric"])
+@pytest.mark.parametrize("method", ["lut", "polynomial", "rbf-thin-plate", "rbf-multiquadric", "physics"])
 def test_round_trip_every_method(tmp_path, small, test_world, method):
     model = build_model(method, small, provenance={"receiver_serial": "R7"})
     path = tmp_path / "m.npz"

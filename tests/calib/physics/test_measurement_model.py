@@ -32,11 +32,11 @@ def unc_fit(unc_lab):
 
 def test_vector_round_trip_keeps_the_mean_gain_of_the_transmitter():
     rng = np.random.default_rng(0)
-    theta = np.r_[rng.normal(1, 0.01, 17), 2.1, 0.4]
+    theta = np.r_[rng.normal(1, 0.01, 17), 2.1, 0.4, rng.normal(0, 1e-3, 36)]
     back = MeasurementParams.from_vector(theta)
     assert_allclose(back.to_vector(), theta, atol=1e-15)
     assert np.trace(back.transmitter_matrix) == pytest.approx(3.0)
-    assert len(PARAM_NAMES) == N_PARAMS == 19
+    assert len(PARAM_NAMES) == N_PARAMS == 55
 
 
 def test_prediction_is_the_simulators_sensed_matrix(unc_lab):
