@@ -139,6 +139,7 @@ def _build(args) -> int:
     built = build_model_file(args.samples, args.output, args.method, table=table, degree=args.degree,
                              error_frame=args.error_frame, cutoffs=cutoffs,
                              show_progress=not args.quiet)
+    _warn(built.warnings)
     print(json.dumps(built.to_json(), indent=2, default=float) if args.json else built.line())
     return 0
 

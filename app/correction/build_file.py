@@ -48,7 +48,28 @@ class BuiltModel:
                      f"{100 * cv['pos_coverage']:.1f} % position, {100 * cv['ori_coverage']:.1f} % orientation, "
                      f"median bound {1000 * cv['pos_median_bound_m']:.2f} mm, "
                      f"{math.degrees(cv['ori_median_bound_rad']):.2f} deg")
+        if "physics" in m and m["physics"].get("accepted"):
+            line += f"; {physics_line(m['physics'])}"
         return line if "auto" not in m else "\n".join([line, *auto_lines(m["auto"])])
+
+    @property
+    def warnings(self) -> list[str]:
+        """What the user must know about the model (``physics`` fell back to a data-driven method)."""
+        ph = self.metadata.get("physics")
+        if ph and not ph.get("accepted"):
+            return [f"physics: measurement model not used ({ph.get('reason')}); the model is {ph.get('method')}"]
+        return []
+
+
+def physics_line(physics: dict) -> str:
+    """How much of the held-out error the measurement model and the residual method removed."""
+    shares = physics.get("validation", {}).get("explained")
+    if not shares:
+        return "physics: measurement model fitted (no held-out check)"
+    pos, ori = shares["position_mm"], shares["orientation_deg"]
+    return (f"physics: held-out mean error {pos['raw']:.2f} -> {pos['after_physics']:.2f} -> "
+            f"{pos['after_residual']:.2f} mm, {ori['raw']:.3f} -> {ori['after_physics']:.3f} -> "
+            f"{ori['after_residual']:.3f} deg (raw -> measurement model -> + {physics.get('method')})")
 
 
 def auto_lines(auto: dict) -> list[str]:

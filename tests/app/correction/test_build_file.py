@@ -1,6 +1,6 @@
 import pytest
 
-from arreg.app.correction.build_file import build_model_file, method_params
+from arreg.app.correction.build_file import BuiltModel, build_model_file, method_params
 from arreg.calib.correction import load_model, method_names
 from arreg.calib.correction.table_options import TableOptions
 from arreg.calib.errors import InputError
@@ -39,3 +39,15 @@ def test_parameters_the_method_refuses_name_the_csv(csvs, tmp_path):
     with pytest.raises(InputError, match=r"train\.csv: .*sigma and cutoff must be positive"):
         build_model_file(csvs / "train.csv", tmp_path / "m.npz", table=TableOptions(sigma=0.0))
     assert not (tmp_path / "m.npz").exists()
+
+
+def test_a_physics_fallback_is_a_warning():
+    meta = {"samples_used": 10, "samples_rejected": 0,
+            "physics": {"accepted": False, "reason": "held-out position error not reduced", "method": "orientation-poly"}}
+    built = BuiltModel("m.npz", "physics", meta)
+    assert built.warnings == ["physics: measurement model not used (held-out position error not reduced); "
+                              "the model is orientation-poly"]
+    meta["physics"] = {"accepted": True, "method": "lut", "validation": {"explained": {
+        "position_mm": {"raw": 30.0, "after_physics": 1.0, "after_residual": 0.5},
+        "orientation_deg": {"raw": 3.0, "after_physics": 0.1, "after_residual": 0.05}}}}
+    assert built.warnings == [] and "30.00 -> 1.00 -> 0.50 mm" in built.line()
