@@ -156,3 +156,27 @@ def test_bound_is_fitted(unc_lab):
     s = collected_samples(unc_lab, 50, seed=7)
     _, _, pos95, ori95 = model.correct_with_bound(s.tracker_position_m, s.tracker_quat_wxyz)
     assert np.all(np.isfinite(pos95)) and np.all(np.isfinite(ori95))
+
+
+def test_local_error_frame_works_too(unc_lab):
+    train = collected_samples(unc_lab, 1500, seed=1)
+    model = build_model("physics", train, error_frame="local", bound=False)
+    assert model.error_frame == model.residual.error_frame == "local" and model.accepted
+    test = _quiet(collected_samples(unc_lab, 400, seed=2))
+    test = test.subset(model.inside(test.tracker_position_m))
+    lut = build_model("lut", train, error_frame="local", bound=False)
+    assert mean_errors(model, test)[1] <= 0.2 * mean_errors(lut, test)[1]
+
+
+def test_unidentifiable_parameters_fall_back(unc_lab):
+    """Every sample at one position: the background field's gradient cannot be told apart, so a
+    model forced to have one is refused (without it the 19 parameters are determined there)."""
+    from arreg.app.studies.orientation_dependence import measure_samples
+    from arreg.calib import rotations as rot
+
+    rng = np.random.default_rng(0)
+    q = rot.canonical(rot.normalize(rng.normal(size=(400, 4))))
+    samples = measure_samples(unc_lab, np.tile([0.3, 0.2, 1.0], (400, 1)), q, seed=1)
+    model = build_model("physics", samples, background=True, bound=False)
+    assert not model.accepted and "not identifiable" in model.metadata["physics"]["reason"]
+    assert build_model("physics", samples, background=False, bound=False).accepted
