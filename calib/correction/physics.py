@@ -2,10 +2,11 @@
 method on what it leaves.
 
 1. **Measurement model** (:mod:`arreg.calib.physics.measurement_model`): the receiver's coil
-   matrix, the transmitter's, and a floor image dipole, fitted by robust least squares to the
-   pairs (true pose, reported pose) through the device's own ideal-dipole solver. Every sample
-   informs these 19 numbers whatever its orientation, so the orientation-dependent error (the
-   receiver's coils) is corrected at orientations the samples never had.
+   matrix, the transmitter's, a floor image dipole and (if the held-out fold prefers it) an
+   affine background field, fitted by robust least squares to the pairs (true pose, reported
+   pose) through the device's own ideal-dipole solver. Every sample informs these 19 (55)
+   numbers whatever its orientation, so the orientation-dependent error (the receiver's coils)
+   is corrected at orientations the samples never had.
 2. **Inversion** (:mod:`arreg.calib.physics.pose_inversion`): a reading is corrected to the
    pose whose predicted measurement the solver would have reported as it.
 3. **Residual** (``residual``, default ``lut``): that method fitted to what the model leaves,
@@ -118,8 +119,11 @@ def _subset(data: TrainingData, mask: np.ndarray) -> TrainingData:
 
 @register
 class PhysicsModel(CorrectionModel):
-    """Arrays: ``theta`` (19,) the fitted measurement model (:data:`PARAM_NAMES` order),
-    ``theta_covariance`` (19, 19), and the residual (or fallback) model's, prefixed ``residual_``."""
+    """Arrays: ``theta`` (55,) the fitted measurement model (``PARAM_NAMES`` order of
+    :mod:`~arreg.calib.physics.measurement_model`; the background's 36 are 0 when it is not
+    used), ``theta_covariance`` (55, 55), and the residual (or fallback) model's, prefixed
+    ``residual_``. ``accepted`` (from ``metadata["physics"]``) False: the model is the fallback
+    method's, and the physics stage is skipped."""
 
     method = "physics"
 
@@ -213,11 +217,11 @@ class PhysicsModel(CorrectionModel):
             score = sum(scores["physics_residual"][k] / max(base[k], 1e-12) for k in base)
             candidates.append((score, background, None, fit, scores))
         score, background, why, fit, scores = min(candidates, key=lambda c: c[0])
-        out = {"held_out_samples": int(held.sum()),
+        out = {"held_out_samples": int(held.sum()), "fit": fit.report(),
                "scores": {("background" if c[1] else "no_background"): (c[0] if np.isfinite(c[0]) else c[2])
                           for c in candidates}}
         if why is not None:
-            return why, None, background, {**out, "fit": fit.report()}
+            return why, None, background, out
         ours = scores["physics_residual"]
         out.update(mean_errors=scores, explained=_explained(scores["raw"], scores["physics"], ours))
         worse = [k for k in ours if not ours[k] < base[k]]

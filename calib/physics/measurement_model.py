@@ -56,8 +56,8 @@ _X_SCALE = np.r_[np.full(17, 0.01), 0.5, 0.1, np.full(36, 1e-3)]
 # r^4 (position) and r^3 (orientation); scaled to 1 mm and 1 mrad at 1 m.
 POSITION_SCALE_M = 1e-3
 ROTATION_SCALE_RAD = 1e-3
-ROBUST_SCALE = 2.0
-_SCOUT_NFEV = 5  # soft-L1 knee, in those units: larger residuals count linearly
+ROBUST_SCALE = 2.0  # soft-L1 knee, in those units: larger residuals count linearly
+_SCOUT_NFEV = 5  # steps from each starting floor depth before the best one is continued
 
 
 @dataclass(frozen=True)

@@ -7,8 +7,9 @@ is orthogonal to the ideal model's tangent space there, ``A (M - R_m^T T(p_m)) =
 The corrected pose ``(p, R)`` solves the same six equations with ``M = M(θ; p, R)``, the
 model's prediction: Newton's method from ``(p_m, R_m)`` (the 6×6 Jacobian ``A J_M``, the
 position columns by finite differences), each step limited like the device's own solver's and
-halved until the equations' residual decreases: corrections of 0.4 m at the edge of a badly
-distorted volume converge as well as the usual few millimetres (a test pins both).
+halved until the equations' residual decreases. The chord method (the Jacobian taken once)
+diverged where a strong near floor makes corrections of 0.1–0.5 m; this converges there to
+< 1 µm in 8 steps with the model exact (a test pins it).
 
 One reading is numba code (the 9×6 Jacobians and 6×6 solves in scalar loops): numpy's call
 overhead on 3×3 matrices would cost more than the arithmetic, and a reading must take ≤ 100 µs
@@ -197,7 +198,7 @@ def invert_one(position_m, quat_wxyz, c, g, image, sz, bg, iterations, out_p, ou
                 for a in range(3):
                     acc += rm[a, i] * dt[a, j]
                 jac[3 * i + j, k] = acc
-    # d/dδ_k of R^T X = -[e_k]x R^T X, with ([e_k]x Y)_ij = eps_{i k l}... written out per k
+    # d/dδ_k of R^T X = -[e_k]x R^T X, written out per k (Y = R^T T, rows Y0, Y1, Y2)
     for j in range(3):
         # k = 0: rows (1, 2) of -[e0]x Y: row1 = Y2, row2 = -Y1
         jac[3 + j, 3] = ideal[2, j]
