@@ -40,7 +40,7 @@ def configure(lut) -> None:
                         "by position error mm + 1 mm per degree of orientation error, and keeps lut (with the table "
                         "options given) unless another beats it by more than the best one's standard error; it "
                         "prints every candidate's score and stores them in the model's metadata ('auto'). "
-                        "It fits 13 candidates 5 times: 2-4 minutes for 12801 samples on 2 cores")
+                        "It fits 14 candidates 5 times: 2-4 minutes for 12801 samples on 2 cores")
     b.add_argument("--resolution", type=real(MIN_RESOLUTION_M, MAX_RESOLUTION_M), default=TABLE.resolution,
                    help=f"lut grid spacing, m ({MIN_RESOLUTION_M:g}..{MAX_RESOLUTION_M:g}; default %(default)s)")
     b.add_argument("--sigma", type=positive, default=TABLE.sigma, help="lut Gaussian sigma, m (default %(default)s)")

@@ -54,9 +54,10 @@ class Candidate:
 def candidates(table: dict) -> list[Candidate]:
     """The documented grid; the first is the default (``lut`` with ``table``, the caller's options).
 
-    13 candidates: ``lut`` (the caller's; 5 cm with sigma 3.5 cm and 8 cm; 10 cm), ``polynomial``
+    14 candidates: ``lut`` (the caller's; 5 cm with sigma 3.5 cm and 8 cm; 10 cm), ``polynomial``
     of degree 3, 4, 6, ``rbf-thin-plate``, ``rbf-multiquadric`` (epsilon 2 and 5, smoothing 1e-3;
-    epsilon 5, smoothing 1e-2), ``orientation-lut`` and ``orientation-poly`` on the caller's table.
+    epsilon 5, smoothing 1e-2), ``orientation-lut``, ``orientation-poly`` and ``physics`` on the
+    caller's table (``physics`` without its own held-out check: the folds here judge it).
     On 12801 samples one fold of all of them fits in ~22 s on one core, the orientation-aware two
     taking half of it.
 
@@ -75,7 +76,8 @@ def candidates(table: dict) -> list[Candidate]:
     grid += [Candidate("rbf-multiquadric", {"epsilon": e, "smoothing": s}) for e, s in ((2.0, 1e-3), (5.0, 1e-3),
                                                                                       (5.0, 1e-2))]
     lut_prefixed = {f"lut_{k}": v for k, v in base.items()}
-    grid += [Candidate("orientation-lut", lut_prefixed), Candidate("orientation-poly", lut_prefixed)]
+    grid += [Candidate("orientation-lut", lut_prefixed), Candidate("orientation-poly", lut_prefixed),
+             Candidate("physics", {**lut_prefixed, "validate": False})]
     # the default first, and only once (the caller's table may equal one of the variants)
     out: list[Candidate] = []
     for c in grid:
