@@ -15,7 +15,7 @@ from arreg.app.commands.arg_types import count, real
 from arreg.calib.errors import InputError
 from arreg.tracking.resources import lab_path
 
-NEW_METHODS = ["orientation-lut", "orientation-poly"]
+NEW_METHODS = ["orientation-lut", "orientation-poly", "physics"]
 DEFAULT_BUDGETS = "1000,2000,4000,8000,12801,25000"
 # ~80x the paper's 12801: every sample (and, for a budget, every model) is held in memory
 MAX_SAMPLES = 1_000_000

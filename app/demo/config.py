@@ -5,10 +5,10 @@ from dataclasses import dataclass
 
 from arreg.app.report.layout import OUTDOORS, TEST_SETS
 
-FULL_METHODS = ("lut", "polynomial", "rbf-thin-plate", "orientation-lut", "orientation-poly")
+FULL_METHODS = ("lut", "polynomial", "rbf-thin-plate", "orientation-lut", "orientation-poly", "physics")
 QUICK_METHODS = ("lut", "polynomial")
 # Position-only methods: the orientation split compares lut with every other method the run builds
-# (a new one, e.g. physics, is included the day it is in FULL_METHODS).
+# (physics included: the fitted measurement model of calib/correction/physics.py).
 POSITION_ONLY_METHODS = ("lut", "polynomial", "rbf-thin-plate")
 # The best orientation-aware method on held-out data (arreg orientation compare) and on the HMD's
 # orientations, which a person holding the Faro arm rarely takes: the head-camera stations' tracker

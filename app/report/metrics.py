@@ -28,7 +28,10 @@ Top-level keys (each present only when its input exists; ``missing`` lists the o
     (RMS of the error vector about its mean over orientations: what any position-indexed
     correction must leave there), ``explained_fraction_orientation`` and
     ``explained_fraction_position`` (cross-validated share of that variance a model linear in
-    orientation features explains, 0..1; null when undefined).
+    orientation features explains, 0..1; null when undefined). ``splits`` (when the demo wrote
+    ``orientation/splits.json``): ``{random|orientation: {method: {evaluated, position_mm,
+    position_vs_reference, orientation_deg, orientation_vs_reference}}}``, ``*_vs_reference`` the
+    ratio to lut's error on the same test samples (issue 17).
 ``table_resolution``
     ``position_mm_mean``, ``position_mm_max``, ``orientation_deg_mean``, ``orientation_deg_max``, ``points``
     (paper §4.2).

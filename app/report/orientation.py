@@ -36,6 +36,7 @@ from arreg.app.report.registration import load_json
 
 STUDY_SCHEMA = "arreg.orientation-study/1"
 ORIENTATION_AWARE_PREFIX = "orientation-"  # how the orientation-aware correction methods are named
+ORIENTATION_AWARE_OTHERS = ("physics",)  # and the one that is not: the fitted measurement model
 STAT_KEYS = ("position_m", "orientation_left_by_3d_deg", "position_left_by_3d_mm",
              "orientation_explained_by_orientation", "position_explained_by_orientation")
 
@@ -144,8 +145,12 @@ def orientation_metrics(study: OrientationStudy) -> dict:
             "position_mm_rms_left_by_position_model": _number(st["position_left_by_3d_mm"]),
             "explained_fraction_orientation": _number(st["orientation_explained_by_orientation"]),
             "explained_fraction_position": _number(st["position_explained_by_orientation"])})
-    return {"lab": study.lab, "receiver_serial": study.receiver_serial, "seed": study.seed,
-            "settings": study.settings, "positions": positions}
+    out = {"lab": study.lab, "receiver_serial": study.receiver_serial, "seed": study.seed,
+           "settings": study.settings, "positions": positions}
+    if study.splits:
+        out["splits"] = {name: {row["method"]: {k: _number(row[k]) for k in SPLIT_ROW_KEYS}
+                                for row in c["methods"]} for name, c in study.splits.items()}
+    return out
 
 
 def _percent(fraction) -> float | None:
@@ -155,7 +160,7 @@ def _percent(fraction) -> float | None:
 def aware_method_rows(metrics: dict) -> tuple[list[list], str | None]:
     """Orientation-aware methods against the paper's LUT on the held-out samples (the methods table)."""
     methods = metrics.get("methods") or {}
-    aware = [m for m in methods if m.startswith(ORIENTATION_AWARE_PREFIX)]
+    aware = [m for m in methods if m.startswith(ORIENTATION_AWARE_PREFIX) or m in ORIENTATION_AWARE_OTHERS]
     if "lut" not in methods or not aware:
         have = ", ".join(methods) or "none"
         return [], f"no orientation-aware model (orientation-*) beside lut in correction/ (models scored: {have})"

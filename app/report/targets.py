@@ -34,7 +34,18 @@ MEASURES = {
     "distortion_flag_specificity_percent": "distortion flag specificity: frames with a true error of at most 5 mm not "
                                            "flagged (%)",
     "distortion_flag_frames_late_max": "distortion flag delay: most frames from a 5 mm crossing to its first flag",
+    "orientation_split_position_ratio": "orientation split (test orientations at least 40 deg from every training one): "
+                                        "best method's position error over the 3D table's (x)",
+    "orientation_split_orientation_ratio": "orientation split: best method's orientation error over the 3D table's (x)",
 }
+
+
+def _best_split_ratio(metrics: dict, key: str):
+    """The least ``key`` (position_vs_reference, orientation_vs_reference) of the methods besides
+    lut on the orientation split (metrics ``orientation.splits.orientation``), or None."""
+    rows = get(metrics, "orientation.splits.orientation") or {}
+    values = [r.get(key) for m, r in rows.items() if m != "lut" and isinstance(r, dict) and r.get(key) is not None]
+    return min(values) if values else None
 
 
 def _ratio(a, b):
@@ -98,6 +109,11 @@ def check_targets(metrics: dict) -> dict[str, dict]:
                                                 ">= 90 %", lambda v: v >= 90),
         "distortion_flag_frames_late_max": (get(metrics, "trust.distortion_flag.truth.frames_late_max"),
                                             "<= 1 frame", lambda v: v <= 1),
+        # issue 17: corrections that hold for orientations never seen in training
+        "orientation_split_position_ratio": (_best_split_ratio(metrics, "position_vs_reference"), "<= 0.5",
+                                             lambda v: v <= 0.5),
+        "orientation_split_orientation_ratio": (_best_split_ratio(metrics, "orientation_vs_reference"), "<= 0.3",
+                                                lambda v: v <= 0.3),
     }
     out = {name: {"value": value, "target": target, "met": bool(test(value))}
            for name, (value, target, test) in rows.items() if value is not None}

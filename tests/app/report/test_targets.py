@@ -14,6 +14,10 @@ EVERY_INPUT = {
                                       "orientation": {"coverage": 0.948}}},
               "drift": {"unc-lab": {"verdict": "valid"}, "unc-lab-cart": {"verdict": "recalibrate"}},
               "distortion_flag": {"truth": {"sensitivity": 0.97, "specificity": 0.95, "frames_late_max": 1}}},
+    "orientation": {"splits": {"orientation": {
+        "lut": {"position_vs_reference": 1.0, "orientation_vs_reference": 1.0},
+        "orientation-poly": {"position_vs_reference": 0.8, "orientation_vs_reference": 0.26},
+        "physics": {"position_vs_reference": 0.11, "orientation_vs_reference": 0.4}}}},
 }
 
 
@@ -57,3 +61,14 @@ def test_realtime_target_on_a_busy_machine_is_not_judged_unless_met():
     assert quiet["met"] is False and quiet["verdict"] == "not met" and quiet["load"] == 0.8
     page = targets_section({"pipeline_realtime_ratio": short})
     assert "not judged: machine busy (load 3.60 on 2 cores)" in page and "1-minute load 3.60" in page
+
+
+def test_the_orientation_split_is_judged_by_the_best_method_besides_lut():
+    targets = check_targets(EVERY_INPUT)
+    assert targets["orientation_split_position_ratio"]["value"] == 0.11  # physics
+    assert targets["orientation_split_orientation_ratio"]["value"] == 0.26  # orientation-poly
+    only_lut = {"orientation": {"splits": {"orientation": {"lut": {"position_vs_reference": 1.0}}}}}
+    assert "orientation_split_position_ratio" not in check_targets(only_lut)
+    worse = {"orientation": {"splits": {"orientation": {"orientation-poly": {"position_vs_reference": 0.83,
+                                                                               "orientation_vs_reference": 0.31}}}}}
+    assert not any(t["met"] for t in check_targets(worse).values())
