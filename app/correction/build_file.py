@@ -48,9 +48,13 @@ class BuiltModel:
                      f"{100 * cv['pos_coverage']:.1f} % position, {100 * cv['ori_coverage']:.1f} % orientation, "
                      f"median bound {1000 * cv['pos_median_bound_m']:.2f} mm, "
                      f"{math.degrees(cv['ori_median_bound_rad']):.2f} deg")
+        lines = [line]
         if "physics" in m and m["physics"].get("accepted"):
-            line += f"; {physics_line(m['physics'])}"
-        return line if "auto" not in m else "\n".join([line, *auto_lines(m["auto"])])
+            lines[0] += f"; {physics_line(m['physics'])}"
+            lines += physics_parameter_lines(m["physics"])
+        if "auto" in m:
+            lines += auto_lines(m["auto"])
+        return "\n".join(lines)
 
     @property
     def warnings(self) -> list[str]:
@@ -70,6 +74,35 @@ def physics_line(physics: dict) -> str:
     return (f"physics: held-out mean error {pos['raw']:.2f} -> {pos['after_physics']:.2f} -> "
             f"{pos['after_residual']:.2f} mm, {ori['raw']:.3f} -> {ori['after_physics']:.3f} -> "
             f"{ori['after_residual']:.3f} deg (raw -> measurement model -> + {physics.get('method')})")
+
+
+def physics_parameter_lines(physics: dict) -> list[str]:
+    """The fitted receiver and transmitter coil matrices and the floor image, each value with its
+    standard deviation (from the fit's Jacobian), one matrix row per line."""
+    params = physics.get("fit", {}).get("params", {})
+    lines = []
+    for name, label in (("receiver_C", "receiver coil matrix C"), ("transmitter_G", "transmitter coil matrix G")):
+        rows = []
+        for i in range(3):
+            cells = []
+            for j in range(3):
+                p = params.get(f"{name}{i}{j}")
+                if p is None and name == "transmitter_G" and i == j == 2 and {"transmitter_G00", "transmitter_G11"} <= set(params):
+                    # calib/physics/measurement_model.py: G's mean diagonal is 1 (the common gain is C's)
+                    cells.append(f"{3.0 - params['transmitter_G00']['value'] - params['transmitter_G11']['value']:+.5f} "
+                                 "(3 - G00 - G11)")
+                else:
+                    cells.append("?" if p is None else f"{p['value']:+.5f} ± {p['std']:.5f}")
+            rows.append("[" + ", ".join(cells) + "]")
+        if any(f"{name}{i}{j}" in params for i in range(3) for j in range(3)):
+            lines.append(f"  {label} (± 1 std): " + " ".join(rows))
+    depth, k = params.get("floor_depth_m"), params.get("floor_coefficient")
+    if depth and k:
+        lines.append(f"  floor image: depth {depth['value']:.3f} ± {depth['std']:.3f} m, "
+                     f"coefficient {k['value']:.3f} ± {k['std']:.3f}")
+    if physics.get("background"):
+        lines.append("  background field: affine in position (36 terms; values in --json)")
+    return lines
 
 
 def auto_lines(auto: dict) -> list[str]:

@@ -51,3 +51,15 @@ def test_a_physics_fallback_is_a_warning():
         "position_mm": {"raw": 30.0, "after_physics": 1.0, "after_residual": 0.5},
         "orientation_deg": {"raw": 3.0, "after_physics": 0.1, "after_residual": 0.05}}}}
     assert built.warnings == [] and "30.00 -> 1.00 -> 0.50 mm" in built.line()
+
+
+def test_physics_prints_the_fitted_coil_matrices_with_their_uncertainty():
+    params = {f"receiver_C{i}{j}": {"value": float(i == j) + 0.01 * (i - j), "std": 2e-5} for i in range(3) for j in range(3)}
+    params |= {f"transmitter_G{i}{j}": {"value": 1.002 if i == j else 0.003, "std": 1e-5}
+               for i in range(3) for j in range(3) if (i, j) != (2, 2)}
+    params |= {"floor_depth_m": {"value": 2.25, "std": 0.003}, "floor_coefficient": {"value": 0.56, "std": 0.004}}
+    meta = {"samples_used": 10, "samples_rejected": 0, "physics": {"accepted": True, "method": "lut", "fit": {"params": params}}}
+    lines = BuiltModel("m.npz", "physics", meta).line().splitlines()
+    assert lines[1].startswith("  receiver coil matrix C (± 1 std): [+1.00000 ± 0.00002, -0.01000 ± 0.00002")
+    assert lines[2].endswith("+0.99600 (3 - G00 - G11)]")  # G's mean diagonal is 1
+    assert lines[3] == "  floor image: depth 2.250 ± 0.003 m, coefficient 0.560 ± 0.004"
