@@ -13,7 +13,7 @@ from arreg.calib.errors import InputError
 from arreg.calib.readings_csv import read_readings
 from arreg.calib.samples import summarize_samples
 
-#: readings a session needs to catch a 2 mm change in >= 90 % of sessions (simulated lab: 93.7 % with 30, 82.8 % with 20)
+#: readings a session needs to catch a 2 mm change in >= 90 % of sessions (simulated lab: 93.0 % with 30, 86.0 % with 20)
 RECOMMENDED_READINGS = 30
 
 EXIT_VALID, EXIT_RECALIBRATE = 0, 3
@@ -42,6 +42,7 @@ class CheckResult:
                 "outside": self.outside, "alpha": c.alpha, "reasons": c.reasons,
                 "mean_statistic": c.mean_statistic, "mean_threshold": c.mean_threshold,
                 "exceedances": c.exceedances, "exceedance_threshold": c.exceedance_threshold,
+                "max_statistic": c.max_statistic, "max_threshold": c.max_threshold,
                 "mean_residual_m": c.mean_residual_m.tolist(), "moved_region": c.moved_region(),
                 "per_reading": [{"sample_id": int(i), "position_m": p.tolist(), "residual_m": float(np.linalg.norm(r)),
                                  "bound_m": float(b)}
@@ -55,6 +56,7 @@ class CheckResult:
                f"mean normalised residual: T = {c.mean_statistic:.2f} (threshold {c.mean_threshold:.2f}); "
                f"mean residual ({mm[0]:.2f}, {mm[1]:.2f}, {mm[2]:.2f}) mm",
                f"readings beyond their 95 % bound: {c.exceedances} (threshold {c.exceedance_threshold}); "
+               f"largest residual over its bound scale: {c.max_statistic:.2f} (threshold {c.max_threshold:.2f}); "
                f"false-alarm rate <= {100 * c.alpha:.0f} %"]
         region = c.moved_region()
         if region is not None:
@@ -66,8 +68,8 @@ class CheckResult:
         if c.reasons:
             out.append(f"recalibrate because of the {' and the '.join(c.reasons)}: run 'arreg lut build' on a new collection")
         elif c.n < RECOMMENDED_READINGS:
-            out.append(f"note: {c.n} readings catch a change of 2 mm on average about 4 times in 5 on the simulated "
-                       f"lab; {RECOMMENDED_READINGS} or more about 19 in 20 (benchmarks/RESULTS.md, Drift check)")
+            out.append(f"note: 20 readings catch a change of 2 mm on average in 86 % of sessions on the simulated "
+                       f"lab; {RECOMMENDED_READINGS} or more in 93 % (benchmarks/RESULTS.md, Drift check)")
         return out
 
 

@@ -65,7 +65,7 @@ Top-level keys (each present only when its input exists; ``missing`` lists the o
     the held-out test sets, ``pooled.{position,orientation}.{readings, coverage, sharpness,
     spearman}`` (fractions), ``median_bound_mm``/``median_bound_deg``, ``sets.<name>`` as ``arreg
     lut evaluate``'s ``bound``; ``drift.<lab>.{verdict, expected, samples, used, noisy, outside,
-    mean_statistic, mean_threshold, exceedances, exceedance_threshold, mean_residual_m,
+    mean_statistic, mean_threshold, exceedances, exceedance_threshold, max_statistic, max_threshold, mean_residual_m,
     reasons}`` (``arreg lut check`` on a fresh session of ``unc-lab`` and ``unc-lab-cart``);
     ``volume.{method, orientation, spacing_m, shape, calibrated_voxels, calibrated_litres,
     median_bound_m, regions}`` (``arreg lut volume``; ``regions``: one per 1, 2, 5 mm threshold);

@@ -57,7 +57,8 @@ def load_trust(layout: RunLayout) -> TrustInputs:
 
 
 _DRIFT_KEYS = ("verdict", "expected", "samples", "used", "noisy", "outside", "mean_statistic", "mean_threshold",
-               "exceedances", "exceedance_threshold", "mean_residual_m", "reasons", "error")
+               "exceedances", "exceedance_threshold", "max_statistic", "max_threshold", "mean_residual_m", "reasons",
+               "error")
 
 
 def trust_metrics(t: TrustInputs) -> dict:
@@ -114,19 +115,27 @@ def _drift_part(drift: dict | None) -> str:
     rows = []
     for lab, c in drift["checks"].items():
         if c.get("verdict") is None:
-            rows.append([lab, c["expected"], "not checked", h.Raw(f"<i>{h.esc(c.get('error'))}</i>"), *["—"] * 5])
+            rows.append([lab, c["expected"], "not checked", h.Raw(f"<i>{h.esc(c.get('error'))}</i>"), *["—"] * 7])
             continue
         mm = [f"{1000 * v:.2f}" for v in c["mean_residual_m"]]
         rows.append([lab, c["expected"], h.Raw(f"<b>{h.esc(c['verdict'])}</b>"), f"{c['used']} of {c['samples']}",
                      f"{c['mean_statistic']:.2f}", f"{c['mean_threshold']:.2f}", str(c["exceedances"]),
-                     str(c["exceedance_threshold"]), f"({', '.join(mm)})"])
+                     str(c["exceedance_threshold"]), _maybe(c.get("max_statistic")), _maybe(c.get("max_threshold")),
+                     f"({', '.join(mm)})"])
     return ("<h3>Drift check (arreg lut check)</h3>"
             + h.note(f"A fresh session of {drift['samples']} samples from each lab (the same seed, so the same "
                      "operator poses), the quiet readings inside the table checked against the model: it says "
-                     "recalibrate when the mean bound-normalised residual (Hotelling T) or the count of readings beyond "
-                     "their 95 % bound reaches its threshold (false-alarm rate <= 5 %).")
+                     "recalibrate when the mean bound-normalised residual (Hotelling T), the count of readings beyond "
+                     "their 95 % bound or the largest residual over its bound's scale reaches its threshold "
+                     "(false-alarm rate <= 5 %).")
             + h.table(["lab", "expected", "verdict", "readings used", "mean statistic T", "T threshold",
-                       "beyond their bound", "count threshold", "mean residual (mm)"], rows))
+                       "beyond their bound", "count threshold", "largest residual / scale", "its threshold",
+                       "mean residual (mm)"], rows))
+
+
+def _maybe(value) -> str:
+    """A statistic a drift.json of an older run may lack."""
+    return "—" if value is None else f"{value:.2f}"
 
 
 def _volume_part(volume: dict | None, png: Path | None) -> str:

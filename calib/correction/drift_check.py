@@ -10,13 +10,17 @@ scale ``s_i`` (:meth:`ErrorBound.scale`): ``u_i = r_i / s_i``.
    ``T = n m^T Σ^-1 m``, ``m = mean(u_i)``. Unchanged, the residuals point every way and
    ``m`` stays near zero; a coherent shift moves it. ``Σ`` and the threshold come from the
    residuals the model did NOT see (:attr:`ErrorBound.calibration`, out-of-fold): the
-   ``1 - alpha/2`` quantile of ``T`` over :data:`MC_SESSIONS` Monte-Carlo sessions of the same
+   ``1 - alpha/3`` quantile of ``T`` over :data:`MC_SESSIONS` Monte-Carlo sessions of the same
    size drawn from them (fixed seed: the same input gives the same verdict).
 2. **Exceedances**: how many readings' residual exceeds their 95 % bound. Unchanged, each
    does so with probability 1 - 0.95; the threshold is the smallest count whose binomial
-   tail is ``<= alpha/2``.
+   tail is ``<= alpha/3``.
+3. **The largest normalised residual** ``max |u_i|``: metal near one part of the volume moves the
+   few readings there far beyond their bound while the mean and the count barely change (the
+   cart of ``assets/labs/unc-lab-cart.toml``: 19 mm within 1 m of it, under 1 mm beyond 1.6 m).
+   Its threshold is the ``1 - alpha/3`` quantile over the same Monte-Carlo sessions.
 
-Either firing says ``recalibrate`` (Bonferroni: the false-alarm rate is at most ``alpha``).
+Any firing says ``recalibrate`` (Bonferroni: the false-alarm rate is at most ``alpha``).
 The calibration residuals come from fold models with holes, so they run a little wider than
 a fresh reading's against the full model; they are shrunk so that their 95 % quantile of
 ``|u|`` is the bound's own conformal quantile (:attr:`ErrorBound.pos_quantile`), which is what
@@ -55,6 +59,8 @@ class DriftCheck:
     residual_m: np.ndarray  # (n, 3)
     bound_m: np.ndarray  # (n,) each reading's 95 % position bound
     sample_id: np.ndarray  # (n,)
+    max_statistic: float = 0.0  # the largest |residual| / bound scale of the session
+    max_threshold: float = float("inf")
 
     @property
     def exceeding(self) -> np.ndarray:
@@ -68,6 +74,8 @@ class DriftCheck:
             out.append("mean residual vector")
         if self.exceedances >= self.exceedance_threshold:
             out.append("exceedance count")
+        if self.max_statistic > self.max_threshold:
+            out.append("largest normalised residual")
         return out
 
     def moved_region(self) -> dict | None:
@@ -95,16 +103,21 @@ def hotelling(u: np.ndarray, inv_cov: np.ndarray) -> np.ndarray:
     return u.shape[-2] * np.einsum("...i,ij,...j->...", m, inv_cov, m)
 
 
-def thresholds(bound, n: int, alpha: float = ALPHA) -> tuple[np.ndarray, float, int]:
-    """Σ^-1 (3, 3), the mean statistic's and the exceedance count's thresholds for ``n`` readings."""
+TESTS = 3  # the mean vector, the exceedance count, the largest residual: each at alpha / TESTS
+
+
+def thresholds(bound, n: int, alpha: float = ALPHA) -> tuple[np.ndarray, float, int, float]:
+    """Σ^-1 (3, 3), the mean statistic's, the exceedance count's and the largest normalised
+    residual's thresholds for ``n`` readings."""
     u = null_residuals(bound)
     inv_cov = np.linalg.inv(u.T @ u / len(u))  # second moment about 0: unchanged residuals have mean 0
     rng = np.random.default_rng(MC_SEED)
     draws = u[rng.integers(len(u), size=(MC_SESSIONS, n))]
-    t_threshold = float(np.quantile(hotelling(draws, inv_cov), 1.0 - alpha / 2))
-    # smallest k with P(K >= k) <= alpha/2, K ~ Binomial(n, 1 - coverage)
-    k_threshold = int(binom.isf(alpha / 2, n, 1.0 - BOUND_COVERAGE)) + 1
-    return inv_cov, t_threshold, k_threshold
+    t_threshold = float(np.quantile(hotelling(draws, inv_cov), 1.0 - alpha / TESTS))
+    # smallest k with P(K >= k) <= alpha/TESTS, K ~ Binomial(n, 1 - coverage)
+    k_threshold = int(binom.isf(alpha / TESTS, n, 1.0 - BOUND_COVERAGE)) + 1
+    m_threshold = float(np.quantile(np.linalg.norm(draws, axis=2).max(axis=1), 1.0 - alpha / TESTS))
+    return inv_cov, t_threshold, k_threshold, m_threshold
 
 
 def check_drift(model, position_m, quat_wxyz, truth_position_m, sample_id=None, alpha: float = ALPHA) -> DriftCheck:
@@ -120,9 +133,12 @@ def check_drift(model, position_m, quat_wxyz, truth_position_m, sample_id=None, 
     corrected, _, pos95, _ = model.correct_with_bound(p, q)
     residual = np.asarray(truth_position_m, float).reshape(-1, 3) - corrected
     scale, _ = model.bound.scale(p, q)
-    inv_cov, t_threshold, k_threshold = thresholds(model.bound, n, alpha)
-    t = float(hotelling(residual / scale[:, None], inv_cov))
+    inv_cov, t_threshold, k_threshold, m_threshold = thresholds(model.bound, n, alpha)
+    u = residual / scale[:, None]
+    t = float(hotelling(u, inv_cov))
     k = int(np.sum(np.linalg.norm(residual, axis=1) > pos95))
-    verdict = RECALIBRATE if t > t_threshold or k >= k_threshold else VALID
+    m = float(np.linalg.norm(u, axis=1).max())
+    verdict = RECALIBRATE if t > t_threshold or k >= k_threshold or m > m_threshold else VALID
     ids = np.arange(n) if sample_id is None else np.asarray(sample_id)
-    return DriftCheck(verdict, n, alpha, t, t_threshold, k, k_threshold, residual.mean(0), p, residual, pos95, ids)
+    return DriftCheck(verdict, n, alpha, t, t_threshold, k, k_threshold, residual.mean(0), p, residual, pos95, ids,
+                      m, m_threshold)

@@ -49,7 +49,8 @@ def test_cart_lab_says_recalibrate_with_exit_3_and_where(files, capsys):
     r = json.loads(capsys.readouterr().out)
     assert r["verdict"] == "recalibrate" and r["exit_code"] == 3 and r["reasons"]
     assert r["used"] + r["noisy"] + r["outside"] == r["samples"] == 30
-    assert r["mean_statistic"] > r["mean_threshold"] or r["exceedances"] >= r["exceedance_threshold"]
+    assert (r["mean_statistic"] > r["mean_threshold"] or r["exceedances"] >= r["exceedance_threshold"]
+            or r["max_statistic"] > r["max_threshold"])
     region = r["moved_region"]
     assert region is not None and region["centroid_m"][0] > 0.4  # on the cart's side
     assert len(r["per_reading"]) == r["used"]

@@ -43,7 +43,8 @@ def test_trust_section_numbers_figures_and_targets(run_copy, add_trust):
     for lab, expected in (("unc-lab", "valid"), ("unc-lab-cart", "recalibrate")):
         d = t["drift"][lab]
         assert d["expected"] == expected and d["used"] >= MIN_READINGS
-        fired = d["mean_statistic"] > d["mean_threshold"] or d["exceedances"] >= d["exceedance_threshold"]
+        fired = (d["mean_statistic"] > d["mean_threshold"] or d["exceedances"] >= d["exceedance_threshold"]
+                 or d["max_statistic"] > d["max_threshold"])
         assert d["verdict"] == ("recalibrate" if fired else "valid")
     # volume: regions nest
     litres = [reg["litres"] for reg in t["volume"]["regions"]]

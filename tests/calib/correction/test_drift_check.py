@@ -84,6 +84,7 @@ def test_an_unchanged_session_is_valid(model):
     r = check_drift(model, *_session(np.random.default_rng(5)))
     assert r.verdict == VALID and r.reasons == [] and r.n == 20
     assert r.mean_statistic < r.mean_threshold and r.exceedances < r.exceedance_threshold
+    assert r.max_statistic < r.max_threshold
 
 
 def test_bad_input(model):
@@ -92,3 +93,13 @@ def test_bad_input(model):
         check_drift(model, p, q, truth)
     with pytest.raises(ValueError, match="arreg lut build"):
         check_drift(StandInModel(None), *_session(np.random.default_rng(4)))
+
+
+def test_one_reading_far_beyond_its_bound_is_caught_by_the_largest_residual(model):
+    """Metal near one corner moves the one or two readings there (the mean and the count barely change)."""
+    rng = np.random.default_rng(6)
+    p, q, truth = _session(rng, outliers=1)
+    p[0] -= 4 * SCALE_M * np.sqrt(3)  # 8 bound scales out, 2 x 4 before
+    r = check_drift(model, p, q, truth)
+    assert r.verdict == RECALIBRATE and "largest normalised residual" in r.reasons
+    assert r.exceedances < r.exceedance_threshold and r.max_statistic > r.max_threshold

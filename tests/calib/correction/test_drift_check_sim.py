@@ -39,7 +39,7 @@ def test_false_alarms_and_detections_on_the_simulated_lab():
                 alarms[k] += check_drift(model, s.tracker_position_m[ids], s.tracker_quat_wxyz[ids],
                                          s.truth_position_m[ids]).verdict == RECALIBRATE
         rates[where] = alarms / SESSIONS
-    # RESULTS.md (500 sessions): random 1.8 % false alarms / 83 % detected; cart side 1.8 % / 99.2 %.
+    # RESULTS.md (500 sessions): random 1.0 % false alarms / 86 % detected; cart side 0.8 % / 98.4 %.
     assert rates["random"][0] <= 0.05 and rates["cart side"][0] <= 0.06
-    assert rates["random"][1] >= 0.74  # the 90 % needs ~30 readings (94 %) for this cart
+    assert rates["random"][1] >= 0.78  # the 90 % needs ~30 readings (93 %) for this cart
     assert rates["cart side"][1] >= 0.95
