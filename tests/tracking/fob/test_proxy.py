@@ -161,11 +161,9 @@ def test_before_the_first_reading_point_is_silent_and_start_up_succeeds(tmp_path
             _assert_poses(fob.point(), [0], POSITION_FULL_SCALE_IN["standard"])
 
 
-def test_stream_follows_publications_one_record_each_with_small_delay(tmp_path):
-    """Publish at 100 Hz: every reading goes out once, in order; measure publish -> record."""
-    link = tmp_path / "fob"
-    n = 300
-    published_at = {}
+def _stream_while_publishing(link, n, publish_one):
+    """A FOB host streams ``n`` records from a one-bird proxy while a thread calls
+    ``publish_one(proxy, k)`` for k = 0..n-1 at 100 Hz; the readings and the proxy's stats."""
     with FobProxy(link, [0], False, RATE_HZ) as proxy:
         proxy.publish(0, [0.1, 0.0, 0.3], rot.IDENTITY_WXYZ, time.monotonic())
         with FobDriver(str(link), fast_config()) as fob:
@@ -178,14 +176,25 @@ def test_stream_follows_publications_one_record_each_with_small_delay(tmp_path):
                 t0 = time.monotonic()
                 for k in range(n):
                     time.sleep(max(0.0, t0 + k / 100.0 - time.monotonic()))
-                    published_at[k] = time.monotonic()  # x encodes k, 1 mm apart (step 0.11 mm)
-                    proxy.publish(0, [0.1 + 0.001 * k, 0.0, 0.3], rot.IDENTITY_WXYZ, published_at[k])
+                    publish_one(proxy, k)
 
             pusher = threading.Thread(target=publisher, daemon=True)
             pusher.start()
             readings = _stream(fob, n)
             pusher.join()
-        stats = proxy.stats()
+        return readings, proxy.stats()
+
+
+def test_stream_follows_publications_one_record_each_with_small_delay(tmp_path):
+    """Publish at 100 Hz: every reading goes out once, in order; measure publish -> record."""
+    n = 300
+    published_at = {}
+
+    def publish(proxy, k):
+        published_at[k] = time.monotonic()  # x encodes k, 1 mm apart (step 0.11 mm)
+        proxy.publish(0, [0.1 + 0.001 * k, 0.0, 0.3], rot.IDENTITY_WXYZ, published_at[k])
+
+    readings, stats = _stream_while_publishing(tmp_path / "fob", n, publish)
     k = np.round((readings.position_m[:, 0] - 0.1) / 0.001).astype(int)
     assert k.tolist() == list(range(n))  # none repeated, none skipped
     host_ms = 1e3 * (readings.t_host_s - np.array([published_at[i] for i in k]))
@@ -198,27 +207,14 @@ def test_stream_follows_publications_one_record_each_with_small_delay(tmp_path):
 
 def test_the_latency_runs_from_the_time_the_caller_names(tmp_path):
     """``arreg serve`` passes the reading's read time: stats() then report read -> record written."""
-    link = tmp_path / "fob"
     before_s = 0.040  # the reading was read 40 ms before it was published
-    with FobProxy(link, [0], False, RATE_HZ) as proxy:
-        proxy.publish(0, [0.1, 0.0, 0.3], rot.IDENTITY_WXYZ, time.monotonic())
-        with FobDriver(str(link), fast_config()) as fob:
-            fob.initialize()
 
-            def publisher():
-                deadline = time.monotonic() + 5.0
-                while not proxy.stats()["streaming"] and time.monotonic() < deadline:
-                    time.sleep(0.005)
-                for k in range(20):
-                    time.sleep(0.01)
-                    t_read = time.monotonic() - before_s
-                    proxy.publish(0, [0.1 + 0.001 * k, 0.0, 0.3], rot.IDENTITY_WXYZ, t_read, latency_from_s=t_read)
+    def publish(proxy, k):
+        t_read = time.monotonic() - before_s
+        proxy.publish(0, [0.1 + 0.001 * k, 0.0, 0.3], rot.IDENTITY_WXYZ, t_read, latency_from_s=t_read)
 
-            pusher = threading.Thread(target=publisher, daemon=True)
-            pusher.start()
-            _stream(fob, 20)
-            pusher.join()
-        latency = proxy.stats()["latency_ms"]
+    _, stats = _stream_while_publishing(tmp_path / "fob", 20, publish)
+    latency = stats["latency_ms"]
     assert latency["n"] >= 20
     assert 1e3 * before_s <= latency["p50"] < 1e3 * before_s + 2.0
 
