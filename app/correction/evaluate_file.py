@@ -42,7 +42,8 @@ class ModelEvaluation:
             out.append("no error bound (rebuild the model with 'arreg lut build' to get one)")
         else:
             bp, bo = b["position"], b["orientation"]
-            out.append(f"95 % bound: coverage position {100 * bp['coverage']:.1f} %, orientation "
+            quiet = f" over the {b['samples']} quiet samples" if "samples" in b else ""
+            out.append(f"95 % bound{quiet}: coverage position {100 * bp['coverage']:.1f} %, orientation "
                        f"{100 * bo['coverage']:.1f} %; sharpness (median bound / median residual) "
                        f"{bp['sharpness']:.2f}, {bo['sharpness']:.2f}; Spearman {bp['spearman']:.2f}, "
                        f"{bo['spearman']:.2f}; median bound {bp['median_bound_mm']:.2f} mm, {bo['median_bound_deg']:.2f} deg")

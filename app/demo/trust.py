@@ -58,7 +58,8 @@ def write_coverage(layout: RunLayout) -> dict:
         csv = layout.test_set(name)
         samples = summarize_samples(read_readings(csv), str(csv))
         sets[name] = evaluate(model, samples)
-        s = samples.subset(model.inside(samples.tracker_position_m))  # what evaluate scores
+        # what evaluate scores the bound on: the quiet samples inside the model
+        s = samples.subset(model.inside(samples.tracker_position_m) & samples.quiet_mask())
         p, q, pos95, ori95 = model.correct_with_bound(s.tracker_position_m, s.tracker_quat_wxyz)
         points["set"] += [name] * len(s)
         points["distance_m"] += np.linalg.norm(s.tracker_position_m, axis=1).tolist()

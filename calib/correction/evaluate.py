@@ -22,7 +22,8 @@ def evaluate(model: CorrectionModel, samples: SampleSet, include_outside: bool =
     Returns ``{"position_mm": {"before": {mean, median, p95, max}, "after": {...}},
     "orientation_deg": {...}, "worse": {"position", "orientation", "both"}, "inside",
     "outside", "evaluated", "bound"}`` over the samples inside the model (all if ``include_outside``);
-    ``bound`` is :func:`bound_quality` (None for a model without a bound).
+    ``bound`` is :func:`bound_quality` over the quiet ones of them (those passing the noise
+    cut-offs; with ``samples`` and ``noisy_left_out`` counts), None for a model without a bound.
     """
     inside = model.inside(samples.tracker_position_m)
     use = np.ones(len(samples), bool) if include_outside else inside
@@ -33,7 +34,12 @@ def evaluate(model: CorrectionModel, samples: SampleSet, include_outside: bool =
     ori_before = orientation_error_deg(s.tracker_quat_wxyz, s.truth_quat_wxyz)
     ori_after = orientation_error_deg(q, s.truth_quat_wxyz)
     worse_p, worse_o = pos_after > pos_before, ori_after > ori_before
-    bound = None if model.bound is None else bound_quality(model, s, pos_after / 1000, np.radians(ori_after))
+    # the bound is learned from, and promised for, samples that pass the noise cut-offs (the ones
+    # a model is built from): a noisy sample's own noise is not the correction's residual
+    quiet = s.quiet_mask()
+    bound = None if model.bound is None else {
+        **bound_quality(model, s.subset(quiet), pos_after[quiet] / 1000, np.radians(ori_after[quiet])),
+        "samples": int(quiet.sum()), "noisy_left_out": int((~quiet).sum())}
     return {"bound": bound,
         "method": model.method, "error_frame": model.error_frame,
         "position_mm": {"before": summary(pos_before), "after": summary(pos_after)},

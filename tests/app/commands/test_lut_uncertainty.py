@@ -1,5 +1,6 @@
 """``arreg lut apply --uncertainty``, ``lut evaluate``'s coverage report and ``lut build``'s bound summary."""
 import json
+import re
 
 import numpy as np
 import pytest
@@ -73,8 +74,11 @@ def test_evaluate_reports_coverage_sharpness_spearman(files, capsys):
         assert 0.85 < b[q]["coverage"] <= 1.0
         assert 1.0 < b[q]["sharpness"] < 4.0
         assert -1 <= b[q]["spearman"] <= 1
+    # the bound is promised for samples that pass the noise cut-offs: noisy ones are left out of its figures
+    evaluated = json.loads(_evaluate_json(files, capsys))["evaluated"]
+    assert b["samples"] + b["noisy_left_out"] == evaluated and b["samples"] > 0
     assert main(["lut", "evaluate", str(files / "m.npz"), str(files / "test.csv")]) == 0
-    assert "95 % bound: coverage position" in capsys.readouterr().out
+    assert re.search(r"95 % bound over the \d+ quiet samples: coverage position", capsys.readouterr().out)
     assert main(["lut", "evaluate", str(files / "nobound.npz"), str(files / "test.csv")]) == 0
     assert "no error bound" in capsys.readouterr().out
     assert main(["lut", "evaluate", str(files / "nobound.npz"), str(files / "test.csv"), "--json"]) == 0
@@ -106,3 +110,9 @@ def test_reader_checks_the_bound_columns(files, tmp_path):
     (tmp_path / "swapped.csv").write_text("".join(swapped))
     with pytest.raises(InputError, match="header must be"):
         read_readings(tmp_path / "swapped.csv")
+
+
+def _evaluate_json(files, capsys) -> str:
+    capsys.readouterr()
+    assert main(["lut", "evaluate", str(files / "m.npz"), str(files / "test.csv"), "--json"]) == 0
+    return capsys.readouterr().out

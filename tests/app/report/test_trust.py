@@ -29,13 +29,13 @@ def test_trust_section_numbers_figures_and_targets(run_copy, add_trust):
     assert not set(TRUST_PARTS) & set(m["missing"])
     t = m["trust"]
     # coverage: the pooled numbers are those of the per-reading points the plot shows, and each
-    # set's are lut evaluate's (the point count is the sets' evaluated counts)
+    # set's are lut evaluate's (the point count is the quiet samples its bound figures count)
     cov = json.loads(run_copy.coverage_json.read_text())
     r = cov["readings"]
     pooled = t["coverage"]["pooled"]["position"]
-    assert pooled["readings"] == len(r["pos_bound_mm"]) == sum(s["evaluated"] for s in cov["sets"].values())
+    assert pooled["readings"] == len(r["pos_bound_mm"]) == sum(s["bound"]["samples"] for s in cov["sets"].values())
     assert pooled["coverage"] == pytest.approx(np.mean(np.array(r["pos_residual_mm"]) <= np.array(r["pos_bound_mm"])))
-    n = {name: s["evaluated"] for name, s in cov["sets"].items()}
+    n = {name: s["bound"]["samples"] for name, s in cov["sets"].items()}
     weighted = sum(n[k] * t["coverage"]["sets"][k]["position"]["coverage"] for k in n) / sum(n.values())
     assert pooled["coverage"] == pytest.approx(weighted)
     assert 0 < pooled["median_bound_mm"] < 100
