@@ -27,15 +27,15 @@ def load_average() -> list[float]:
         return []
 
 
-def busy(load_1min: float, n_cores: int, own_processes: int) -> bool:
+def busy(load_1min: float, n_cores: int) -> bool:
     """True when other jobs wanted more cores than the measurement left them.
 
-    The 1-minute load counts runnable processes, ours included. Ours during the throughput step:
-    ``own_processes`` (the measurement, plus the demo's side process while it still runs). The
-    others' share is ``load_1min - own_processes``; the measurement was fair when that fits in the
-    ``n_cores - own_processes`` cores we did not use, i.e. when every runnable process had a core.
+    The 1-minute load counts runnable processes, ours included. With ``k`` of them ours (the
+    measurement, plus the demo's side process while it still runs), the others' share is
+    ``load_1min - k`` and the cores we left them ``n_cores - k``; the measurement was fair when
+    the one fits in the other, whatever ``k``: when every runnable process had a core.
     """
-    return load_1min - own_processes > n_cores - own_processes
+    return load_1min > n_cores
 
 
 def load_record(before: list[float], after: list[float], own_processes: int) -> dict:
@@ -45,4 +45,4 @@ def load_record(before: list[float], after: list[float], own_processes: int) -> 
     ones = [v[0] for v in (before, after) if v]
     worst = max(ones) if ones else None
     return {"cores": n, "own_processes": own_processes, "load_before": before, "load_after": after,
-            "load_1min": worst, "busy": worst is not None and busy(worst, n, own_processes)}
+            "load_1min": worst, "busy": worst is not None and busy(worst, n)}
